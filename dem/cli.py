@@ -1,0 +1,43 @@
+"""``python -m dem``: packings, import, plots, moduli and waves.
+
+Each subcommand lives in ``dem/commands/<name>.py`` with two functions:
+``add_arguments(parser)`` (argparse only, imports nothing heavy) and ``run(args)``
+(imports numba kernels lazily), so ``--help`` is instant.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+
+COMMANDS = {
+    "pack": ("pack", "prepare a cohesive packing: gas, ballistic aggregation, pressure ladder"),
+    "import": ("import_", "import a LAMMPS data file (atom_style sphere) into the packing schema"),
+    "plot": ("plot", "draw the force network of a packing (seed Fig. 1)"),
+    "moduli": ("moduli", "linearized moduli C11, G, alpha, omega0 of a packing"),
+    "waves": ("waves", "wall-driven linear elastic waves in a packing"),
+    "plot-waves": ("plot_waves", "figures of a waves file (seed Figs. 3-15)"),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m dem", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, (mod, help_) in COMMANDS.items():
+        sp = sub.add_parser(name, help=help_, description=help_)
+        try:
+            m = importlib.import_module(f"dem.commands.{mod}")
+        except ModuleNotFoundError:
+            sp.set_defaults(_module=None)
+            continue
+        m.add_arguments(sp)
+        sp.set_defaults(_module=m)
+    return p
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    if args._module is None:
+        from compare.common import InputError
+
+        raise InputError(f"command {args.command!r} is not implemented yet")
+    return args._module.run(args) or 0

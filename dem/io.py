@@ -1,0 +1,256 @@
+"""The packing file (HDF5): schema, atomic writes, reading with validation.
+
+Schema (format ``powderwaves-packing``, version 1). Units: lengths d_max, masses m (d_max
+disk), forces F0, stiffness F0/d_max, time t0 = 1/ω*.
+
+Root attributes
+    format, format_version, Kn, Kt, mu, F0, D0, pressure (P* = P d_max/F0 of the
+    state, the measured value), pressure_target, seed, n_grains, phi (solid fraction),
+    z (2 N_c / N, all contacts), time [t0], steps, config (JSON text of the resolved
+    configuration: every parameter of the run), units (JSON text).
+``cell/lengths`` (2,)            periodic cell L_x, L_y [d_max]
+``cell/velocity`` (2,)           barostat rates dL/dt [d_max/t0] (resume)
+``grains/position`` (N, 2)       centres in [0, L) [d_max]
+``grains/radius`` (N,)           [d_max]
+``grains/mass`` (N,)             [m] = (4/π) π R² = 4 R²
+``grains/inertia`` (N,)          m R²/2 [m d_max²]
+``grains/rotation`` (N,)         accumulated rotation [rad]
+``grains/velocity`` (N, 2)       [d_max/t0] (resume)
+``grains/angular_velocity`` (N,) [rad/t0] (resume)
+``contacts/i``, ``contacts/j``   (N_c,) int, i < j
+``contacts/normal`` (N_c, 2)     unit vector from i to j (minimum image)
+``contacts/overlap`` (N_c,)      h = R_i + R_j − |r_j − r_i| [d_max] (negative in a gap < D0)
+``contacts/normal_force``        N [F0], positive repulsive, adhesion included (K_n h − F0)
+``contacts/tangential_force``    T [F0] along t = ẑ × n; force on i from j = −N n + T t,
+                                 torque on i = R_i T, on j = R_j T
+``contacts/tangential_spring``   (N_c,) elastic tangential displacement ξ [d_max] (history, resume)
+``contacts/rolling_spring``      (N_c,) optional rolling history [rad]
+``ladder/<k>/...``               the equilibrium state at each rung of the pressure ladder,
+                                 with the same attributes and groups as the root.
+
+Loading restores the state exactly (float64 everywhere).
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from compare.common import InputError, atomic_path, open_h5_read
+
+FORMAT = "powderwaves-packing"
+FORMAT_VERSION = 1
+
+UNITS = {
+    "length": "d_max",
+    "mass": "m (mass of a d_max disk)",
+    "force": "F0",
+    "stiffness": "F0/d_max",
+    "time": "t0 = 1/omega* = sqrt(m/Kn)",
+    "pressure": "P* = P d_max / F0",
+    "rotation": "rad",
+}
+
+PARAM_ATTRS = ("Kn", "Kt", "mu", "F0", "D0")
+
+
+@dataclass
+class Packing:
+    """A packing state (see module docstring for units)."""
+
+    lengths: np.ndarray
+    position: np.ndarray
+    radius: np.ndarray
+    params: dict  # Kn, Kt, mu, F0, D0 (+ anything else of the contact law)
+    rotation: np.ndarray | None = None
+    velocity: np.ndarray | None = None
+    angular_velocity: np.ndarray | None = None
+    cell_velocity: np.ndarray | None = None
+    mass: np.ndarray | None = None
+    inertia: np.ndarray | None = None
+    ci: np.ndarray | None = None
+    cj: np.ndarray | None = None
+    normal: np.ndarray | None = None
+    overlap: np.ndarray | None = None
+    normal_force: np.ndarray | None = None
+    tangential_force: np.ndarray | None = None
+    tangential_spring: np.ndarray | None = None
+    rolling_spring: np.ndarray | None = None
+    pressure: float = float("nan")  # measured P*
+    pressure_target: float = float("nan")
+    seed: int = -1
+    time: float = 0.0
+    steps: int = 0
+    config: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.lengths = np.asarray(self.lengths, float).reshape(2)
+        self.position = np.asarray(self.position, float).reshape(-1, 2)
+        self.radius = np.asarray(self.radius, float).reshape(-1)
+        n = len(self.radius)
+        if self.mass is None:
+            self.mass = 4.0 * self.radius**2
+        if self.inertia is None:
+            self.inertia = 0.5 * self.mass * self.radius**2
+        z = np.zeros(n)
+        for name in ("rotation", "angular_velocity"):
+            if getattr(self, name) is None:
+                setattr(self, name, z.copy())
+        if self.velocity is None:
+            self.velocity = np.zeros((n, 2))
+        if self.cell_velocity is None:
+            self.cell_velocity = np.zeros(2)
+        if self.ci is None:
+            self.ci = np.zeros(0, np.int64)
+            self.cj = np.zeros(0, np.int64)
+            self.normal = np.zeros((0, 2))
+            for name in ("overlap", "normal_force", "tangential_force", "tangential_spring"):
+                setattr(self, name, np.zeros(0))
+
+    @property
+    def n(self) -> int:
+        return len(self.radius)
+
+    @property
+    def n_contacts(self) -> int:
+        return len(self.ci)
+
+    @property
+    def area(self) -> float:
+        return float(self.lengths[0] * self.lengths[1])
+
+    @property
+    def phi(self) -> float:
+        """Solid fraction Σ π R² / (L_x L_y)."""
+        return float(np.pi * np.sum(self.radius**2) / self.area)
+
+    @property
+    def z(self) -> float:
+        """Coordination number 2 N_c / N (all contacts)."""
+        return 2.0 * self.n_contacts / max(self.n, 1)
+
+
+def _ds(g, name, data, unit, dtype=float):
+    d = g.create_dataset(name, data=np.asarray(data, dtype=dtype))
+    d.attrs["unit"] = unit
+    return d
+
+
+def write_group(g, pk: Packing) -> None:
+    """Write one packing state into an open HDF5 group (root or ladder rung)."""
+    g.attrs["format"] = FORMAT
+    g.attrs["format_version"] = FORMAT_VERSION
+    for k in PARAM_ATTRS:
+        g.attrs[k] = float(pk.params.get(k, 0.0))
+    g.attrs["pressure"] = float(pk.pressure)
+    g.attrs["pressure_target"] = float(pk.pressure_target)
+    g.attrs["seed"] = int(pk.seed)
+    g.attrs["n_grains"] = int(pk.n)
+    g.attrs["phi"] = pk.phi
+    g.attrs["z"] = pk.z
+    g.attrs["time"] = float(pk.time)
+    g.attrs["steps"] = int(pk.steps)
+    g.attrs["config"] = json.dumps(pk.config, default=str)
+    g.attrs["params"] = json.dumps(pk.params, default=str)
+    g.attrs["units"] = json.dumps(UNITS)
+    _ds(g, "cell/lengths", pk.lengths, "d_max")
+    _ds(g, "cell/velocity", pk.cell_velocity, "d_max/t0")
+    _ds(g, "grains/position", pk.position, "d_max")
+    _ds(g, "grains/radius", pk.radius, "d_max")
+    _ds(g, "grains/mass", pk.mass, "m")
+    _ds(g, "grains/inertia", pk.inertia, "m d_max^2")
+    _ds(g, "grains/rotation", pk.rotation, "rad")
+    _ds(g, "grains/velocity", pk.velocity, "d_max/t0")
+    _ds(g, "grains/angular_velocity", pk.angular_velocity, "rad/t0")
+    _ds(g, "contacts/i", pk.ci, "index", dtype=np.int64)
+    _ds(g, "contacts/j", pk.cj, "index", dtype=np.int64)
+    _ds(g, "contacts/normal", pk.normal, "1 (unit vector from i to j)")
+    _ds(g, "contacts/overlap", pk.overlap, "d_max")
+    _ds(g, "contacts/normal_force", pk.normal_force, "F0 (positive repulsive)")
+    _ds(g, "contacts/tangential_force", pk.tangential_force, "F0 (along t = z x n)")
+    _ds(g, "contacts/tangential_spring", pk.tangential_spring, "d_max")
+    if pk.rolling_spring is not None:
+        _ds(g, "contacts/rolling_spring", pk.rolling_spring, "rad")
+
+
+def write_packing(path, pk: Packing, ladder: list[Packing] | None = None) -> None:
+    """Write ``pk`` at the root of ``path`` (atomically), with the ladder states under ``ladder/k``."""
+    import h5py
+
+    with atomic_path(path, suffix=".h5") as tmp:
+        with h5py.File(tmp, "w") as f:
+            write_group(f, pk)
+            if ladder:
+                lg = f.create_group("ladder")
+                for k, st in enumerate(ladder):
+                    write_group(lg.create_group(str(k)), st)
+
+
+def read_group(g, where: str = "") -> Packing:
+    """Read one packing state from an open HDF5 group; InputError on a wrong schema."""
+    if g.attrs.get("format") != FORMAT:
+        raise InputError(f"{where}: not a powderwaves packing file (format attribute missing)")
+    try:
+        params = json.loads(g.attrs["params"]) if "params" in g.attrs else {}
+        for k in PARAM_ATTRS:
+            params[k] = float(g.attrs[k])
+
+        def opt(name):
+            return g[name][()] if name in g else None
+
+        pk = Packing(
+            lengths=g["cell/lengths"][()],
+            position=g["grains/position"][()],
+            radius=g["grains/radius"][()],
+            params=params,
+            rotation=g["grains/rotation"][()],
+            velocity=opt("grains/velocity"),
+            angular_velocity=opt("grains/angular_velocity"),
+            cell_velocity=opt("cell/velocity"),
+            mass=g["grains/mass"][()],
+            inertia=g["grains/inertia"][()],
+            ci=g["contacts/i"][()].astype(np.int64),
+            cj=g["contacts/j"][()].astype(np.int64),
+            normal=g["contacts/normal"][()].reshape(-1, 2),
+            overlap=g["contacts/overlap"][()],
+            normal_force=g["contacts/normal_force"][()],
+            tangential_force=g["contacts/tangential_force"][()],
+            tangential_spring=opt("contacts/tangential_spring"),
+            rolling_spring=opt("contacts/rolling_spring"),
+            pressure=float(g.attrs.get("pressure", np.nan)),
+            pressure_target=float(g.attrs.get("pressure_target", np.nan)),
+            seed=int(g.attrs.get("seed", -1)),
+            time=float(g.attrs.get("time", 0.0)),
+            steps=int(g.attrs.get("steps", 0)),
+            config=json.loads(g.attrs.get("config", "{}")),
+        )
+    except KeyError as e:
+        raise InputError(f"{where}: wrong packing schema (missing {e})")
+    if pk.tangential_spring is None:
+        pk.tangential_spring = pk.tangential_force / max(params.get("Kt", 1.0), 1e-300)
+    n = pk.n
+    if pk.position.shape != (n, 2) or pk.mass.shape != (n,) or n < 1:
+        raise InputError(f"{where}: inconsistent grain arrays")
+    nc = len(pk.ci)
+    if not all(len(a) == nc for a in (pk.cj, pk.normal, pk.overlap, pk.normal_force, pk.tangential_force)):
+        raise InputError(f"{where}: inconsistent contact arrays")
+    return pk
+
+
+def read_packing(path, rung: int | None = None) -> Packing:
+    """Read the final state (root) of a packing file, or ladder rung ``rung``."""
+    with open_h5_read(path) as f:
+        if rung is None:
+            return read_group(f, str(path))
+        if "ladder" not in f or str(rung) not in f["ladder"]:
+            raise InputError(f"{path}: no ladder rung {rung}")
+        return read_group(f["ladder"][str(rung)], f"{path}:ladder/{rung}")
+
+
+def read_ladder(path) -> list[Packing]:
+    """All ladder states of a packing file, in order."""
+    with open_h5_read(path) as f:
+        if "ladder" not in f:
+            return []
+        return [read_group(f["ladder"][k], f"{path}:ladder/{k}") for k in sorted(f["ladder"].keys(), key=int)]
