@@ -25,6 +25,8 @@ Root attributes
                                  torque on i = R_i T, on j = R_j T
 ``contacts/tangential_spring``   (N_c,) elastic tangential displacement ξ [d_max] (history, resume)
 ``contacts/rolling_spring``      (N_c,) optional rolling history [rad]
+``engine/{force,torque,stress,strain_rate}`` and attribute ``engine/dt``: optional engine
+                                 state (engine units, see dem.state) for a bitwise continuation
 ``ladder/<k>/...``               the equilibrium state at each rung of the pressure ladder,
                                  with the same attributes and groups as the root.
 
@@ -83,6 +85,12 @@ class Packing:
     time: float = 0.0
     steps: int = 0
     config: dict = field(default_factory=dict)
+    # engine state for an exact (bitwise) continuation, in engine units (dem.state):
+    engine_force: np.ndarray | None = None  # (N, 2) [K_n d_max]
+    engine_torque: np.ndarray | None = None  # (N,) [K_n d_max^2]
+    engine_stress: np.ndarray | None = None  # (4,) xx, yy, xy, yx [K_n]
+    engine_strain_rate: np.ndarray | None = None  # (2,) dln L/dt [1/t0]
+    engine_dt: float | None = None  # [t0]
 
     def __post_init__(self):
         self.lengths = np.asarray(self.lengths, float).reshape(2)
@@ -172,6 +180,12 @@ def write_group(g, pk: Packing) -> None:
     _ds(g, "contacts/tangential_spring", pk.tangential_spring, "d_max")
     if pk.rolling_spring is not None:
         _ds(g, "contacts/rolling_spring", pk.rolling_spring, "rad")
+    if pk.engine_force is not None:
+        _ds(g, "engine/force", pk.engine_force, "K_n d_max")
+        _ds(g, "engine/torque", pk.engine_torque, "K_n d_max^2")
+        _ds(g, "engine/stress", pk.engine_stress, "K_n (xx, yy, xy, yx)")
+        _ds(g, "engine/strain_rate", pk.engine_strain_rate, "1/t0")
+        g["engine"].attrs["dt"] = float(pk.engine_dt or 0.0)
 
 
 def write_packing(path, pk: Packing, ladder: list[Packing] | None = None) -> None:
@@ -227,6 +241,12 @@ def read_group(g, where: str = "") -> Packing:
         )
     except KeyError as e:
         raise InputError(f"{where}: wrong packing schema (missing {e})")
+    if "engine/force" in g:
+        pk.engine_force = g["engine/force"][()]
+        pk.engine_torque = g["engine/torque"][()]
+        pk.engine_stress = g["engine/stress"][()]
+        pk.engine_strain_rate = g["engine/strain_rate"][()]
+        pk.engine_dt = float(g["engine"].attrs.get("dt", 0.0)) or None
     if pk.tangential_spring is None:
         pk.tangential_spring = pk.tangential_force / max(params.get("Kt", 1.0), 1e-300)
     n = pk.n

@@ -1,0 +1,35 @@
+"""``python -m dem import FILE --format lammps-data --out FILE.h5``."""
+from __future__ import annotations
+
+
+def add_arguments(p):
+    p.add_argument("file", help="LAMMPS data file (atom_style sphere)")
+    p.add_argument("--format", default="lammps-data", choices=["lammps-data"], help="input format")
+    p.add_argument("--out", required=True, help="output packing file (HDF5)")
+    p.add_argument("--Kn", type=float, default=1e5, help="normal stiffness [F0/d_max]")
+    p.add_argument("--Kt", type=float, default=None, help="tangential stiffness [F0/d_max] (default Kn)")
+    p.add_argument("--mu", type=float, default=0.3, help="friction coefficient")
+    p.add_argument("--D0", type=float, default=0.0, help="attraction range [d_max]")
+    p.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
+
+
+def run(args):
+    import os
+
+    from compare.common import InputError, emit_json
+    from dem.io import write_packing
+    from dem.lammps import read_lammps_data
+    from dem import measure
+
+    if not os.path.exists(args.file):
+        raise InputError(f"file not found: {args.file}")
+    params = {"Kn": args.Kn, "Kt": args.Kt if args.Kt is not None else args.Kn, "mu": args.mu, "D0": args.D0}
+    pk = read_lammps_data(args.file, params)
+    summary = measure.summary(pk)
+    pk.pressure = summary["pressure"]
+    write_packing(args.out, pk)
+    if args.json:
+        emit_json(summary)
+    else:
+        print(f"{args.out}: {pk.n} grains, {pk.n_contacts} contacts, phi={pk.phi:.4f}, z={pk.z:.3f}")
+    return 0

@@ -1,0 +1,274 @@
+"""The contact law as Numba kernels over the half neighbour list, with contact history.
+
+Conventions (DESIGN.md): n = unit vector from i to j, t = ẑ × n, overlap
+h = R_i + R_j − |r_ij|. Normal force N (positive repulsive): N = K_n h − F0 for h ≥ 0,
+N = −F0 (1 + h/D0) for −D0 ≤ h < 0 (attraction range), plus the viscous term
+c_n ḣ with c_n = damping · 2 sqrt(m_ij K_n). Tangential force T along t: T = K_t ξ where the
+spring ξ grows by the relative tangential displacement at the contact,
+dξ = [t·(v_j − v_i) − (R_i ω_i + R_j ω_j)] dt, and is capped so that |T| ≤ μ N_e
+(N_e = K_n max(h, 0), the elastic part). ξ is a scalar along the current t, so the spring
+stays tangent as the contact turns. Force on i from j: −N n + T t; torque on i: R_i T,
+on j: R_j T. Optional rolling spring: ψ grows by (ω_i − ω_j) dt, moment M = −K_r ψ on i
+(+K_r ψ on j), capped |M| ≤ μ_r N_e.
+
+History per listed pair: ``act`` (1 while in contact: set at touching, cleared when
+h < −D0), ``xi`` [d_max], ``psi`` [rad]; zero for pairs not in contact.
+
+Time here is the engine's unit tau = sqrt(m d_max / F0) (see dem.params).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+# indices into the parameter vector
+KN, KT, MU, F0, D0, CN, CT, KR, MUR = range(9)
+
+
+def param_vector(p) -> np.ndarray:
+    """Pack a ContactParams (or dict) into the float64 vector the kernels take."""
+    g = p.get if isinstance(p, dict) else (lambda k, d=0.0: getattr(p, k, d))
+    return np.array(
+        [g("Kn", 1e5), g("Kt", 1e5), g("mu", 0.3), g("F0", 1.0), g("D0", 0.0), g("damping", 0.0),
+         g("damping_t", 0.0), g("Kr", 0.0), g("mu_r", 0.0)],
+        dtype=np.float64,
+    )
+
+
+@njit(parallel=True, cache=True)
+def pair_pass(pos, vel, omega, radius, mass, L, edot, start, nbr, shx, shy, act, xi, psi, par, dt, update,
+              fk, tqi, tqj, srow):
+    """Per-pair forces of the half list (one pass, row-parallel, each slot written once).
+
+    fk[k] = force on i from j, tqi[k]/tqj[k] = torques on i/j, srow[i] = row sums of
+    f_{i→j} ⊗ r_ij (xx, yy, xy, yx). With ``update`` the history (act, xi, psi) advances
+    by one step of length dt using the (half-step) velocities ``vel``, ``omega`` and the
+    cell strain rates ``edot`` (affine part of the relative velocity); without it the
+    forces of the current history are evaluated (history frozen, newly touching pairs
+    counted as in contact).
+    """
+    n = pos.shape[0]
+    Kn = par[KN]
+    Kt = par[KT]
+    mu = par[MU]
+    f0 = par[F0]
+    d0 = par[D0]
+    cn = par[CN]
+    ct = par[CT]
+    Kr = par[KR]
+    mur = par[MUR]
+    Lx = L[0]
+    Ly = L[1]
+    for i in prange(n):
+        sxx = 0.0
+        syy = 0.0
+        sxy = 0.0
+        syx = 0.0
+        ri = radius[i]
+        for k in range(start[i], start[i + 1]):
+            j = nbr[k]
+            dx = pos[j, 0] - pos[i, 0] + shx[k] * Lx
+            dy = pos[j, 1] - pos[i, 1] + shy[k] * Ly
+            d2 = dx * dx + dy * dy
+            rs = ri + radius[j]
+            a = act[k]
+            if a == 0 and d2 >= rs * rs:
+                fk[k, 0] = 0.0
+                fk[k, 1] = 0.0
+                tqi[k] = 0.0
+                tqj[k] = 0.0
+                continue
+            d = math.sqrt(d2)
+            h = rs - d
+            if h < -d0 or (a == 0 and h < 0.0):
+                if update:
+                    act[k] = 0
+                    xi[k] = 0.0
+                    psi[k] = 0.0
+                fk[k, 0] = 0.0
+                fk[k, 1] = 0.0
+                tqi[k] = 0.0
+                tqj[k] = 0.0
+                continue
+            x_old = xi[k] if a != 0 else 0.0
+            p_old = psi[k] if a != 0 else 0.0
+            nx = dx / d
+            ny = dy / d
+            tx = -ny
+            ty = nx
+            if h >= 0.0:
+                ne = Kn * h
+                nc = ne - f0
+            else:
+                ne = 0.0
+                nc = -f0 * (1.0 + h / d0)
+            rvx = vel[j, 0] - vel[i, 0] + edot[0] * dx
+            rvy = vel[j, 1] - vel[i, 1] + edot[1] * dy
+            vn = rvx * nx + rvy * ny
+            vt = rvx * tx + rvy * ty - (ri * omega[i] + radius[j] * omega[j])
+            mi = mass[i]
+            mj = mass[j]
+            meff = mi * mj / (mi + mj)
+            ntot = nc
+            if cn > 0.0:
+                ntot -= cn * 2.0 * math.sqrt(meff * Kn) * vn
+            if update:
+                x = x_old + vt * dt
+            else:
+                x = x_old
+            t = Kt * x
+            lim = mu * ne
+            sliding = False
+            if abs(t) > lim:
+                t = lim if t > 0 else -lim
+                x = t / Kt
+                sliding = True
+            ttot = t
+            if ct > 0.0 and not sliding:
+                ttot += ct * 2.0 * math.sqrt(meff * Kt) * vt
+            mrol = 0.0
+            if Kr > 0.0:
+                pr = p_old + (omega[i] - omega[j]) * dt if update else p_old
+                mrol = -Kr * pr
+                mlim = mur * ne
+                if abs(mrol) > mlim:
+                    mrol = mlim if mrol > 0 else -mlim
+                    pr = -mrol / Kr
+                if update:
+                    psi[k] = pr
+            if update:
+                act[k] = 1
+                xi[k] = x
+            fx = -ntot * nx + ttot * tx
+            fy = -ntot * ny + ttot * ty
+            fk[k, 0] = fx
+            fk[k, 1] = fy
+            tqi[k] = ri * ttot + mrol
+            tqj[k] = radius[j] * ttot - mrol
+            sxx -= fx * dx
+            syy -= fy * dy
+            sxy -= fx * dy
+            syx -= fy * dx
+        srow[i, 0] = sxx
+        srow[i, 1] = syy
+        srow[i, 2] = sxy
+        srow[i, 3] = syx
+
+
+@njit(cache=True)
+def stress_sum(srow, area, out):
+    """σ = (1/A) Σ rows, summed serially in grain order (deterministic). out = [xx, yy, xy, yx]."""
+    a0 = 0.0
+    a1 = 0.0
+    a2 = 0.0
+    a3 = 0.0
+    for i in range(srow.shape[0]):
+        a0 += srow[i, 0]
+        a1 += srow[i, 1]
+        a2 += srow[i, 2]
+        a3 += srow[i, 3]
+    out[0] = a0 / area
+    out[1] = a1 / area
+    out[2] = a2 / area
+    out[3] = a3 / area
+
+
+@njit(parallel=True, cache=True)
+def gather(start, tstart, tslot, fk, tqi, tqj, force, torque):
+    """Net force and torque on each grain: its row slots (as i) then its column slots (as j)."""
+    n = start.shape[0] - 1
+    for p in prange(n):
+        fx = 0.0
+        fy = 0.0
+        tq = 0.0
+        for k in range(start[p], start[p + 1]):
+            fx += fk[k, 0]
+            fy += fk[k, 1]
+            tq += tqi[k]
+        for q in range(tstart[p], tstart[p + 1]):
+            k = tslot[q]
+            fx -= fk[k, 0]
+            fy -= fk[k, 1]
+            tq += tqj[k]
+        force[p, 0] = fx
+        force[p, 1] = fy
+        torque[p] = tq
+
+
+@njit(cache=True)
+def contact_table(pos, radius, L, start, nbr, shx, shy, act, xi, psi, par):
+    """Active contacts (history act = 1) as arrays: i, j, nx, ny, h, N (conservative part,
+    adhesion included), T = K_t ξ, M (rolling), xi, psi. Serial, in (i, j) order."""
+    n = pos.shape[0]
+    m = 0
+    for k in range(nbr.shape[0]):
+        if act[k] != 0:
+            m += 1
+    ci = np.empty(m, np.int64)
+    cj = np.empty(m, np.int64)
+    nrm = np.empty((m, 2))
+    h = np.empty(m)
+    N = np.empty(m)
+    T = np.empty(m)
+    M = np.empty(m)
+    X = np.empty(m)
+    P = np.empty(m)
+    Kn = par[KN]
+    f0 = par[F0]
+    d0 = par[D0]
+    c = 0
+    for i in range(n):
+        for k in range(start[i], start[i + 1]):
+            if act[k] == 0:
+                continue
+            j = nbr[k]
+            dx = pos[j, 0] - pos[i, 0] + shx[k] * L[0]
+            dy = pos[j, 1] - pos[i, 1] + shy[k] * L[1]
+            d = math.sqrt(dx * dx + dy * dy)
+            hh = radius[i] + radius[j] - d
+            ci[c] = i
+            cj[c] = j
+            nrm[c, 0] = dx / d
+            nrm[c, 1] = dy / d
+            h[c] = hh
+            if hh >= 0.0:
+                N[c] = Kn * hh - f0
+            else:
+                N[c] = -f0 * (1.0 + hh / d0) if d0 > 0 else -f0
+            T[c] = par[KT] * xi[k]
+            M[c] = -par[KR] * psi[k]
+            X[c] = xi[k]
+            P[c] = psi[k]
+            c += 1
+    return ci, cj, nrm, h, N, T, M, X, P
+
+
+@njit(cache=True)
+def elastic_energy(pos, radius, L, start, nbr, shx, shy, act, xi, psi, par):
+    """Potential energy [F0 d_max] of the active contacts:
+    U = Σ [K_n h²/2 − F0 h (h ≥ 0) | −F0 (h + h²/(2 D0)) (−D0 ≤ h < 0)] − F0 D0/2
+        + K_t ξ²/2 + K_r ψ²/2,
+    so that ∂U/∂h = N (conservative part) and U = 0 when the contact breaks (h = −D0).
+    (Creating a contact at touching when D0 > 0 lowers U by F0 D0/2: the law is hysteretic.)"""
+    n = pos.shape[0]
+    Kn = par[KN]
+    f0 = par[F0]
+    d0 = par[D0]
+    u = 0.0
+    for i in range(n):
+        for k in range(start[i], start[i + 1]):
+            if act[k] == 0:
+                continue
+            j = nbr[k]
+            dx = pos[j, 0] - pos[i, 0] + shx[k] * L[0]
+            dy = pos[j, 1] - pos[i, 1] + shy[k] * L[1]
+            d = math.sqrt(dx * dx + dy * dy)
+            hh = radius[i] + radius[j] - d
+            if hh >= 0.0:
+                u += 0.5 * Kn * hh * hh - f0 * hh
+            elif d0 > 0:
+                u += -f0 * (hh + 0.5 * hh * hh / d0)
+            u += 0.5 * par[KT] * xi[k] * xi[k] + 0.5 * par[KR] * psi[k] * psi[k] - 0.5 * f0 * d0
+    return u

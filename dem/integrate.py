@@ -1,0 +1,221 @@
+"""Velocity Verlet for translations and rotations, with a pressure-controlled periodic cell.
+
+Public API (stable, used by issue 3; units of the packing file: d_max, m, F0, t0 = sqrt(m/K_n)):
+
+``run(pk, n_steps, dt=None, damping=0.0, fixed_cell=True, pressure=None, record_every=0,
+callback=None, threads=None, drag=0.0) -> RunResult``
+    Integrate the full nonlinear contact law (history included) from the state of the
+    Packing ``pk`` (not modified) for ``n_steps`` steps of ``dt`` [t0] (default
+    ``dem.params.default_dt``: 0.2 sqrt(m_min/m) t0 = 0.1 t0 for d_min = 0.5). ``damping``
+    is the normal viscous damping as a fraction of the critical damping of each pair (0: the
+    undamped dynamics, energy conserved). ``fixed_cell`` keeps L_x, L_y fixed; otherwise
+    the barostat drives them to the isotropic pressure ``pressure`` [P* = P d_max/F0].
+    Every ``record_every`` steps (0: never) the time [t0], kinetic and elastic energies
+    [F0 d_max] and the pressure [F0/d_max] are recorded, and ``callback(sim)`` is called with
+    the live :class:`dem.state.Sim` (``sim.displacement()``, ``sim.velocity_t0()``, ...).
+    Returns ``RunResult(packing, record)`` where ``packing`` is the final state (resumable).
+
+``evaluate(pk) -> Forces``: net forces [F0] (N, 2), torques [F0 d_max] (N,), the stress
+tensor [F0/d_max] (2, 2), pressure P* and the per-contact table, for the state of ``pk``
+with its history frozen (no damping).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit, prange
+
+from dem import contact, neighbors
+
+
+@njit(parallel=True, cache=True)
+def kick_drift(pos, vel, omega, theta, force, torque, minv, iinv, dt, drag, sx, sy, pos_ref, rx, ry, disp2):
+    n = pos.shape[0]
+    h = 0.5 * dt
+    keep = 1.0 - h * drag
+    for i in prange(n):
+        vx = vel[i, 0] * keep + h * force[i, 0] * minv[i]
+        vy = vel[i, 1] * keep + h * force[i, 1] * minv[i]
+        w = omega[i] * keep + h * torque[i] * iinv[i]
+        vel[i, 0] = vx
+        vel[i, 1] = vy
+        omega[i] = w
+        x = pos[i, 0] * sx + vx * dt
+        y = pos[i, 1] * sy + vy * dt
+        pos[i, 0] = x
+        pos[i, 1] = y
+        theta[i] += w * dt
+        ddx = x - rx * pos_ref[i, 0]
+        ddy = y - ry * pos_ref[i, 1]
+        disp2[i] = ddx * ddx + ddy * ddy
+
+
+@njit(parallel=True, cache=True)
+def gather_kick(start, tstart, tslot, fk, tqi, tqj, force, torque, vel, omega, minv, iinv, dt, drag):
+    n = start.shape[0] - 1
+    h = 0.5 * dt
+    keep = 1.0 - h * drag
+    for p in prange(n):
+        fx = 0.0
+        fy = 0.0
+        tq = 0.0
+        for k in range(start[p], start[p + 1]):
+            fx += fk[k, 0]
+            fy += fk[k, 1]
+            tq += tqi[k]
+        for q in range(tstart[p], tstart[p + 1]):
+            k = tslot[q]
+            fx -= fk[k, 0]
+            fy -= fk[k, 1]
+            tq += tqj[k]
+        force[p, 0] = fx
+        force[p, 1] = fy
+        torque[p] = tq
+        vel[p, 0] = vel[p, 0] * keep + h * fx * minv[p]
+        vel[p, 1] = vel[p, 1] * keep + h * fy * minv[p]
+        omega[p] = omega[p] * keep + h * tq * iinv[p]
+
+
+@njit(cache=True)
+def rebuild(pos, radius, L, extra, cell_size, start, nbr, act, xi, psi):
+    """Wrap positions, build a new list and carry the contact history over."""
+    neighbors.wrap_positions(pos, L)
+    nstart, nnbr, shx, shy, tstart, tslot = neighbors.build(pos, radius, L, extra, cell_size)
+    p = nnbr.shape[0]
+    nact = np.zeros(p, np.int8)
+    nxi = np.zeros(p)
+    npsi = np.zeros(p)
+    neighbors.carry_history(start, nbr, act, xi, psi, nstart, nnbr, nact, nxi, npsi)
+    return nstart, nnbr, shx, shy, tstart, tslot, nact, nxi, npsi
+
+
+@njit(cache=True)
+def _baro_half(edot, L, stress, baro, dt, area):
+    # baro = [on, P, Mc, gamma, rate_max]
+    if baro[0] == 0.0:
+        return
+    P = baro[1]
+    mc = baro[2]
+    gam = baro[3]
+    rmax = baro[4]
+    for a in range(2):
+        b = 1 - a
+        acc = (L[b] / L[a]) * (stress[a] - P) / mc - gam * edot[a]
+        e = edot[a] + 0.5 * dt * acc
+        if e > rmax:
+            e = rmax
+        elif e < -rmax:
+            e = -rmax
+        edot[a] = e
+
+
+@njit(cache=True)
+def advance(nsteps, dt, drag, pos, vel, omega, theta, force, torque, minv, iinv, radius, mass, L, edot, stress,
+            baro, par, extra, cell_size, skin, cutmax, pos_ref, L_ref,
+            start, nbr, shx, shy, tstart, tslot, act, xi, psi, fk, tqi, tqj, srow, disp2):
+    """n steps of velocity Verlet (translation, rotation, cell strain rates); rebuilds the
+    neighbour list when the largest peculiar displacement since the last build plus the
+    affine strain could bring an unlisted pair into contact. Returns the (possibly new)
+    list and history arrays and the number of rebuilds."""
+    nreb = 0
+    for s in range(nsteps):
+        area = L[0] * L[1]
+        _baro_half(edot, L, stress, baro, dt, area)
+        sx = math.exp(edot[0] * dt)
+        sy = math.exp(edot[1] * dt)
+        L[0] *= sx
+        L[1] *= sy
+        rx = L[0] / L_ref[0]
+        ry = L[1] / L_ref[1]
+        kick_drift(pos, vel, omega, theta, force, torque, minv, iinv, dt, drag, sx, sy, pos_ref, rx, ry, disp2)
+        dmax = 0.0
+        for i in range(disp2.shape[0]):
+            if disp2[i] > dmax:
+                dmax = disp2[i]
+        strain = max(abs(rx - 1.0), abs(ry - 1.0))
+        if 2.0 * math.sqrt(dmax) + strain * cutmax > skin:
+            start, nbr, shx, shy, tstart, tslot, act, xi, psi = rebuild(
+                pos, radius, L, extra, cell_size, start, nbr, act, xi, psi)
+            p = nbr.shape[0]
+            fk = np.zeros((p, 2))
+            tqi = np.zeros(p)
+            tqj = np.zeros(p)
+            pos_ref[:, :] = pos
+            L_ref[:] = L
+            nreb += 1
+        contact.pair_pass(pos, vel, omega, radius, mass, L, edot, start, nbr, shx, shy, act, xi, psi, par, dt,
+                          True, fk, tqi, tqj, srow)
+        contact.stress_sum(srow, L[0] * L[1], stress)
+        gather_kick(start, tstart, tslot, fk, tqi, tqj, force, torque, vel, omega, minv, iinv, dt, drag)
+        _baro_half(edot, L, stress, baro, dt, L[0] * L[1])
+    return start, nbr, shx, shy, tstart, tslot, act, xi, psi, fk, tqi, tqj, nreb
+
+
+@dataclass
+class RunResult:
+    packing: object
+    record: dict = field(default_factory=dict)
+
+
+def run(pk, n_steps, dt=None, damping=0.0, fixed_cell=True, pressure=None, record_every=0, callback=None,
+        threads=None, drag=0.0):
+    """See the module docstring. Returns RunResult(packing, record)."""
+    from dem.state import Sim
+
+    if threads is not None:
+        import numba
+
+        numba.set_num_threads(int(threads))
+    sim = Sim.from_packing(pk, damping=damping)
+    if dt is not None:
+        sim.dt = float(dt)
+    sim.drag = float(drag)
+    if fixed_cell:
+        sim.set_barostat(None)
+    else:
+        sim.set_barostat(pk.pressure_target if pressure is None else pressure)
+    rec = {"time": [], "kinetic": [], "elastic": [], "pressure": [], "steps": []}
+
+    def _record():
+        rec["time"].append(sim.time)
+        rec["steps"].append(sim.steps)
+        rec["kinetic"].append(sim.kinetic_energy())
+        rec["elastic"].append(sim.elastic_energy())
+        rec["pressure"].append(sim.pressure())
+        if callback is not None:
+            callback(sim)
+
+    if record_every and record_every > 0:
+        _record()
+        done = 0
+        while done < n_steps:
+            m = min(record_every, n_steps - done)
+            sim.step(m)
+            done += m
+            _record()
+    else:
+        sim.step(int(n_steps))
+    return RunResult(sim.to_packing(), {k: np.asarray(v) for k, v in rec.items()})
+
+
+@dataclass
+class Forces:
+    force: np.ndarray  # (N, 2) [F0]
+    torque: np.ndarray  # (N,) [F0 d_max]
+    stress: np.ndarray  # (2, 2) [F0/d_max], compression positive
+    pressure: float  # P* = tr(σ)/2 [F0/d_max]
+    contacts: dict  # i, j, normal, overlap, normal_force, tangential_force
+
+
+def evaluate(pk) -> Forces:
+    """Forces, torques and stress of the state of ``pk`` (history frozen, no damping)."""
+    from dem.state import Sim
+
+    sim = Sim.from_packing(pk, damping=0.0)
+    sim.compute_forces(update=False)
+    Kn = sim.params.Kn
+    s = sim.stress * Kn
+    st = np.array([[s[0], s[2]], [s[3], s[1]]])
+    return Forces(sim.force * Kn, sim.torque * Kn, st, 0.5 * (s[0] + s[1]), sim.contact_arrays())

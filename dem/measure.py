@@ -1,0 +1,82 @@
+"""Observables of a packing: Φ, z, rattlers, stress, force and torque imbalance.
+
+Units: forces F0, torques F0 d_max, stresses and pressures F0/d_max (= P*), energies F0 d_max.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def rattlers(n: int, ci, cj) -> np.ndarray:
+    """Boolean mask of rattlers: grains left with fewer than 2 contacts after iteratively
+    removing grains with fewer than 2 contacts (in a cohesive packing a grain with a single
+    contact is in equilibrium only with N = T = 0: it carries no load)."""
+    ci = np.asarray(ci, np.int64)
+    cj = np.asarray(cj, np.int64)
+    alive = np.ones(n, bool)
+    keep = np.ones(len(ci), bool)
+    while True:
+        deg = np.bincount(ci[keep], minlength=n) + np.bincount(cj[keep], minlength=n)
+        bad = alive & (deg < 2)
+        if not bad.any():
+            break
+        alive &= ~bad
+        keep &= alive[ci] & alive[cj]
+    return ~alive
+
+
+def coordination(n: int, ci, cj) -> dict:
+    """z = 2 N_c / N (all contacts), z_nonrattler on the non-rattler backbone, rattler fraction."""
+    r = rattlers(n, ci, cj)
+    alive = ~r
+    keep = alive[np.asarray(ci, np.int64)] & alive[np.asarray(cj, np.int64)] if len(ci) else np.zeros(0, bool)
+    nn = int(alive.sum())
+    return {
+        "z": 2.0 * len(ci) / max(n, 1),
+        "z_nonrattler": 2.0 * int(keep.sum()) / nn if nn else 0.0,
+        "rattler_fraction": float(r.mean()) if n else 0.0,
+    }
+
+
+def equilibrium(pk) -> dict:
+    """Force/torque imbalance [F0, F0 d_max] and stress [F0/d_max] of the state, history frozen."""
+    from dem.integrate import evaluate
+
+    ev = evaluate(pk)
+    f = np.sqrt((ev.force**2).sum(1))
+    return {
+        "max_force_imbalance": float(f.max()) if len(f) else 0.0,
+        "mean_force_imbalance": float(f.mean()) if len(f) else 0.0,
+        "max_torque_imbalance": float(np.abs(ev.torque).max()) if len(f) else 0.0,
+        "stress": ev.stress,
+        "pressure": float(ev.pressure),
+    }
+
+
+def summary(pk, eq: dict | None = None) -> dict:
+    """The JSON summary of a packing state (see docs/dem-packing.md)."""
+    eq = eq or equilibrium(pk)
+    co = coordination(pk.n, pk.ci, pk.cj)
+    s = eq["stress"]
+    target = float(pk.pressure_target)
+    out = {
+        "n": int(pk.n),
+        "phi": pk.phi,
+        "z": co["z"],
+        "z_nonrattler": co["z_nonrattler"],
+        "rattler_fraction": co["rattler_fraction"],
+        "pressure": eq["pressure"],
+        "pressure_target": target,
+        "pressure_error": abs(eq["pressure"] - target) / target if np.isfinite(target) and target > 0 else None,
+        "stress_xx": float(s[0, 0]),
+        "stress_yy": float(s[1, 1]),
+        "stress_xy": float(0.5 * (s[0, 1] + s[1, 0])),
+        "max_force_imbalance": eq["max_force_imbalance"],
+        "max_torque_imbalance": eq["max_torque_imbalance"],
+        "n_contacts": int(pk.n_contacts),
+        "lengths": [float(x) for x in pk.lengths],
+        "aspect": float(pk.lengths[0] / pk.lengths[1]),
+        "steps": int(pk.steps),
+        "time_t0": float(pk.time),
+    }
+    return out

@@ -1,0 +1,248 @@
+"""Structure-of-arrays simulation state (grains, cell, neighbour list, contact history).
+
+Engine units: lengths d_max, masses m, time t0 = sqrt(m/K_n) (so K_n = 1 inside the
+kernels), forces in K_n d_max, stresses in K_n. The conversions to F0 happen only at the
+boundary (``contact_arrays``, ``pressure``, energies), never on the evolving state, so a
+state written to a packing file and read back continues bitwise identically.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from dem import contact, integrate
+from dem.params import DT_SAFETY, ContactParams
+
+
+def default_dt(mass, safety: float = DT_SAFETY) -> float:
+    """Time step [t0]: safety × sqrt(m_min / m) (i.e. safety × sqrt(m_min/K_n) in physical time)."""
+    return safety * math.sqrt(float(np.min(mass)))
+
+
+class Sim:
+    """A live DEM state. Attributes in engine units (see module docstring)."""
+
+    def __init__(self, lengths, position, radius, params: ContactParams, mass=None, inertia=None,
+                 velocity=None, omega=None, rotation=None, skin=None):
+        self.params = params
+        self.par = self._scaled_par(params)
+        self.radius = np.ascontiguousarray(radius, float)
+        n = len(self.radius)
+        self.mass = np.ascontiguousarray(4.0 * self.radius**2 if mass is None else mass, float)
+        self.inertia = np.ascontiguousarray(0.5 * self.mass * self.radius**2 if inertia is None else inertia, float)
+        self.minv = 1.0 / self.mass
+        self.iinv = 1.0 / self.inertia
+        self.L = np.array(lengths, float).reshape(2).copy()
+        self.pos = np.array(position, float).reshape(n, 2).copy()
+        self.vel = np.zeros((n, 2)) if velocity is None else np.array(velocity, float).reshape(n, 2).copy()
+        self.omega = np.zeros(n) if omega is None else np.array(omega, float).copy()
+        self.theta = np.zeros(n) if rotation is None else np.array(rotation, float).copy()
+        self.edot = np.zeros(2)
+        self.force = np.zeros((n, 2))
+        self.torque = np.zeros(n)
+        self.stress = np.zeros(4)
+        self.dt = default_dt(self.mass)
+        self.drag = 0.0
+        self.time = 0.0
+        self.steps = 0
+        self.rebuilds = 0
+        rmax = float(self.radius.max())
+        self.skin = 0.1 * 2 * rmax if skin is None else float(skin)
+        self.baro = np.zeros(5)
+        self._set_cut()
+        self.disp2 = np.zeros(n)
+        self.srow = np.zeros((n, 4))
+        # empty list; filled by rebuild()
+        self.start = np.zeros(n + 1, np.int64)
+        self.nbr = np.zeros(0, np.int64)
+        self.act = np.zeros(0, np.int8)
+        self.xi = np.zeros(0)
+        self.psi = np.zeros(0)
+
+    @staticmethod
+    def _scaled_par(p: ContactParams) -> np.ndarray:
+        v = contact.param_vector(p)
+        Kn = p.Kn
+        v[contact.KN] = 1.0
+        v[contact.KT] = p.Kt / Kn
+        v[contact.F0] = p.F0 / Kn
+        v[contact.KR] = p.Kr / Kn
+        return v
+
+    def _set_cut(self):
+        rmax = float(self.radius.max())
+        D0 = self.params.D0
+        lmin = float(self.L.min())
+        # each pair must have a single periodic image inside the list cutoff
+        smax = 0.5 * lmin - 2 * rmax - D0
+        if smax <= 0:
+            from compare.common import InputError
+
+            raise InputError(f"periodic cell {self.L.tolist()} too small for grains of diameter {2 * rmax} "
+                             f"(need L > 2 (d_max + D0))")
+        self.skin = min(self.skin, 0.99 * smax)
+        self.extra = D0 + self.skin
+        self.cell_size = 2 * rmax + self.extra
+        self.cutmax = 2 * rmax + self.extra
+
+    # ---- barostat ---------------------------------------------------------------------
+    def set_barostat(self, pressure, cell_mass=1.0, damping_rate=None, inertial_number=1e-2):
+        """Drive L_x, L_y to the isotropic stress ``pressure`` [P*] (None: fixed cell).
+
+        Equation for the strain rates ε̇_a = L̇_a/L_a [1/t0]:
+        ε̈_a = (L_b/L_a)(σ_aa − P)/M_c − γ ε̇_a, M_c = cell_mass × Σ m (Parrinello–Rahman-like,
+        the cell breathing mode then has the period of the lowest acoustic mode),
+        γ = damping_rate [1/t0] (default 2π/(L_max/c_est) ... see docs), and |ε̇_a| is capped at
+        inertial_number × sqrt(P/m) (the quasistatic limit on the compression rate, inertial
+        number I = ε̇ sqrt(m/P)).
+        """
+        if pressure is None:
+            self.baro[:] = 0.0
+            self.edot[:] = 0.0
+            return
+        Ps = float(pressure) / self.params.Kn
+        mc = float(cell_mass) * float(self.mass.sum())
+        if damping_rate is None:
+            damping_rate = 0.0
+        rmax = inertial_number * math.sqrt(Ps / 1.0)
+        self.baro[:] = [1.0, Ps, mc, float(damping_rate), rmax]
+
+    # ---- neighbour list ---------------------------------------------------------------
+    def rebuild(self):
+        """Wrap positions into [0, L), rebuild the list, carry the history (a no-op physically)."""
+        self._set_cut()
+        (self.start, self.nbr, self.shx, self.shy, self.tstart, self.tslot, self.act, self.xi,
+         self.psi) = integrate.rebuild(self.pos, self.radius, self.L, self.extra, self.cell_size, self.start,
+                                       self.nbr, self.act, self.xi, self.psi)
+        p = len(self.nbr)
+        self.fk = np.zeros((p, 2))
+        self.tqi = np.zeros(p)
+        self.tqj = np.zeros(p)
+        self.pos_ref = self.pos.copy()
+        self.L_ref = self.L.copy()
+
+    def set_history(self, ci, cj, xi, psi=None):
+        """Install contact history from a contact table (i < j) and rebuild the list."""
+        from dem.neighbors import csr_from_pairs
+
+        n = len(self.radius)
+        ci = np.asarray(ci, np.int64)
+        cj = np.asarray(cj, np.int64)
+        sw = ci > cj
+        ci, cj = np.where(sw, cj, ci), np.where(sw, ci, cj)
+        xi = np.asarray(xi, float)
+        psi = np.zeros(len(ci)) if psi is None else np.asarray(psi, float)
+        start, nbr, order = csr_from_pairs(n, ci, cj)
+        self.start, self.nbr = start, nbr
+        self.act = np.ones(len(nbr), np.int8)
+        self.xi = np.ascontiguousarray(xi[order])
+        self.psi = np.ascontiguousarray(psi[order])
+        self.rebuild()
+
+    # ---- forces -----------------------------------------------------------------------
+    def compute_forces(self, update=False):
+        """Forces, torques and stress of the current state (history frozen unless update)."""
+        contact.pair_pass(self.pos, self.vel, self.omega, self.radius, self.mass, self.L, self.edot, self.start,
+                          self.nbr, self.shx, self.shy, self.act, self.xi, self.psi, self.par, self.dt, update,
+                          self.fk, self.tqi, self.tqj, self.srow)
+        contact.stress_sum(self.srow, self.L[0] * self.L[1], self.stress)
+        contact.gather(self.start, self.tstart, self.tslot, self.fk, self.tqi, self.tqj, self.force, self.torque)
+
+    def step(self, n: int):
+        """Advance n velocity-Verlet steps."""
+        if n <= 0:
+            return
+        out = integrate.advance(
+            int(n), self.dt, self.drag, self.pos, self.vel, self.omega, self.theta, self.force, self.torque,
+            self.minv, self.iinv, self.radius, self.mass, self.L, self.edot, self.stress, self.baro, self.par,
+            self.extra, self.cell_size, self.skin, self.cutmax, self.pos_ref, self.L_ref, self.start, self.nbr,
+            self.shx, self.shy, self.tstart, self.tslot, self.act, self.xi, self.psi, self.fk, self.tqi, self.tqj,
+            self.srow, self.disp2)
+        (self.start, self.nbr, self.shx, self.shy, self.tstart, self.tslot, self.act, self.xi, self.psi, self.fk,
+         self.tqi, self.tqj, nreb) = out
+        self.rebuilds += int(nreb)
+        self.steps += int(n)
+        self.time += n * self.dt
+
+    # ---- observables (F0 units) ---------------------------------------------------------
+    def pressure(self) -> float:
+        """Measured P* = (σ_xx + σ_yy)/2 [F0/d_max] (contact part, compression positive)."""
+        return 0.5 * (self.stress[0] + self.stress[1]) * self.params.Kn
+
+    def stress_tensor(self) -> np.ndarray:
+        s = self.stress * self.params.Kn
+        return np.array([[s[0], s[2]], [s[3], s[1]]])
+
+    def kinetic_energy(self) -> float:
+        """Translational + rotational kinetic energy [F0 d_max] (peculiar velocities)."""
+        ke = 0.5 * float(np.sum(self.mass * (self.vel**2).sum(1))) + 0.5 * float(np.sum(self.inertia * self.omega**2))
+        return ke * self.params.Kn
+
+    def elastic_energy(self) -> float:
+        """Contact potential energy [F0 d_max] (dem.contact.elastic_energy)."""
+        return float(contact.elastic_energy(self.pos, self.radius, self.L, self.start, self.nbr, self.shx, self.shy,
+                                            self.act, self.xi, self.psi, contact.param_vector(self.params)))
+
+    def force_F0(self):
+        return self.force * self.params.Kn, self.torque * self.params.Kn
+
+    def contact_arrays(self) -> dict:
+        ci, cj, nrm, h, N, T, M, X, P = contact.contact_table(
+            self.pos, self.radius, self.L, self.start, self.nbr, self.shx, self.shy, self.act, self.xi, self.psi,
+            contact.param_vector(self.params))
+        return {"i": ci, "j": cj, "normal": nrm, "overlap": h, "normal_force": N, "tangential_force": T,
+                "rolling_moment": M, "tangential_spring": X, "rolling_spring": P}
+
+    def velocity_t0(self):
+        """Velocities [d_max/t0] and angular velocities [rad/t0] (engine units are t0)."""
+        return self.vel, self.omega
+
+    # ---- packing conversion ---------------------------------------------------------------
+    @classmethod
+    def from_packing(cls, pk, damping=None, skin=None) -> "Sim":
+        params = ContactParams.from_dict(pk.params)
+        if damping is not None:
+            params.damping = float(damping)
+        sim = cls(pk.lengths, pk.position, pk.radius, params, mass=pk.mass, inertia=pk.inertia,
+                  velocity=pk.velocity, omega=pk.angular_velocity, rotation=pk.rotation, skin=skin)
+        es = getattr(pk, "engine_strain_rate", None)
+        if es is not None:
+            sim.edot[:] = es
+        elif pk.cell_velocity is not None:
+            sim.edot[:] = np.asarray(pk.cell_velocity, float) / sim.L
+        sim.time = float(pk.time)
+        sim.steps = int(pk.steps)
+        if getattr(pk, "engine_dt", None):
+            sim.dt = float(pk.engine_dt)
+        spring = pk.tangential_spring if pk.tangential_spring is not None else np.zeros(len(pk.ci))
+        sim.set_history(pk.ci, pk.cj, spring, pk.rolling_spring)
+        ef = getattr(pk, "engine_force", None)
+        if ef is not None and len(ef) == len(sim.radius):
+            sim.force[:] = ef
+            sim.torque[:] = pk.engine_torque
+            sim.stress[:] = pk.engine_stress
+        else:
+            sim.compute_forces(update=False)
+        return sim
+
+    def to_packing(self, **extra):
+        """The current state as a Packing (forces a list rebuild: positions wrapped)."""
+        from dem.io import Packing
+
+        self.rebuild()
+        c = self.contact_arrays()
+        pk = Packing(
+            lengths=self.L.copy(), position=self.pos.copy(), radius=self.radius.copy(), params=self.params.as_dict(),
+            rotation=self.theta.copy(), velocity=self.vel.copy(), angular_velocity=self.omega.copy(),
+            cell_velocity=self.edot * self.L, mass=self.mass.copy(), inertia=self.inertia.copy(),
+            ci=c["i"], cj=c["j"], normal=c["normal"], overlap=c["overlap"], normal_force=c["normal_force"],
+            tangential_force=c["tangential_force"], tangential_spring=c["tangential_spring"],
+            rolling_spring=c["rolling_spring"] if self.params.Kr > 0 else None,
+            pressure=self.pressure(), time=self.time, steps=self.steps, **extra)
+        pk.engine_force = self.force.copy()
+        pk.engine_torque = self.torque.copy()
+        pk.engine_stress = self.stress.copy()
+        pk.engine_strain_rate = self.edot.copy()
+        pk.engine_dt = self.dt
+        return pk
