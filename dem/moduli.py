@@ -1,0 +1,202 @@
+"""Linear moduli of a packing in its periodic cell: C_ijkl, G, B, α, α_affine, ω0.
+
+Units: moduli (2D, force per length) in K_N; frequencies in ω* = sqrt(K_N/m); densities ρ in
+m/d_max², J in m (m d_max²/d_max²); velocities in d_max ω*.
+
+* **Stiffness tensor** by static condensation (Gilabert, Roux & Castellanos, PRE 78 031305,
+  2008): grain displacements u_i = E·r_i + ũ_i with ũ, θ periodic; every contact sees
+  e = B q̃ + G vec(E). Minimizing the energy ½ eᵀQe over the periodic fluctuations q̃
+  (backbone grains only, the null space held by Lagrange multipliers,
+  :class:`dem.linear.StaticSolver`) gives
+
+      C = (Gᵀ Q G − K_qEᵀ K⁺ K_qE)/A,   K_qE = Bᵀ Q G,
+
+  i.e. ``C_abcd`` with W = ½ E_ab C_abcd E_cd per unit area (u_a = E_ab x_b). Major symmetry
+  holds by construction; minor symmetry (an antisymmetric E is a rigid rotation, relaxed by a
+  uniform θ) is a property checked by the tests.
+  From it: C11 = ½(C_xxxx + C_yyyy) (the seed's λ + 2μ), C22 = C_yyyy, C12 = C_xxyy,
+  C66 = C_xyxy, the bulk modulus B = (C_xxxx + C_yyyy + 2 C_xxyy)/4 (P = B tr ε) and the
+  orientation-averaged shear modulus G = (C_xxxx + C_yyyy − 2 C_xxyy + 4 C_xyxy)/8 (the
+  isotropic part of C: for an isotropic tensor C11 = B + G, G = μ). ``anisotropy`` =
+  ‖C − C_iso‖/‖C‖ (Frobenius, on symmetric strains), plus ``anisotropy_axes`` =
+  (C_xxxx − C_yyyy)/(C_xxxx + C_yyyy).
+* **Couple modulus α** (seed §2.2): a uniform body moment m per unit area of the cell,
+  carried by the backbone grains in proportion to their mass (uniform density: torque
+  τ_i = m A m_i/Σm), in the fixed periodic cell (no macroscopic strain); the static
+  response gives the mass-averaged rotation ⟨θ⟩ = Σ m_i θ_i/Σ m_i over the backbone and
+  α = m/(4⟨θ⟩) (reduced Cosserat convention m = 4α ψ with ψ = θ − ½ curl u and ⟨curl u⟩ = 0
+  in a fixed periodic cell, DESIGN.md). ``alpha_inertia`` uses the I-weighted mean instead.
+  **α_affine**: uniform rotation θ of every grain with centres held fixed,
+  W = 2 α_aff θ² → α_aff = Σ_c K_t (R_i + R_j)²/(4A) (lever arms l_i + l_j in general).
+* **ω0**: free undamped linear oscillation of the backbone in the fixed periodic cell from
+  θ_i(0) = θ0 for every grain, u = 0, at rest; ⟨θ⟩(t) (mass-averaged) is recorded every
+  step and ω0 is the peak of its spectrum (mean removed, Hann window, zero-padded FFT,
+  parabolic interpolation of the peak), mapped back through the exact leapfrog dispersion
+  of a linear mode, ω = (2/dt) sin(ω̃ dt/2) (ω̃ the discrete-time frequency; the step is
+  0.25 × 2/ω_max so the correction is below 3 % even at ω_max). Also reported: ``omega0_from_alpha`` = √(4α/J),
+  ``omega0_from_alpha_affine`` = √(4α_aff/J) with J = ΣI/A, and the exact spectral moments of
+  the initial state: ``omega_rms`` = √(θ0ᵀKθ0/θ0ᵀMθ0) (the Rayleigh quotient of uniform
+  rotation, which equals √(4α_aff/J) exactly) — the centroid of ω² weighted by the modal
+  content of uniform rotation.
+* ρ = Σ m_i/A, J = Σ I_i/A over all grains; C_p = √(C11/ρ), C_s = √(G/ρ) (seed Eq. 3).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from compare.common import InputError
+
+from . import linear
+
+VEC = ("xx", "xy", "yx", "yy")
+UNITS = {
+    "moduli": "K_N (2D: force per length)", "alpha": "K_N", "omega": "omega* = sqrt(K_N/m)",
+    "rho": "m/d_max^2", "J": "m (= m d_max^2 / d_max^2)", "velocity": "d_max omega*",
+    "time": "t0 = 1/omega*",
+}
+
+
+def stiffness_tensor(bb: linear.Network, K, solver: linear.StaticSolver, geometric: bool = False):
+    """Condensed 4×4 tensor C[vec(E), vec(E)] [K_N] on the backbone, plus the max unbalanced fraction."""
+    B = linear.deformation_operator(bb)
+    Qd = linear.block_diag_Q(linear.contact_matrices(bb, geometric))
+    G = linear.strain_operator(bb)
+    QG = Qd @ G
+    KEE = G.T @ QG
+    KqE = B.T @ QG  # (3N, 4)
+    x, unb = solver.solve(-KqE)
+    C = (KEE + KqE.T @ x) / bb.area
+    return 0.5 * (C + C.T), unb, x
+
+
+def tensor_summary(C: np.ndarray) -> dict:
+    """Named components and isotropic invariants of C (4×4 over vec(E) = xx, xy, yx, yy) [K_N]."""
+    ix = {k: n for n, k in enumerate(VEC)}
+
+    def c(a, b):
+        return float(C[ix[a], ix[b]])
+
+    cxxxx, cyyyy, cxxyy, cxyxy = c("xx", "xx"), c("yy", "yy"), c("xx", "yy"), c("xy", "xy")
+    B = (cxxxx + cyyyy + 2 * cxxyy) / 4
+    G = (cxxxx + cyyyy - 2 * cxxyy + 4 * cxyxy) / 8
+    iso = np.zeros_like(C)
+    lam = B - G
+    for a in range(2):
+        for b in range(2):
+            for cc in range(2):
+                for d in range(2):
+                    iso[2 * a + b, 2 * cc + d] = lam * (a == b) * (cc == d) + G * ((a == cc) * (b == d) + (a == d) * (b == cc))
+    # compare on the symmetric subspace only
+    P = np.zeros((4, 4))
+    for a in range(2):
+        for b in range(2):
+            P[2 * a + b, 2 * a + b] += 0.5
+            P[2 * a + b, 2 * b + a] += 0.5
+    Cs = P @ C @ P
+    aniso = float(np.linalg.norm(Cs - iso) / np.linalg.norm(Cs))
+    return {
+        "C11": 0.5 * (cxxxx + cyyyy), "C22": cyyyy, "C12": cxxyy, "C66": cxyxy,
+        "Cxxxx": cxxxx, "Cyyyy": cyyyy, "Cxxxy": c("xx", "xy"), "Cyyxy": c("yy", "xy"),
+        "B": B, "G": G, "lambda": lam,
+        "anisotropy": aniso, "anisotropy_axes": (cxxxx - cyyyy) / (cxxxx + cyyyy),
+        "minor_symmetry_defect": float(np.abs(C - C[[0, 2, 1, 3]][:, [0, 2, 1, 3]]).max() / np.abs(C).max()),
+        "C_tensor": C.tolist(),
+        "C_tensor_order": list(VEC),
+    }
+
+
+def couple_modulus(bb: linear.Network, solver: linear.StaticSolver, m_body: float = 1.0) -> dict:
+    """Static α from a uniform body moment m per unit area (module doc) [K_N]."""
+    M = bb.mass.sum()
+    tau = m_body * bb.area * bb.mass / M
+    f = np.zeros(3 * bb.n)
+    f[2::3] = tau
+    x, unb = solver.solve(f)
+    th = x[2::3]
+    mean_m = float(np.sum(bb.mass * th) / M)
+    mean_I = float(np.sum(bb.inertia * th) / bb.inertia.sum())
+    return {"alpha": m_body / (4 * mean_m), "alpha_inertia": m_body / (4 * mean_I),
+            "moment_unbalanced_fraction": unb, "theta_mean": mean_m}
+
+
+def affine_couple_modulus(net: linear.Network) -> float:
+    """α_aff = Σ_c K_t (R_i + R_j)²/(4A) [K_N] (uniform rotation, centres fixed)."""
+    s = net.lever_i + net.lever_j
+    return float(net.kt * np.sum(s * s) / (4 * net.area))
+
+
+def spectrum_peak(t: np.ndarray, y: np.ndarray, omega_min: float = 0.2, pad: int = 16) -> float:
+    """Angular frequency [1/t-unit] of the largest spectral peak of y(t) above ω_min
+    (mean removed, Hann window, zero-padded FFT, parabolic interpolation in log amplitude)."""
+    y = np.asarray(y, float) - np.mean(y)
+    dt = float(t[1] - t[0])
+    n = len(y)
+    win = np.hanning(n)
+    nf = int(2 ** np.ceil(np.log2(n * pad)))
+    F = np.abs(np.fft.rfft(y * win, nf))
+    w = 2 * np.pi * np.fft.rfftfreq(nf, dt)
+    ok = np.where(w >= omega_min)[0]
+    if len(ok) < 3:
+        return float("nan")
+    k = ok[np.argmax(F[ok])]
+    if 0 < k < len(F) - 1 and F[k - 1] > 0 and F[k + 1] > 0:
+        a, b, c = np.log(F[k - 1]), np.log(F[k]), np.log(F[k + 1])
+        den = a - 2 * b + c
+        off = 0.5 * (a - c) / den if den != 0 else 0.0
+        return float(w[k] + off * (w[1] - w[0]))
+    return float(w[k])
+
+
+def free_rotation(bb: linear.Network, K, duration: float = 100.0, theta0: float = 1e-3,
+                  safety: float = 0.25) -> dict:
+    """ω0 from free linear oscillations starting from a uniform rotation (module doc)."""
+    from . import waves
+
+    md = bb.mass_diag()
+    sysm = waves.LinearSystem(K, md)
+    dt = safety * sysm.dt_stable
+    nsteps = int(np.ceil(duration / dt))
+    q = np.zeros(3 * bb.n)
+    q[2::3] = theta0
+    w = np.zeros(3 * bb.n)
+    w[2::3] = bb.mass / bb.mass.sum()
+    t, series = sysm.free_run(q, dt, nsteps, weights=w)
+    om_discrete = spectrum_peak(t, series)
+    om = float(2 / dt * np.sin(0.5 * om_discrete * dt))
+    th0 = np.zeros(3 * bb.n)
+    th0[2::3] = 1.0
+    rq = float(th0 @ (K @ th0) / (th0 @ (md * th0)))
+    return {"omega0": om, "omega_rms": float(np.sqrt(rq)), "omega0_duration": duration, "omega0_dt": dt,
+            "theta_series": series, "time": t}
+
+
+def compute_moduli(pk, geometric: bool = False, omega0_duration: float = 100.0, with_omega0: bool = True,
+                   lever: str = "radius") -> dict:
+    """All moduli of a packing (module doc). Returns a JSON-ready dict (units in ``units``)."""
+    net = linear.network_from_packing(pk, lever=lever)
+    rep, bb, K = linear.analyse_floppy(net, geometric)
+    md = bb.mass_diag()
+    solver = linear.StaticSolver(K, md, rep.null_vectors)
+    C, unb_strain, _ = stiffness_tensor(bb, K, solver, geometric)
+    out = tensor_summary(C)
+    out["strain_unbalanced_fraction"] = unb_strain
+    out.update(couple_modulus(bb, solver))
+    out["alpha_affine"] = affine_couple_modulus(bb)
+    A = net.area
+    rho = float(net.mass.sum() / A)
+    J = float(net.inertia.sum() / A)
+    J_bb = float(bb.inertia.sum() / A)
+    out.update(rho=rho, J=J, Cp=float(np.sqrt(out["C11"] / rho)), Cs=float(np.sqrt(max(out["G"], 0) / rho)))
+    out["omega0_from_alpha"] = float(np.sqrt(4 * out["alpha"] / J)) if out["alpha"] > 0 else float("nan")
+    out["omega0_from_alpha_affine"] = float(np.sqrt(4 * out["alpha_affine"] / J))
+    if with_omega0:
+        fr = free_rotation(bb, K, duration=omega0_duration)
+        out.update({k: v for k, v in fr.items() if k not in ("theta_series", "time")})
+    out["n_rattlers"] = rep.info["n_rattlers"]
+    out.update({k: v for k, v in rep.as_dict().items() if k != "n_rattlers"})
+    out.update(n_grains=net.n, n_contacts=net.n_contacts, z=2 * net.n_contacts / net.n,
+               z_backbone=2 * bb.n_contacts / bb.n, phi=float(np.pi * np.sum(net.radius**2) / A),
+               pressure=float(pk.pressure), Kt_over_Kn=net.kt, geometric=bool(geometric),
+               J_backbone=J_bb, area=A, lever=lever)
+    out["units"] = UNITS
+    return out

@@ -1,0 +1,377 @@
+"""Undamped linear dynamics of the contact network: the leapfrog kernel, the stable step and
+the wall-driven waves of seed §2.3.
+
+Units: time t0 = 1/ω*, frequencies ω*, lengths d_max, energies K_N d_max² (module
+:mod:`dem.linear`).
+
+Integrator: leapfrog (kick-drift form of velocity Verlet) on M q̈ = −K q − b u(t),
+
+    v_{n+½} = v_{n−½} − dt M⁻¹ (K q_n + b u(t_n)),   q_{n+1} = q_n + dt v_{n+½},
+
+symplectic, exactly time-reversible, stable for dt < 2/ω_max where ω_max² is the largest
+eigenvalue of M^{-1/2} K M^{-1/2}. For a linear system it conserves the shadow energy
+½ v_{n−½}ᵀ M v_{n+½} + ½ q_nᵀ K q_n exactly (to round-off) once the drive is off; the physical
+energy ½ v_nᵀ M v_n + ½ q_nᵀ K q_n (with v_n = v_{n−½} + ½ dt a_n) oscillates by O((ω dt)²)
+around it. The step is ``safety × 2/ω_max`` with ω_max from Lanczos (``eigsh``, relative
+tolerance 1e-8; the Gershgorin bound max_r Σ_c |K_rc|/√(m_r m_c) is used for systems above
+``LANCZOS_MAX`` dofs) and the default safety factor ``SAFETY = 0.5`` (ω_max dt = 1, phase
+error of the highest drive frequency ω = 8 ω* below 1 %). An explicitly requested step above
+the stable limit is refused with an error naming the limit; forced (``force=True``), the run
+blows up, which is detected (non-finite or |q| > 1e8 × drive amplitude) and flagged.
+
+Kernel: one Numba function runs many steps; each step is a CSR sparse mat-vec fused with the
+velocity and position updates, ``prange`` over rows (row r writes only v[r] and the new
+position buffer qn[r], and reads only the old buffer q: race free), buffers swapped each step.
+
+Waves (seed §2.3): the x-periodicity is replaced by two rigid walls: the grains whose centre
+lies within ``wall_width`` (default 2 d_max) of x = 0 (left, driven) or of x = L_x (right,
+fixed); contacts across the periodic seam at x = 0 ≡ L_x are removed; y stays periodic. Each
+wall moves as one rigid body without rotation: the left wall's displacement along x (P) or
+y (S) is u(t) = A sin(ω t) for 0 ≤ t ≤ 2π/ω, then 0; the right wall stays at 0. Recorded on
+slices of width d_max along x (slice k covers [k, k+1) d_max from the left end of the cell;
+``wall_x`` = wall_width is the driven wall's inner face, from which distances are measured)
+at ``n_records`` evenly spaced times: mass-averaged u_x, u_y, θ; the mass-weighted spread of
+θ about the slice mean (theta_rms); kinetic energy ½ m v² + ½ I ω² per slice; elastic energy
+per slice, each contact's energy ½ eᵀQe split half to the slice of each of its two grains.
+"""
+from __future__ import annotations
+
+import math
+import time as _time
+
+import numpy as np
+import scipy.sparse as sp
+from numba import njit, prange
+
+from compare.common import InputError
+
+from . import linear
+
+SAFETY = 0.5
+LANCZOS_MAX = 400_000  # dofs; above this the Gershgorin bound gives ω_max
+BLOWUP = 1e8
+
+
+# --------------------------------------------------------------------------- kernels
+
+@njit(parallel=True, cache=True)
+def _leapfrog(indptr, indices, data, minv, q, qn, v, bidx, bval, amp, omega, tdrive, t0, dt, nsteps):
+    """nsteps leapfrog steps (module doc). Returns 1 if the result ended in ``qn`` (odd nsteps)."""
+    n = q.size
+    for s in range(nsteps):
+        ts = t0 + s * dt
+        if amp != 0.0 and ts < tdrive:
+            u = amp * math.sin(omega * ts)
+            for k in range(bidx.size):
+                r = bidx[k]
+                v[r] -= dt * minv[r] * bval[k] * u
+        for r in prange(n):
+            acc = 0.0
+            for p in range(indptr[r], indptr[r + 1]):
+                acc += data[p] * q[indices[p]]
+            vr = v[r] - dt * minv[r] * acc
+            v[r] = vr
+            qn[r] = q[r] + dt * vr
+        tmp = q
+        q = qn
+        qn = tmp
+    return nsteps % 2
+
+
+@njit(parallel=True, cache=True)
+def _leapfrog_record(indptr, indices, data, minv, q, qn, v, w, dt, nsteps, out):
+    """Free leapfrog steps recording out[s] = Σ_r w[r] q_{s+1}[r] after each step."""
+    n = q.size
+    for s in range(nsteps):
+        acc_w = 0.0
+        for r in prange(n):
+            acc = 0.0
+            for p in range(indptr[r], indptr[r + 1]):
+                acc += data[p] * q[indices[p]]
+            vr = v[r] - dt * minv[r] * acc
+            v[r] = vr
+            qr = q[r] + dt * vr
+            qn[r] = qr
+            acc_w += w[r] * qr
+        out[s] = acc_w
+        tmp = q
+        q = qn
+        qn = tmp
+    return nsteps % 2
+
+
+@njit(parallel=True, cache=True)
+def triad(a, b, c, s):
+    """STREAM triad a = b + s c (bandwidth reference for the benchmark)."""
+    for i in prange(a.size):
+        a[i] = b[i] + s * c[i]
+
+
+# --------------------------------------------------------------------------- linear system
+
+def omega_max_gershgorin(K: sp.csr_matrix, mdiag: np.ndarray) -> float:
+    """Upper bound of ω_max [ω*]: max_r Σ_c |K_rc| / √(m_r m_c)."""
+    s = 1.0 / np.sqrt(mdiag)
+    A = sp.diags(s) @ abs(K) @ sp.diags(s)
+    return float(np.sqrt(np.max(np.asarray(A.sum(axis=1)).ravel())))
+
+
+def omega_max_lanczos(K: sp.csr_matrix, mdiag: np.ndarray) -> float:
+    """ω_max [ω*] from the largest eigenvalue of M^{-1/2} K M^{-1/2} (Lanczos)."""
+    import scipy.sparse.linalg as spl
+
+    s = 1.0 / np.sqrt(mdiag)
+    A = (sp.diags(s) @ K @ sp.diags(s)).tocsr()
+    lam = spl.eigsh(A, k=1, which="LA", return_eigenvectors=False, tol=1e-8)[0]
+    return float(np.sqrt(max(lam, 0.0)))
+
+
+class LinearSystem:
+    """M q̈ = −K q − b u(t) on a set of dofs (K CSR, M diagonal)."""
+
+    def __init__(self, K: sp.spmatrix, mdiag: np.ndarray, b: np.ndarray | None = None):
+        K = sp.csr_matrix(K)
+        K.sum_duplicates()
+        K.sort_indices()
+        self.K = K
+        self.indptr = K.indptr.astype(np.int64)
+        self.indices = K.indices.astype(np.int32)
+        self.data = K.data.astype(np.float64)
+        self.mdiag = np.asarray(mdiag, float)
+        if np.any(self.mdiag <= 0):
+            raise InputError("non-positive mass or inertia in the linear system")
+        self.minv = 1.0 / self.mdiag
+        n = K.shape[0]
+        if b is None:
+            b = np.zeros(n)
+        self.b = np.asarray(b, float)
+        nz = np.nonzero(self.b)[0]
+        self.bidx = nz.astype(np.int64)
+        self.bval = self.b[nz].copy()
+        self._omega_max = None
+        self.omega_max_method = None
+
+    @property
+    def n(self) -> int:
+        return self.K.shape[0]
+
+    @property
+    def omega_max(self) -> float:
+        if self._omega_max is None:
+            if self.n <= LANCZOS_MAX:
+                self._omega_max = omega_max_lanczos(self.K, self.mdiag)
+                self.omega_max_method = "lanczos"
+            else:
+                self._omega_max = omega_max_gershgorin(self.K, self.mdiag)
+                self.omega_max_method = "gershgorin"
+        return self._omega_max
+
+    @property
+    def dt_stable(self) -> float:
+        """Stability limit of the leapfrog, 2/ω_max [t0]."""
+        return 2.0 / self.omega_max
+
+    def resolve_dt(self, dt: float | None, safety: float = SAFETY, force: bool = False) -> float:
+        """The step [t0]: safety × 2/ω_max by default; an explicit dt above the limit is refused."""
+        lim = self.dt_stable
+        if dt is None:
+            if not (0 < safety < 1):
+                raise InputError(f"safety factor must be in (0, 1), got {safety}")
+            return safety * lim
+        dt = float(dt)
+        if not (math.isfinite(dt) and dt > 0):
+            raise InputError(f"time step must be positive, got {dt}")
+        if dt >= lim and not force:
+            raise InputError(f"time step dt = {dt:.6g} t0 is unstable: the stable limit is 2/omega_max = {lim:.6g} t0")
+        return dt
+
+    def step(self, q, qn, v, dt, nsteps, t0=0.0, amp=0.0, omega=0.0, tdrive=0.0):
+        """Advance in place; returns (q, qn) with q the current positions."""
+        odd = _leapfrog(self.indptr, self.indices, self.data, self.minv, q, qn, v, self.bidx, self.bval,
+                        float(amp), float(omega), float(tdrive), float(t0), float(dt), int(nsteps))
+        return (qn, q) if odd else (q, qn)
+
+    def accel(self, q, u=0.0):
+        return -self.minv * (self.K @ q + self.b * u)
+
+    def free_run(self, q0, dt, nsteps, weights):
+        """Free oscillation from q0 at rest; returns (t, Σ w q(t)) at every step, t = 0..nsteps·dt."""
+        q = np.array(q0, float)
+        qn = np.empty_like(q)
+        v = -0.5 * dt * self.minv * (self.K @ q)  # v_{-1/2} for v_0 = 0
+        out = np.empty(nsteps)
+        odd = _leapfrog_record(self.indptr, self.indices, self.data, self.minv, q, qn, v,
+                               np.asarray(weights, float), float(dt), int(nsteps), out)
+        t = dt * np.arange(nsteps + 1)
+        series = np.concatenate([[float(np.dot(weights, q0))], out])
+        return t, series
+
+
+# --------------------------------------------------------------------------- waves
+
+class WaveSetup:
+    """The wall geometry and the free-dof linear system of a packing (module doc)."""
+
+    def __init__(self, pk, wall_width: float = 2.0, geometric: bool = False, slice_width: float = 1.0):
+        if not (wall_width > 0):
+            raise InputError(f"wall width must be positive, got {wall_width}")
+        net = linear.network_from_packing(pk, cut_x_seam=True)
+        if net.n_contacts == 0:
+            raise InputError("packing has no contacts left after cutting the x seam")
+        self.net = net
+        self.geometric = bool(geometric)
+        Lx = float(net.lengths[0])
+        if Lx <= 2 * wall_width + 2 * slice_width:
+            raise InputError(f"sample length L_x = {Lx:.4g} d_max too short for two walls of width {wall_width}")
+        x = np.mod(net.position[:, 0], Lx)
+        self.x = x
+        self.Lx = Lx
+        self.wall_width = float(wall_width)
+        self.left = x < wall_width
+        self.right = x >= Lx - wall_width
+        self.free = ~(self.left | self.right)
+        self.K_full = linear.stiffness(net, geometric)
+        self.B = linear.deformation_operator(net)
+        self.Q = linear.contact_matrices(net, geometric)
+        self.fd = (3 * np.nonzero(self.free)[0][:, None] + np.arange(3)).reshape(-1)
+        Kf = self.K_full[self.fd]
+        self.Kff = Kf[:, self.fd].tocsr()
+        self.Kf_rows = Kf
+        md = net.mass_diag()
+        self.md_full = md
+        self.md = md[self.fd]
+        self.slice_width = float(slice_width)
+        self.n_slices = int(np.ceil(Lx / slice_width))
+        self.slice_of = np.minimum((x / slice_width).astype(np.int64), self.n_slices - 1)
+        self.slice_x = (np.arange(self.n_slices) + 0.5) * slice_width
+        self.smass = np.bincount(self.slice_of, weights=net.mass, minlength=self.n_slices)
+        self._systems = {}
+        keep, info = linear.backbone(net.n, net.ci, net.cj)
+        self.floppy = info
+
+    def drive_vector(self, pol: str) -> np.ndarray:
+        """d (3N): unit displacement of the left wall along x (P) or y (S)."""
+        d = np.zeros(3 * self.net.n)
+        comp = {"P": 0, "S": 1}[pol]
+        d[3 * np.nonzero(self.left)[0] + comp] = 1.0
+        return d
+
+    def system(self, pol: str) -> LinearSystem:
+        if pol not in self._systems:
+            b = self.Kf_rows @ self.drive_vector(pol)
+            s = LinearSystem(self.Kff, self.md, b)
+            if self._systems:  # same K_ff: share ω_max
+                other = next(iter(self._systems.values()))
+                s._omega_max, s.omega_max_method = other._omega_max, other.omega_max_method
+            self._systems[pol] = s
+        return self._systems[pol]
+
+    def record(self, q_full, v_full):
+        """Slice fields and energies of a full state (3N) -> dict of (n_slices,) arrays."""
+        net, s, ns = self.net, self.slice_of, self.n_slices
+        m, I = net.mass, net.inertia
+        Q = q_full.reshape(-1, 3)
+        V = v_full.reshape(-1, 3)
+        sm = np.where(self.smass > 0, self.smass, 1.0)
+        out = {}
+        for k, name in enumerate(("ux", "uy", "theta")):
+            out[name] = np.bincount(s, weights=m * Q[:, k], minlength=ns) / sm
+        dth = Q[:, 2] - out["theta"][s]
+        out["theta_rms"] = np.sqrt(np.bincount(s, weights=m * dth * dth, minlength=ns) / sm)
+        ke = 0.5 * (m * (V[:, 0] ** 2 + V[:, 1] ** 2) + I * V[:, 2] ** 2)
+        out["kinetic"] = np.bincount(s, weights=ke, minlength=ns)
+        ec = linear.contact_energy(net, q_full, self.B, self.Q)
+        out["elastic"] = 0.5 * (np.bincount(s[net.ci], weights=ec, minlength=ns)
+                                + np.bincount(s[net.cj], weights=ec, minlength=ns))
+        return out
+
+    def default_t_end(self, omega: float, cp: float) -> float:
+        """max(L_free/C_p, 1.2 × 2π/ω) [t0]: until the C_p front reaches the right wall, and at
+        least 20 % of a drive period after the drive ended (so the energy drift is measured)."""
+        lfree = self.Lx - 2 * self.wall_width
+        return max(lfree / cp, 1.2 * 2 * np.pi / omega)
+
+
+def run_wave(setup: WaveSetup, polarization: str, omega: float, amplitude: float = 1e-6,
+             t_end: float | None = None, cp: float | None = None, dt: float | None = None,
+             safety: float = SAFETY, force: bool = False, n_records: int = 200):
+    """One wall-driven run; returns a :class:`compare.wavefile.WaveRun` (extra: dt, steps, ...)."""
+    from compare.wavefile import WaveRun
+
+    pol = str(polarization).upper()
+    if pol not in ("P", "S"):
+        raise InputError(f"unknown polarization {polarization!r} (use P or S)")
+    omega = float(omega)
+    if not (math.isfinite(omega) and omega > 0):
+        raise InputError(f"drive frequency omega must be positive, got {omega}")
+    amplitude = float(amplitude)
+    if not (math.isfinite(amplitude) and amplitude != 0):
+        raise InputError(f"drive amplitude must be a nonzero number, got {amplitude}")
+    sysm = setup.system(pol)
+    dt = sysm.resolve_dt(dt, safety, force)
+    tdrive = 2 * np.pi / omega
+    if t_end is None:
+        if cp is None:
+            raise InputError("t_end or the longitudinal velocity cp is needed")
+        t_end = setup.default_t_end(omega, cp)
+    t_end = float(t_end)
+    if not (t_end > 0):
+        raise InputError(f"t_end must be positive, got {t_end}")
+    nsteps = int(np.ceil(t_end / dt))
+    n_records = max(2, min(int(n_records), nsteps + 1))
+    rec_steps = np.unique(np.round(np.linspace(0, nsteps, n_records)).astype(np.int64))
+    comp = {"P": 0, "S": 1}[pol]
+    left_dofs = 3 * np.nonzero(setup.left)[0] + comp
+    n = sysm.n
+    q = np.zeros(n)
+    qn = np.zeros(n)
+    v = np.zeros(n)  # v_{-1/2}: u(0) = 0 and q0 = 0 so a_0 = 0
+    fields = {k: [] for k in ("ux", "uy", "theta", "theta_rms", "kinetic", "elastic")}
+    times, shadow, t_shadow = [], [], []
+    blew = False
+    step_now = 0
+    t_wall = 0.0
+    for rs in rec_steps:
+        if rs > step_now:
+            c0 = _time.perf_counter()
+            q, qn = sysm.step(q, qn, v, dt, rs - step_now, t0=step_now * dt, amp=amplitude, omega=omega, tdrive=tdrive)
+            t_wall += _time.perf_counter() - c0
+            step_now = rs
+        t = step_now * dt
+        u = amplitude * math.sin(omega * t) if t < tdrive else 0.0
+        du = amplitude * omega * math.cos(omega * t) if t < tdrive else 0.0
+        a = sysm.accel(q, u)
+        vhalf_next = v + dt * a
+        vn = v + 0.5 * dt * a
+        if not (np.all(np.isfinite(q)) and np.max(np.abs(q), initial=0.0) < BLOWUP * abs(amplitude)):
+            blew = True
+            break
+        qf = np.zeros(3 * setup.net.n)
+        vf = np.zeros(3 * setup.net.n)
+        qf[setup.fd] = q
+        vf[setup.fd] = vn
+        qf[left_dofs] = u
+        vf[left_dofs] = du
+        r = setup.record(qf, vf)
+        for k in fields:
+            fields[k].append(r[k])
+        times.append(t)
+        if t > tdrive:
+            shadow.append(0.5 * float(v @ (sysm.mdiag * vhalf_next)) + 0.5 * float(q @ (sysm.K @ q)))
+            t_shadow.append(t)
+    arr = {k: (np.array(vv) if vv else np.zeros((0, setup.n_slices))) for k, vv in fields.items()}
+    total = arr["kinetic"].sum(axis=1) + arr["elastic"].sum(axis=1) if len(times) else np.zeros(0)
+    sh = np.array(shadow)
+    shadow_drift = float((sh.max() - sh.min()) / np.mean(sh)) if len(sh) > 1 and np.mean(sh) > 0 else float("nan")
+    extra = {
+        "dt": dt, "dt_stable": sysm.dt_stable, "omega_max": sysm.omega_max,
+        "omega_max_method": sysm.omega_max_method or "", "steps": int(step_now), "t_end": t_end,
+        "blew_up": bool(blew), "shadow_energy_drift": shadow_drift, "wall_width": setup.wall_width,
+        "n_wall_left": int(setup.left.sum()), "n_wall_right": int(setup.right.sum()),
+        "geometric": bool(setup.geometric), "step_seconds": t_wall,
+        "ns_per_grain_step": 1e9 * t_wall / max(step_now, 1) / max(int(setup.free.sum()), 1),
+    }
+    return WaveRun(polarization=pol, omega=omega, amplitude=amplitude, x=setup.slice_x, time=np.array(times),
+                   ux=arr["ux"], uy=arr["uy"], theta=arr["theta"], theta_rms=arr["theta_rms"],
+                   kinetic=arr["kinetic"], elastic=arr["elastic"], total=total, wall_x=setup.wall_width,
+                   length=setup.Lx - 2 * setup.wall_width, slice_width=setup.slice_width, extra=extra)
