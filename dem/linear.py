@@ -321,7 +321,7 @@ def backbone(n: int, ci: np.ndarray, cj: np.ndarray) -> tuple[np.ndarray, dict]:
 
 
 def null_space(K: sp.spmatrix, mdiag: np.ndarray, k: int = 8, tol: float = ZERO_TOL,
-               dense_max: int = 3000) -> tuple[np.ndarray, np.ndarray, float]:
+               dense_max: int = 900) -> tuple[np.ndarray, np.ndarray, float]:
     """Zero modes of the generalized problem K φ = λ M φ (M = diag(mdiag)).
 
     Returns (eigenvalues of the zero modes, their M-orthonormal vectors (ndof × n0), λ_max).

@@ -22,6 +22,9 @@ blows up, which is detected (non-finite or |q| > 1e8 × drive amplitude) and fla
 Kernel: one Numba function runs many steps; each step is a CSR sparse mat-vec fused with the
 velocity and position updates, ``prange`` over rows (row r writes only v[r] and the new
 position buffer qn[r], and reads only the old buffer q: race free), buffers swapped each step.
+Systems below ``PARALLEL_MIN_DOFS`` use the identical serial twin: there the thread launch and
+barrier of every step (measured ~8 ms per step on the shared 2-core machine under load,
+against 60 µs for the whole serial step of 2000 dofs) would dominate.
 
 Waves (seed §2.3): the x-periodicity is replaced by two rigid walls: the grains whose centre
 lies within ``wall_width`` (default 2 d_max) of x = 0 (left, driven) or of x = L_x (right,
@@ -48,6 +51,8 @@ from compare.common import InputError
 from . import linear
 
 SAFETY = 0.5
+PARALLEL_MIN_DOFS = 150_000  # below this the serial kernel is used (a prange launch + barrier per step
+#                              costs more than the whole step of a small system on a loaded 2-core box)
 LANCZOS_MAX = 400_000  # dofs; above this the Gershgorin bound gives ω_max
 BLOWUP = 1e8
 
@@ -78,6 +83,30 @@ def _leapfrog(indptr, indices, data, minv, q, qn, v, bidx, bval, amp, omega, tdr
     return nsteps % 2
 
 
+@njit(cache=True)
+def _leapfrog_serial(indptr, indices, data, minv, q, qn, v, bidx, bval, amp, omega, tdrive, t0, dt, nsteps):
+    """Serial twin of :func:`_leapfrog` (small systems: no per-step thread barrier)."""
+    n = q.size
+    for s in range(nsteps):
+        ts = t0 + s * dt
+        if amp != 0.0 and ts < tdrive:
+            u = amp * math.sin(omega * ts)
+            for k in range(bidx.size):
+                r = bidx[k]
+                v[r] -= dt * minv[r] * bval[k] * u
+        for r in range(n):
+            acc = 0.0
+            for p in range(indptr[r], indptr[r + 1]):
+                acc += data[p] * q[indices[p]]
+            vr = v[r] - dt * minv[r] * acc
+            v[r] = vr
+            qn[r] = q[r] + dt * vr
+        tmp = q
+        q = qn
+        qn = tmp
+    return nsteps % 2
+
+
 @njit(parallel=True, cache=True)
 def _leapfrog_record(indptr, indices, data, minv, q, qn, v, w, dt, nsteps, out):
     """Free leapfrog steps recording out[s] = Σ_r w[r] q_{s+1}[r] after each step."""
@@ -85,6 +114,28 @@ def _leapfrog_record(indptr, indices, data, minv, q, qn, v, w, dt, nsteps, out):
     for s in range(nsteps):
         acc_w = 0.0
         for r in prange(n):
+            acc = 0.0
+            for p in range(indptr[r], indptr[r + 1]):
+                acc += data[p] * q[indices[p]]
+            vr = v[r] - dt * minv[r] * acc
+            v[r] = vr
+            qr = q[r] + dt * vr
+            qn[r] = qr
+            acc_w += w[r] * qr
+        out[s] = acc_w
+        tmp = q
+        q = qn
+        qn = tmp
+    return nsteps % 2
+
+
+@njit(cache=True)
+def _leapfrog_record_serial(indptr, indices, data, minv, q, qn, v, w, dt, nsteps, out):
+    """Serial twin of :func:`_leapfrog_record`."""
+    n = q.size
+    for s in range(nsteps):
+        acc_w = 0.0
+        for r in range(n):
             acc = 0.0
             for p in range(indptr[r], indptr[r + 1]):
                 acc += data[p] * q[indices[p]]
@@ -129,7 +180,9 @@ def omega_max_lanczos(K: sp.csr_matrix, mdiag: np.ndarray) -> float:
 class LinearSystem:
     """M q̈ = −K q − b u(t) on a set of dofs (K CSR, M diagonal)."""
 
-    def __init__(self, K: sp.spmatrix, mdiag: np.ndarray, b: np.ndarray | None = None):
+    def __init__(self, K: sp.spmatrix, mdiag: np.ndarray, b: np.ndarray | None = None,
+                 parallel: bool | None = None):
+        self._parallel = parallel
         K = sp.csr_matrix(K)
         K.sum_duplicates()
         K.sort_indices()
@@ -185,9 +238,14 @@ class LinearSystem:
             raise InputError(f"time step dt = {dt:.6g} t0 is unstable: the stable limit is 2/omega_max = {lim:.6g} t0")
         return dt
 
+    @property
+    def parallel(self) -> bool:
+        return self.n >= PARALLEL_MIN_DOFS if self._parallel is None else self._parallel
+
     def step(self, q, qn, v, dt, nsteps, t0=0.0, amp=0.0, omega=0.0, tdrive=0.0):
         """Advance in place; returns (q, qn) with q the current positions."""
-        odd = _leapfrog(self.indptr, self.indices, self.data, self.minv, q, qn, v, self.bidx, self.bval,
+        kern = _leapfrog if self.parallel else _leapfrog_serial
+        odd = kern(self.indptr, self.indices, self.data, self.minv, q, qn, v, self.bidx, self.bval,
                         float(amp), float(omega), float(tdrive), float(t0), float(dt), int(nsteps))
         return (qn, q) if odd else (q, qn)
 
@@ -200,7 +258,8 @@ class LinearSystem:
         qn = np.empty_like(q)
         v = -0.5 * dt * self.minv * (self.K @ q)  # v_{-1/2} for v_0 = 0
         out = np.empty(nsteps)
-        odd = _leapfrog_record(self.indptr, self.indices, self.data, self.minv, q, qn, v,
+        kern = _leapfrog_record if self.parallel else _leapfrog_record_serial
+        odd = kern(self.indptr, self.indices, self.data, self.minv, q, qn, v,
                                np.asarray(weights, float), float(dt), int(nsteps), out)
         t = dt * np.arange(nsteps + 1)
         series = np.concatenate([[float(np.dot(weights, q0))], out])

@@ -1,0 +1,100 @@
+"""``python -m dem waves FILE.h5 --polarization P|S --omega W[,W...] --out WAVES.h5 [--json]``."""
+from __future__ import annotations
+
+
+def add_arguments(p):
+    p.add_argument("packing", help="packing file (HDF5)")
+    p.add_argument("--polarization", required=True,
+                   help="P (left wall driven along x) or S (along y); 'P,S' runs both")
+    p.add_argument("--omega", required=True, help="drive frequencies [omega*], comma separated")
+    p.add_argument("--out", required=True, help="output waves file (HDF5, compare.wavefile layout)")
+    p.add_argument("--amplitude", type=float, default=1e-6, help="drive amplitude A [d_max] (default 1e-6)")
+    p.add_argument("--t-end", type=float, default=None,
+                   help="run time [t0] (default: max(L_free/C_p, 1.2 x 2pi/omega))")
+    p.add_argument("--dt", type=float, default=None, help="time step [t0] (default: safety x 2/omega_max)")
+    p.add_argument("--safety", type=float, default=None, help="safety factor on 2/omega_max (default 0.5)")
+    p.add_argument("--force-dt", action="store_true",
+                   help="accept a --dt above the stable limit (the run blows up; for tests)")
+    p.add_argument("--wall-width", type=float, default=2.0, help="wall strip width [d_max] (default 2)")
+    p.add_argument("--records", type=int, default=200, help="number of recorded times (default 200)")
+    p.add_argument("--geometric", action="store_true", help="include the geometric (prestress) stiffness term")
+    p.add_argument("--near-wall", type=float, default=10.0, help="near-wall width for the energy fraction [d_max]")
+    p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
+
+
+def run(args):
+    import time
+
+    import numpy as np
+
+    from compare.common import InputError, emit_json, float_list, positive, progress
+    from compare.observables import rotation_parts, summarize
+    from compare.wavefile import write_waves
+    from dem import waves
+    from dem.io import read_packing
+    from dem.moduli import compute_moduli
+
+    pols = [s.strip().upper() for s in str(args.polarization).split(",") if s.strip()]
+    for p in pols:
+        if p not in ("P", "S"):
+            raise InputError(f"unknown polarization {p!r} (use P or S)")
+    omegas = float_list(args.omega, "--omega")
+    for w in omegas:
+        if not (np.isfinite(w) and w > 0):
+            raise InputError(f"--omega must be positive, got {w}")
+    positive("--amplitude", abs(args.amplitude))
+    if args.t_end is not None:
+        positive("--t-end", args.t_end)
+    if args.records < 2:
+        raise InputError("--records must be at least 2")
+    safety = waves.SAFETY if args.safety is None else args.safety
+    pk = read_packing(args.packing)
+    setup = waves.WaveSetup(pk, wall_width=args.wall_width, geometric=args.geometric)
+    # C_p for the default run time (and reported): static moduli of the periodic packing
+    mod = compute_moduli(pk, geometric=args.geometric, with_omega0=False)
+    cp = mod["Cp"]
+    runs, results = [], []
+    t0 = time.perf_counter()
+    bar = progress(total=len(pols) * len(omegas), desc="waves")
+    for p in pols:
+        sysm = setup.system(p)
+        sysm.resolve_dt(args.dt, safety, args.force_dt)  # refuse an unstable step before any run
+        for w in omegas:
+            r = waves.run_wave(setup, p, w, amplitude=args.amplitude, t_end=args.t_end, cp=cp, dt=args.dt,
+                               safety=safety, force=args.force_dt, n_records=args.records)
+            runs.append(r)
+            s = summarize(r, width=args.near_wall)
+            coh, inc = rotation_parts(r)
+            s.update({k: r.extra[k] for k in ("dt", "dt_stable", "steps", "t_end", "blew_up",
+                                              "shadow_energy_drift", "ns_per_grain_step")})
+            s["rotation_coherent_max"] = float(np.max(coh)) if len(coh) else float("nan")
+            s["rotation_incoherent_max"] = float(np.max(inc)) if inc is not None and len(inc) else float("nan")
+            results.append(s)
+            bar.update(1)
+    bar.close()
+    config = {
+        "packing": str(args.packing), "polarizations": pols, "omegas": omegas, "amplitude": args.amplitude,
+        "t_end": args.t_end, "dt": args.dt, "safety": safety, "force_dt": bool(args.force_dt),
+        "wall_width": args.wall_width, "records": args.records, "geometric": bool(args.geometric),
+        "slice_width": setup.slice_width, "Cp_static": cp, "Cs_static": mod["Cs"], "C11": mod["C11"], "G": mod["G"],
+        "rho": mod["rho"], "Kn": setup.net.Kn, "Kt": setup.net.Kt, "n_grains": setup.net.n,
+        "n_contacts_cut_seam": setup.net.info.get("n_cut_seam", 0), "floppy": setup.floppy,
+        "integrator": "leapfrog (velocity Verlet), undamped, linear",
+    }
+    write_waves(args.out, runs, model="dem-linear", config=config, source=str(args.packing))
+    wall = time.perf_counter() - t0
+    out = {"model": "dem-linear", "out": str(args.out), "Cp_static": cp, "Cs_static": mod["Cs"],
+           "wall_seconds": wall, "results": results,
+           "units": {"omega": "omega*", "velocity": "d_max omega*", "time": "t0", "amplitude": "d_max"}}
+    if any(r["blew_up"] for r in results):
+        import sys
+        print("warning: a run blew up (time step above the stable limit)", file=sys.stderr)
+    if args.json:
+        emit_json(out)
+    else:
+        for r in results:
+            print(f"{r['polarization']} omega={r['omega']:.4g}  tof={r['tof_velocity']:.4g}  "
+                  f"energy_velocity={r['energy_velocity']:.4g}  drift={r['energy_drift']:.2e}  "
+                  f"steps={r['steps']} blew_up={r['blew_up']}")
+        print(f"static Cp={cp:.4g} Cs={mod['Cs']:.4g} [d_max omega*]; wrote {args.out} ({wall:.1f} s)")
+    return 0
