@@ -1,0 +1,9 @@
+"""Entry point: ``python -m cosserat`` (see :mod:`cosserat.cli`)."""
+import sys
+
+from compare.common import run_cli
+
+from .cli import main
+
+if __name__ == "__main__":
+    sys.exit(run_cli(main))

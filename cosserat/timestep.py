@@ -1,0 +1,266 @@
+"""Time integration of M ü + K u = 0 with prescribed (wall) dofs.
+
+Dofs split into free (I) and prescribed (D, the walls). On the free dofs
+M_II ü_I + K_II u_I = −K_ID u_D(t) − M_ID ü_D(t).
+
+Explicit central differences (lumped mass M_l; M_ID = 0)::
+
+    u^{n+1}_I = 2u^n_I − u^{n−1}_I − Δt² M_l⁻¹ (K u^n)_I,     u^{n+1}_D = u_D(t_{n+1})
+
+For a mode of frequency ω the amplification factors z solve z² − (2 − ω²Δt²) z + 1 = 0:
+|z| = 1 iff ωΔt ≤ 2, so the scheme is stable iff **Δt ≤ Δt_c = 2/ω_max** with
+ω_max² = λ_max(M_l⁻¹ K_II), computed here with ARPACK (``eigsh``) on the symmetrized
+M_l^{-1/2} K_II M_l^{-1/2} (M_l is diagonal, or block diagonal for a discontinuous θ,
+whose Cholesky factor is used). Above Δt_c the highest mode grows by |z| per step.
+Conserved (shadow) energy: ½ v_{n+½}ᵀ M v_{n+½} + ½ u_{n+1}ᵀ K u_n; the recorded
+E_n = ½ v_nᵀ M v_n + ½ u_nᵀ K u_n (v_n centred) oscillates by O((ωΔt)²), no drift.
+
+Implicit Newmark, average acceleration (β = 1/4, γ = 1/2), unconditionally stable and
+exactly energy conserving for the free linear system (its amplification matrix is a
+Cayley transform, |z| = 1 for every ωΔt). Displacement form with S = K_II + 4/Δt² M_II,
+**LU-factorized once** (``scipy.sparse.linalg.splu``)::
+
+    S u^{n+1}_I = f_I^{n+1} + M_II (4/Δt² u^n + 4/Δt v^n + a^n)_I
+    a^{n+1} = 4/Δt² (u^{n+1} − u^n) − 4/Δt v^n − a^n,  v^{n+1} = v^n + Δt/2 (a^n + a^{n+1})
+
+Its period error: the discrete frequency is ω_h = (2/Δt) arctan(ωΔt/2), i.e. a
+relative period elongation (ωΔt)²/12 + O(Δt⁴) (tested). The drive's velocity jumps
+(at t = 0 and at the end of the drive) are impulses of −M_ID ü_D for a consistent mass:
+they are applied exactly as velocity jumps Δv_I = −M_II⁻¹ M_ID Δv_D.
+
+Units: time in t0 = 1/ω*, ω in ω*.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from compare.common import InputError
+
+
+@dataclass
+class Drive:
+    """Prescribed wall displacement u_D(t) = A e(t) sin(ωt) for 0 ≤ t ≤ cycles·2π/ω, 0 after.
+
+    The DEM's drive is ``cycles = 1`` with no ramp (e = 1). ``ramp_cycles`` > 0 multiplies
+    by a smooth sin² envelope rising over that many periods (used to excite one
+    frequency cleanly, e.g. inside the band gap)."""
+
+    omega: float  # [ω*]
+    amplitude: float  # [d_max]
+    cycles: float = 1.0
+    ramp_cycles: float = 0.0
+
+    @property
+    def duration(self) -> float:
+        return self.cycles * 2 * math.pi / self.omega
+
+    def _env(self, t):
+        if self.ramp_cycles <= 0:
+            return np.ones_like(t), np.zeros_like(t), np.zeros_like(t)
+        Tr = self.ramp_cycles * 2 * math.pi / self.omega
+        s = np.clip(t / Tr, 0, 1)
+        c = math.pi / (2 * Tr)
+        inside = (t < Tr)
+        e = np.sin(math.pi * s / 2) ** 2
+        de = np.where(inside, 2 * c * np.sin(math.pi * s / 2) * np.cos(math.pi * s / 2), 0.0)
+        dde = np.where(inside, 2 * c * c * np.cos(math.pi * s), 0.0)
+        return e, de, dde
+
+    def value(self, t):
+        t = np.asarray(t, float)
+        on = (t >= 0) & (t <= self.duration * (1 + 1e-12))
+        e, _, _ = self._env(t)
+        return np.where(on, self.amplitude * e * np.sin(self.omega * t), 0.0)
+
+    def velocity(self, t):
+        t = np.asarray(t, float)
+        on = (t >= 0) & (t < self.duration)
+        e, de, _ = self._env(t)
+        w = self.omega
+        return np.where(on, self.amplitude * (de * np.sin(w * t) + e * w * np.cos(w * t)), 0.0)
+
+    def acceleration(self, t):
+        t = np.asarray(t, float)
+        on = (t >= 0) & (t < self.duration)
+        e, de, dde = self._env(t)
+        w = self.omega
+        s, c = np.sin(w * t), np.cos(w * t)
+        return np.where(on, self.amplitude * (dde * s + 2 * de * w * c - e * w * w * s), 0.0)
+
+
+def _sym_inv_sqrt(Minv: sp.spmatrix):
+    """A factor L with Lᵀ L = M⁻¹ … used only to symmetrize; for a diagonal M it is diagonal."""
+    d = Minv.diagonal()
+    if sp.triu(Minv, 1).nnz == 0:
+        return sp.diags(np.sqrt(d))
+    return None
+
+
+def omega_max(K_II: sp.spmatrix, Minv_II: sp.spmatrix) -> float:
+    """Largest frequency √λ_max(M_l⁻¹ K_II) [ω*] of the lumped-mass free system."""
+    n = K_II.shape[0]
+    L = _sym_inv_sqrt(Minv_II)
+    if n <= 400:
+        A = (Minv_II @ K_II).toarray()
+        lam = np.max(np.real(np.linalg.eigvals(A)))
+        return math.sqrt(max(lam, 0.0))
+    if L is not None:
+        A = (L @ K_II @ L).tocsr()
+        lam = spla.eigsh(A, k=1, which="LA", tol=1e-10, return_eigenvectors=False, ncv=min(n, 40))[0]
+    else:  # block-diagonal mass: the eigenvalues of M⁻¹K are those of the pencil (K, M)
+        op = spla.LinearOperator((n, n), matvec=lambda x: Minv_II @ (K_II @ x), dtype=float)
+        lam = np.max(np.real(spla.eigs(op, k=1, which="LR", tol=1e-10, return_eigenvectors=False,
+                                        ncv=min(n, 40))))
+    return math.sqrt(max(float(lam), 0.0))
+
+
+def cfl_limit(K: sp.spmatrix, Minv: sp.spmatrix, free: np.ndarray) -> float:
+    """Central-difference stability limit Δt_c = 2/ω_max [t0] on the free dofs."""
+    KI = K[free][:, free].tocsr()
+    MI = Minv[free][:, free].tocsr()
+    return 2.0 / omega_max(KI, MI)
+
+
+@dataclass
+class RunResult:
+    steps: int
+    dt: float
+    blew_up: bool = False
+    blowup_time: float | None = None
+    wall_s: float = 0.0
+
+
+def _blowup(u, amplitude, factor=1e4) -> bool:
+    m = np.max(np.abs(u)) if u.size else 0.0
+    return (not np.isfinite(m)) or m > factor * max(abs(amplitude), 1e-300)
+
+
+def aligned_step(dt: float, drive: Drive) -> float:
+    """Largest Δt' ≤ Δt such that the end of the drive falls on a step."""
+    n = max(1, int(math.ceil(drive.duration / dt - 1e-9)))
+    return drive.duration / n
+
+
+def central_difference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float, t_end: float,
+                       record, record_every: int = 1, dt_crit: float | None = None, force: bool = False,
+                       progress=None) -> RunResult:
+    """Explicit central differences. ``Minv``: inverse lumped mass (sparse). ``record(t, u, v)``
+    is called every ``record_every`` steps (v centred). Refuses Δt > Δt_c unless ``force``;
+    a forced unstable run stops at the blow-up (|u| > 10⁴ A or non-finite) and is reported."""
+    import time as _time
+
+    N = K.shape[0]
+    pres = np.concatenate([np.atleast_1d(drive_dofs), np.atleast_1d(fixed_dofs)]).astype(int)
+    free = np.setdiff1d(np.arange(N), pres)
+    if dt_crit is None:
+        dt_crit = cfl_limit(K, Minv, free)
+    if dt > dt_crit and not force:
+        raise InputError(f"explicit step dt = {dt:.6g} t0 exceeds the CFL limit dt_crit = {dt_crit:.6g} t0 "
+                         "(use the newmark scheme, a smaller step, or --force)")
+    K = K.tocsr()
+    MinvI = Minv[free][:, free].tocsr()
+    KI = K[free]  # rows of free dofs, all columns
+    n_steps = int(math.ceil(t_end / dt - 1e-9))
+    u_prev = np.zeros(N)
+    u = np.zeros(N)
+    t0 = _time.perf_counter()
+    dd = np.atleast_1d(drive_dofs)
+    res = RunResult(steps=0, dt=dt)
+    # step 0 → 1 (start from rest: u^{-1} = u^0 = 0 on free dofs)
+    for n in range(n_steps):
+        t1 = (n + 1) * dt
+        u_next = np.empty(N)
+        acc = -(MinvI @ (KI @ u))
+        u_next[free] = 2 * u[free] - u_prev[free] + dt * dt * acc
+        u_next[pres] = 0.0
+        u_next[dd] = drive.value(t1)
+        if n % record_every == 0:
+            v = (u_next - u_prev) / (2 * dt)
+            record(n * dt, u, v)
+            if _blowup(u, drive.amplitude):
+                res.blew_up = True
+                res.blowup_time = n * dt
+                res.steps = n
+                break
+        u_prev, u = u, u_next
+        res.steps = n + 1
+        if progress is not None:
+            progress.update(1)
+    res.wall_s = _time.perf_counter() - t0
+    return res
+
+
+def newmark(K, M, drive_dofs, fixed_dofs, drive: Drive, dt: float, t_end: float, record,
+            record_every: int = 1, progress=None) -> RunResult:
+    """Implicit Newmark average acceleration, S = K_II + 4/Δt² M_II factorized once."""
+    import time as _time
+
+    N = K.shape[0]
+    dd = np.atleast_1d(drive_dofs).astype(int)
+    pres = np.concatenate([dd, np.atleast_1d(fixed_dofs)]).astype(int)
+    free = np.setdiff1d(np.arange(N), pres)
+    K = K.tocsr()
+    M = M.tocsr()
+    KII = K[free][:, free].tocsc()
+    MII = M[free][:, free].tocsc()
+    KID = K[free][:, dd].tocsr()
+    MID = M[free][:, dd].tocsr()
+    c = 4.0 / (dt * dt)
+    t0 = _time.perf_counter()
+    S = spla.splu((KII + c * MII).tocsc())
+    has_mid = MID.nnz > 0
+    Msolve = spla.splu(MII) if has_mid else None
+    nI = free.size
+    uI = np.zeros(nI)
+    vI = np.zeros(nI)
+    aI = np.zeros(nI)
+    ones = np.ones(dd.size)
+    if has_mid:  # impulse of the wall's velocity jump at t = 0
+        vI -= Msolve.solve(MID @ (ones * float(drive.velocity(0.0))))
+
+    def force(t):
+        f = -(KID @ (ones * float(drive.value(t))))
+        if has_mid:
+            f -= MID @ (ones * float(drive.acceleration(t)))
+        return f
+
+    full_u = np.zeros(N)
+    full_v = np.zeros(N)
+
+    def emit(t):
+        full_u[:] = 0
+        full_v[:] = 0
+        full_u[free] = uI
+        full_v[free] = vI
+        full_u[dd] = float(drive.value(t))
+        full_v[dd] = float(drive.velocity(t))
+        record(t, full_u, full_v)
+
+    n_steps = int(math.ceil(t_end / dt - 1e-9))
+    n_end = int(round(drive.duration / dt))
+    res = RunResult(steps=0, dt=dt)
+    for n in range(n_steps):
+        if n % record_every == 0:
+            emit(n * dt)
+            if _blowup(uI, drive.amplitude):
+                res.blew_up, res.blowup_time = True, n * dt
+                break
+        t1 = (n + 1) * dt
+        rhs = force(t1) + MII @ (c * uI + (4.0 / dt) * vI + aI)
+        u1 = S.solve(rhs)
+        a1 = c * (u1 - uI) - (4.0 / dt) * vI - aI
+        vI = vI + 0.5 * dt * (aI + a1)
+        uI, aI = u1, a1
+        if has_mid and n + 1 == n_end:  # the wall stops: velocity jump −Aω e(T)
+            dv = 0.0 - float(drive.velocity(drive.duration * (1 - 1e-12)))
+            vI -= Msolve.solve(MID @ (ones * dv))
+        res.steps = n + 1
+        if progress is not None:
+            progress.update(1)
+    res.wall_s = _time.perf_counter() - t0
+    return res

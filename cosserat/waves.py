@@ -1,0 +1,124 @@
+"""The wall-driven experiment of the seed on the continuum (1D or 2D), recorded on slices.
+
+Drive (as the DEM's): the wall at x = 0 is displaced by u(t) = A sin(ωt) for
+0 ≤ t ≤ 2π/ω and held at 0 afterwards, along x (P) or y (S); the other wall
+component is 0, and the wall at x = L is fixed. Recorded: slice means of u_x, u_y, θ and
+slice kinetic and elastic energies, in :mod:`compare.wavefile`'s layout (one
+:class:`~compare.wavefile.WaveRun` per frequency), so that :mod:`compare.observables`
+measures DEM and continuum identically.
+
+Defaults (documented choices, each overridable):
+
+* duration t_end = L / c_front: the fastest characteristic (discontinuity) speed of the
+  medium reaches the fixed wall at t_end, so nothing reflected is recorded (the seed
+  "restricts attention to times for which the wave front has not reached the fixed
+  right wall"); at least 1.25 drive periods so that the energy after the drive exists;
+* mesh: ``n_per_slice`` elements per d_max chosen so that the shortest propagating
+  wavelength at 2ω (the one-period pulse's spectrum extends to ~2ω) has at least
+  ``per_wavelength`` elements (16 for P1, 8 for P2), between 4 and 64 per slice;
+* explicit step 0.9 Δt_c; Newmark step = min(explicit default, T/40);
+* output every dt_out = min(0.5, T/40) t0 (at most 4000 frames).
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from .material import Material
+from .timestep import Drive, aligned_step, central_difference, cfl_limit, newmark
+
+
+def shortest_wavelength(mat: Material, omega: float) -> float:
+    """Shortest wavelength 2π/|k| [d_max] among the plane waves at ω (propagating or
+    evanescent; |k| capped at 1e3 near the acoustic resonance at the lower gap edge)."""
+    from .dispersion import wavenumbers
+
+    ks = np.abs(wavenumbers(mat, omega))
+    kmax = min(float(np.max(ks)) if ks.size else 0.0, 1e3)
+    kmax = max(kmax, omega / mat.Cs)
+    return 2 * math.pi / kmax
+
+
+def default_resolution(mat: Material, omega: float, order: int, per_wavelength: float | None = None,
+                       lo: int = 4, hi: int = 64) -> int:
+    """Elements per slice (d_max) for a drive at ω (see module docstring)."""
+    pw = per_wavelength if per_wavelength is not None else (16 if order == 1 else 8)
+    lam = min(shortest_wavelength(mat, 2 * omega), shortest_wavelength(mat, omega))
+    n = int(math.ceil(pw / lam))
+    return int(min(max(n, lo), hi))
+
+
+def default_t_end(mat: Material, length: float, omega: float) -> float:
+    return max(length / mat.front_speed, 1.25 * 2 * math.pi / omega)
+
+
+def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, scheme: str = "explicit",
+              dt: float | None = None, t_end: float | None = None, dt_out: float | None = None,
+              force: bool = False, cycles: float = 1.0, ramp_cycles: float = 0.0, cfl_safety: float = 0.9,
+              frames=None):
+    """Run one drive on ``model`` (:class:`cosserat.fem1d.Model1D` or
+    :class:`cosserat.fem2d.Model2D`); returns (WaveRun, info dict).
+
+    ``info`` holds dt, dt_crit, steps, wall time, blow-up report (a forced unstable
+    explicit run stops and has ``blew_up`` True). ``frames`` (optional callable
+    ``(t, u_full)``) receives every recorded full state (for XDMF export)."""
+    from compare.wavefile import WaveRun
+
+    from .slices import FrameBuffer
+
+    pol = polarization.upper()
+    if pol not in ("P", "S"):
+        from compare.common import InputError
+
+        raise InputError(f"polarization must be P or S, got {polarization!r}")
+    mat = model.mat
+    drive = Drive(omega=omega, amplitude=amplitude, cycles=cycles, ramp_cycles=ramp_cycles)
+    if t_end is None:
+        t_end = default_t_end(mat, model.length, omega) if cycles == 1 else model.length / mat.front_speed
+    Tdrive = drive.duration / cycles
+    if dt_out is None:
+        dt_out = min(0.5, Tdrive / 40)
+        dt_out = max(dt_out, t_end / 4000)
+    dd = model.drive_dofs[pol]
+    fixed = np.concatenate([model.drive_dofs["S" if pol == "P" else "P"], model.fixed_dofs])
+    pres = np.concatenate([dd, fixed])
+    free = np.setdiff1d(np.arange(model.N), pres)
+    t_setup = time.perf_counter()
+    dt_crit = cfl_limit(model.K, model.M_lumped_inv, free)
+    info = {"scheme": scheme, "dt_crit": dt_crit, "cfl_safety": cfl_safety}
+    if dt is None:
+        dt = cfl_safety * dt_crit
+        if scheme == "newmark":
+            dt = min(dt, Tdrive / 40)
+    dt_req = dt
+    dt = aligned_step(dt, drive)
+    info.update(dt=dt, dt_requested=dt_req)
+    every = max(1, int(round(dt_out / dt)))
+    rec = model.recorder(lumped=(scheme == "explicit"))
+    buf = FrameBuffer(rec)
+
+    def record(t, u, v):
+        buf(t, u, v)
+        if frames is not None:
+            frames(t, u)
+
+    info["setup_s"] = time.perf_counter() - t_setup
+    if scheme == "explicit":
+        res = central_difference(model.K, model.M_lumped_inv, dd, fixed, drive, dt, t_end, record,
+                                 record_every=every, dt_crit=dt_crit, force=force)
+    elif scheme == "newmark":
+        res = newmark(model.K, model.M, dd, fixed, drive, dt, t_end, record, record_every=every)
+    else:
+        from compare.common import InputError
+
+        raise InputError(f"scheme must be explicit or newmark, got {scheme!r}")
+    info.update(steps=res.steps, integrate_s=res.wall_s, blew_up=res.blew_up, blowup_time=res.blowup_time,
+                t_end=t_end, dt_out=every * dt)
+    a = buf.arrays()
+    run = WaveRun(polarization=pol, omega=float(omega), amplitude=float(amplitude), x=model.slice_x,
+                  time=a["time"], ux=a["ux"], uy=a["uy"], theta=a["theta"], kinetic=a["kinetic"],
+                  elastic=a["elastic"], wall_x=0.0, length=model.length, slice_width=1.0, total=a["total"],
+                  extra={"scheme": scheme, "dt": dt, "dt_crit": dt_crit, "cycles": float(cycles)})
+    return run, info
