@@ -256,7 +256,7 @@ class LinearSystem:
         """Free oscillation from q0 at rest; returns (t, Σ w q(t)) at every step, t = 0..nsteps·dt."""
         q = np.array(q0, float)
         qn = np.empty_like(q)
-        v = -0.5 * dt * self.minv * (self.K @ q)  # v_{-1/2} for v_0 = 0
+        v = 0.5 * dt * self.minv * (self.K @ q)  # v_{-1/2} = v_0 - (dt/2) a_0 with v_0 = 0, a_0 = -M^{-1} K q0
         out = np.empty(nsteps)
         kern = _leapfrog_record if self.parallel else _leapfrog_record_serial
         odd = kern(self.indptr, self.indices, self.data, self.minv, q, qn, v,
