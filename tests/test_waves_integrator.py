@@ -1,0 +1,127 @@
+"""The linear wave integrator (dem.waves): kernels against a numpy reference, energy
+conservation after the drive, the stable-step limit (refused when asked for, blow-up detected
+when forced), the time of flight against √(C11/ρ), and one-line errors of ``dem waves``."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from compare import observables as obs
+from compare.common import InputError
+from dem import linear, moduli, waves
+from dem.io import write_packing
+
+
+@pytest.fixture(scope="module")
+def setup():
+    pk = linear.disordered_test_packing(36, 8, np.random.default_rng(11))
+    return pk, waves.WaveSetup(pk)
+
+
+def test_kernels_match_numpy_reference(setup):
+    pk, s = setup
+    sysm = s.system("P")
+    dt = 0.5 * sysm.dt_stable
+    amp, om = 1e-6, 0.9
+    tdrive = 2 * np.pi / om
+    nsteps = 37
+    # numpy reference leapfrog
+    q = np.zeros(sysm.n)
+    v = np.zeros(sysm.n)
+    for k in range(nsteps):
+        t = k * dt
+        u = amp * np.sin(om * t) if t < tdrive else 0.0
+        v = v + dt * sysm.accel(q, u)
+        q = q + dt * v
+    for par in (False, True):
+        sysm._parallel = par
+        qq, qn, vv = np.zeros(sysm.n), np.zeros(sysm.n), np.zeros(sysm.n)
+        qq, qn = sysm.step(qq, qn, vv, dt, 20, t0=0.0, amp=amp, omega=om, tdrive=tdrive)
+        qq, qn = sysm.step(qq, qn, vv, dt, nsteps - 20, t0=20 * dt, amp=amp, omega=om, tdrive=tdrive)
+        np.testing.assert_allclose(qq, q, rtol=1e-12, atol=1e-12 * np.abs(q).max())
+        np.testing.assert_allclose(vv, v, rtol=1e-12, atol=1e-12 * np.abs(v).max())
+    sysm._parallel = None
+
+
+def test_energy_conserved_after_drive(setup):
+    """Stated tolerances: the leapfrog shadow energy is conserved to 1e-10 (round-off); the
+    physical energy ½vᵀMv + ½qᵀKq oscillates by less than 1e-2 at the default step (0.5 × 2/ω_max)."""
+    pk, s = setup
+    r = waves.run_wave(s, "S", 1.0, amplitude=1e-6, t_end=4 * 2 * np.pi)
+    assert not r.extra["blew_up"]
+    after = r.time > r.drive_duration
+    E = r.total_energy
+    assert E[after].min() > 0
+    assert r.extra["shadow_energy_drift"] < 1e-10
+    assert obs.energy_drift(r) < 1e-2
+    # energy scales with the amplitude squared (linearity)
+    r2 = waves.run_wave(s, "S", 1.0, amplitude=2e-6, t_end=4 * 2 * np.pi)
+    np.testing.assert_allclose(r2.total_energy, 4 * E, rtol=1e-9)
+
+
+def test_unstable_step_refused_and_blowup_detected(setup):
+    pk, s = setup
+    sysm = s.system("P")
+    lim = sysm.dt_stable
+    with pytest.raises(InputError, match="stable limit"):
+        waves.run_wave(s, "P", 1.0, t_end=10.0, dt=1.02 * lim)
+    bad = waves.run_wave(s, "P", 1.0, t_end=3000 * lim, dt=1.02 * lim, force=True, n_records=50)
+    assert bad.extra["blew_up"]
+    ok = waves.run_wave(s, "P", 1.0, t_end=3000 * lim, dt=0.98 * lim, n_records=50)
+    assert not ok.extra["blew_up"]
+    assert np.isfinite(ok.total_energy).all()
+
+
+def test_tof_matches_static_velocity_on_lattice():
+    """Non-dispersive limit: on a long triangular lattice at ω = 0.1 ω* the time of flight
+    (shared observable, 1 % threshold) gives C_p = √(C11/ρ) and C_s = √(G/ρ) within 3 %; the P
+    wave carries no rotation, the S wave the rotation ½ curl u of the displacement field."""
+    pk = linear.triangular_lattice(90, 4)
+    m = moduli.compute_moduli(pk, with_omega0=False)
+    s = waves.WaveSetup(pk)
+    for pol, c in (("P", m["Cp"]), ("S", m["Cs"])):
+        r = waves.run_wave(s, pol, 0.1, cp=m["Cp"], n_records=300)
+        assert obs.tof_velocity(r, skip=10) == pytest.approx(c, rel=0.03)
+        if pol == "P":  # curl u = 0: no rotation
+            assert np.abs(r.theta).max() < 1e-9 * r.amplitude
+        else:  # the grains follow the local rotation ½ ∂u_y/∂x (seed §3.2: shear-rotational wave)
+            half_curl = 0.5 * np.gradient(r.uy, r.x, axis=1)
+            inner = (r.x > 5) & (r.x < r.x.max() - 5)
+            a, b = half_curl[:, inner].ravel(), r.theta[:, inner].ravel()
+            assert (a @ b) / (a @ a) == pytest.approx(1.0, rel=0.05)
+
+
+def _dem(*args):
+    return subprocess.run([sys.executable, "-m", "dem", *map(str, args)], capture_output=True, text=True)
+
+
+def test_cli_waves_json_and_bad_input(tmp_path, setup):
+    pk, s = setup
+    f = tmp_path / "pk.h5"
+    write_packing(f, pk)
+    out = tmp_path / "w.h5"
+    r = _dem("waves", f, "--polarization", "P,S", "--omega", "0.5,2", "--out", out, "--json", "--records", "40")
+    assert r.returncode == 0, r.stderr
+    js = json.loads(r.stdout.strip().splitlines()[-1])
+    assert [x["polarization"] for x in js["results"]] == ["P", "P", "S", "S"]
+    for x in js["results"]:
+        assert {"omega", "tof_velocity", "energy_velocity", "energy_fraction_near_wall", "energy_drift"} <= set(x)
+    from compare.wavefile import read_waves
+
+    attrs, runs = read_waves(out)
+    assert attrs["model"] == "dem-linear" and len(runs) == 4 and runs[0].theta_rms is not None
+    assert attrs["config"]["amplitude"] == 1e-6
+    figs = tmp_path / "figs"
+    r = _dem("plot-waves", out, "--out", figs, "--json")
+    assert r.returncode == 0, r.stderr
+    assert len(json.loads(r.stdout.strip().splitlines()[-1])["figures"]) >= 4 + 4 + 1
+    for bad, msg in ((["--omega", "0"], "positive"), (["--omega", "-1"], "positive"),
+                     (["--polarization", "X"], "polarization"), (["--dt", "10"], "stable limit")):
+        args = {"--polarization": "P", "--omega": "1"}
+        args.update(dict(zip(bad[::2], bad[1::2])))
+        flat = [a for kv in args.items() for a in kv]
+        r = _dem("waves", f, *flat, "--out", tmp_path / "x.h5")
+        assert r.returncode == 2, (bad, r.stderr)
+        assert r.stderr.count("\n") == 1 and msg in r.stderr and "Traceback" not in r.stderr
