@@ -244,19 +244,49 @@ def decay_rate(mat: Material, omega: float) -> float:
     return float(im.min())
 
 
-def band_gap(mat: Material, k_max: float = 200.0, n: int = 4001) -> tuple[float, float] | None:
-    """Transverse band gap [ω*]: (sup of the acoustic branch, inf of the optical branch),
-    closed form for β = γ = 0, sampled on k ∈ [0, k_max] otherwise (None if closed)."""
-    if mat.beta == 0 and mat.gamma == 0:
-        return mat.band_gap
-    k = np.linspace(0, k_max, n)
-    br = branches(mat, k)
+def _n_propagating(mat: Material, omega: float) -> int:
+    ks = wavenumbers(mat, omega)
+    return int(np.sum(np.abs(ks.imag) <= 1e-9 * max(1.0, float(np.max(np.abs(ks))))))
+
+
+def scan_band_gap(mat: Material, n: int = 1500, w_max_factor: float = 1.5) -> tuple[float, float] | None:
+    """Band gap found numerically: the first frequency interval in which fewer plane waves
+    propagate (real k) than just below it, edges refined by bisection [ω*]."""
+    w0 = mat.omega0
+    ws = np.linspace(1e-3 * w0, w_max_factor * w0, n)
+    cnt = np.array([_n_propagating(mat, w) for w in ws])
+    drop = np.where(cnt[1:] < cnt[:-1])[0]
+    if drop.size == 0:
+        return None
+    i = int(drop[0])
+    base = cnt[i]
+    rise = np.where(cnt[i + 1:] >= base)[0]
+    if rise.size == 0:
+        return None
+    j = i + 1 + int(rise[0])
+
+    def bisect(a, b, inside_right):
+        for _ in range(60):
+            c = 0.5 * (a + b)
+            inside = _n_propagating(mat, c) < base
+            if inside == inside_right:
+                b = c
+            else:
+                a = c
+        return 0.5 * (a + b)
+
+    return bisect(ws[i], ws[i + 1], True), bisect(ws[j - 1], ws[j], False)
+
+
+def band_gap(mat: Material) -> tuple[float, float] | None:
+    """Transverse band gap [ω*]: closed form (ω0 √(μ/(μ+α)), ω0) for β = γ = 0; found
+    numerically (:func:`scan_band_gap`) for β ≠ 0; None for γ > 0, where the acoustic
+    branch is unbounded (ω² ≈ γk²/J at large k) and crosses ω0, so no complete gap."""
+    if mat.gamma > 0:
+        return None
     if mat.beta == 0:
-        lo, hi = float(br["T_acoustic"].max()), float(br["T_optical"].min())
-    else:
-        w = np.sort(np.vstack([br[b] for b in BRANCHES]), axis=0)
-        lo, hi = float(w[1].max()), float(w[2].min())
-    return (lo, hi) if hi > lo else None
+        return mat.band_gap
+    return scan_band_gap(mat)
 
 
 def summary(mat: Material) -> dict:

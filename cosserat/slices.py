@@ -36,7 +36,8 @@ def qp_operator(basis, offset: int, n_dofs: int, kind: str = "value", comp: int 
     for i in range(basis.Nbfun):
         f = basis.basis[i][0]
         if kind == "value":
-            val = f.value if comp is None else f.value[comp]
+            fv = np.asarray(f)
+            val = fv if comp is None else fv[comp]
         elif kind == "grad":
             g = f.grad if comp is None else f.grad[comp]
             val = g[dcomp]

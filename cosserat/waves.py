@@ -57,11 +57,12 @@ def default_t_end(mat: Material, length: float, omega: float) -> float:
 def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, scheme: str = "explicit",
               dt: float | None = None, t_end: float | None = None, dt_out: float | None = None,
               force: bool = False, cycles: float = 1.0, ramp_cycles: float = 0.0, cfl_safety: float = 0.9,
-              frames=None):
+              frames=None, mass: str | None = None):
     """Run one drive on ``model`` (:class:`cosserat.fem1d.Model1D` or
     :class:`cosserat.fem2d.Model2D`); returns (WaveRun, info dict).
 
-    ``info`` holds dt, dt_crit, steps, wall time, blow-up report (a forced unstable
+    ``mass``: "lumped" (default for explicit, the only choice there) or "consistent"
+    (default for Newmark). ``info`` holds dt, dt_crit, steps, wall time, blow-up report (a forced unstable
     explicit run stops and has ``blew_up`` True). ``frames`` (optional callable
     ``(t, u_full)``) receives every recorded full state (for XDMF export)."""
     from compare.wavefile import WaveRun
@@ -93,10 +94,25 @@ def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, s
         if scheme == "newmark":
             dt = min(dt, Tdrive / 40)
     dt_req = dt
-    dt = aligned_step(dt, drive)
+    if scheme == "explicit" and dt_req > dt_crit:
+        if not force:
+            from compare.common import InputError
+
+            raise InputError(f"explicit step dt = {dt_req:.6g} t0 exceeds the CFL limit dt_crit = {dt_crit:.6g} t0 "
+                             "(use the newmark scheme, a smaller step, or --force)")
+        # forced: keep the requested (unstable) step exactly, do not align it to the drive
+    else:
+        dt = aligned_step(dt, drive)
     info.update(dt=dt, dt_requested=dt_req)
     every = max(1, int(round(dt_out / dt)))
-    rec = model.recorder(lumped=(scheme == "explicit"))
+    if mass is None:
+        mass = "lumped" if scheme == "explicit" else "consistent"
+    if scheme == "explicit" and mass != "lumped":
+        from compare.common import InputError
+
+        raise InputError("the explicit scheme needs the lumped mass")
+    info["mass"] = mass
+    rec = model.recorder(lumped=(mass == "lumped"))
     buf = FrameBuffer(rec)
 
     def record(t, u, v):
@@ -109,7 +125,7 @@ def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, s
         res = central_difference(model.K, model.M_lumped_inv, dd, fixed, drive, dt, t_end, record,
                                  record_every=every, dt_crit=dt_crit, force=force)
     elif scheme == "newmark":
-        res = newmark(model.K, model.M, dd, fixed, drive, dt, t_end, record, record_every=every)
+        res = newmark(model.K, model.M_lumped if mass == "lumped" else model.M, dd, fixed, drive, dt, t_end, record, record_every=every)
     else:
         from compare.common import InputError
 

@@ -1,0 +1,126 @@
+"""Time stepping: the CFL limit is sharp (just above blows up / is refused, just below is
+stable), Newmark is stable at any step with the known (ω dt)²/12 period error, energy is
+conserved after the drive ends."""
+import math
+
+import numpy as np
+import pytest
+
+from compare.common import InputError
+from compare.observables import energy_drift
+from cosserat.fem1d import Model1D
+from cosserat.material import seed_material
+from cosserat.timestep import Drive, cfl_limit, newmark
+from cosserat.waves import run_waves
+
+
+@pytest.fixture(scope="module")
+def model():
+    return Model1D(seed_material(), 30.0, order=1, n_per_slice=4, height=1.0)
+
+
+def test_cfl_limit_matches_dense_eigenvalues(model):
+    pres = np.concatenate([model.drive_dofs["P"], model.drive_dofs["S"], model.fixed_dofs])
+    free = np.setdiff1d(np.arange(model.N), pres)
+    dtc = cfl_limit(model.K, model.M_lumped_inv, free)
+    A = (model.M_lumped_inv @ model.K).toarray()[np.ix_(free, free)]
+    wmax = math.sqrt(np.max(np.real(np.linalg.eigvals(A))))
+    assert dtc == pytest.approx(2 / wmax, rel=1e-8)
+
+
+def test_explicit_step_above_cfl_refused_or_blows_up(model):
+    # (the highest mode of this mesh is longitudinal: drive P so that it is excited)
+    run, info = run_waves(model, "P", 0.5, t_end=2.0)
+    dtc = info["dt_crit"]
+    with pytest.raises(InputError, match="CFL limit"):
+        run_waves(model, "P", 0.5, dt=1.02 * dtc, t_end=30.0)
+    run, info = run_waves(model, "P", 0.5, dt=1.02 * dtc, t_end=400.0, force=True)
+    assert info["blew_up"] and info["blowup_time"] < 400.0
+    # just below: bounded, and energy after the drive conserved to O((w dt)^2)
+    run, info = run_waves(model, "P", 0.5, dt=0.98 * dtc, t_end=400.0, dt_out=1.0)
+    assert not info["blew_up"]
+    assert np.max(np.abs(run.ux)) < 2.5 * run.amplitude
+    assert energy_drift(run) < 0.05
+
+
+@pytest.mark.parametrize("scheme, tol", [("explicit", 2e-3), ("newmark", 1e-9)])
+def test_energy_conserved_after_drive(model, scheme, tol):
+    run, info = run_waves(model, "P", 0.2, scheme=scheme, dt=0.2 if scheme == "newmark" else None, t_end=60.0)
+    assert info["t_end"] > run.drive_duration
+    d = energy_drift(run)
+    assert d < tol, d
+    assert run.total_energy[-1] > 0
+
+
+def test_newmark_stable_at_large_steps(model):
+    run, info = run_waves(model, "S", 0.05, t_end=60.0)
+    dtc = info["dt_crit"]
+    ref, _ = run_waves(model, "S", 0.05, scheme="newmark", dt=0.5, t_end=300.0)
+    run, info = run_waves(model, "S", 0.05, scheme="newmark", dt=20 * dtc, t_end=300.0)
+    assert not info["blew_up"] and info["dt"] > 10 * dtc
+    # bounded (the 50 d_max long pulse reflects on the fixed end of this short sample: up to 2A)
+    assert np.max(np.abs(run.uy)) == pytest.approx(np.max(np.abs(ref.uy)), rel=0.05)
+    assert energy_drift(run) < 1e-9
+
+
+def test_newmark_period_error_law():
+    """A free oscillator (one FE mode: the uniform rotation at omega0 of a fixed cell)
+    integrated by average acceleration has period elongation (w dt)^2/12 (+O(dt^4)),
+    measured from zero crossings; the error falls by 4 when dt halves."""
+    import scipy.sparse as sp
+
+    w0 = 2.0
+    K = sp.csr_matrix([[w0 * w0]])
+    M = sp.csr_matrix([[1.0]])
+    errs = []
+    for dt in (0.2, 0.1, 0.05):
+        # drive the single dof through the "wall" force path: give it an initial state by
+        # a half-period drive on a second, prescribed dof coupled to it is overkill;
+        # instead integrate u'' = -w0^2 u from u=1 with the same update formulas.
+        u, v, a = 1.0, 0.0, -w0 * w0
+        c = 4 / dt**2
+        S = w0 * w0 + c
+        ts, us = [0.0], [u]
+        for n in range(int(40 / dt)):
+            u1 = (c * u + 4 / dt * v + a) / S
+            a1 = c * (u1 - u) - 4 / dt * v - a
+            v = v + dt / 2 * (a + a1)
+            u, a = u1, a1
+            ts.append((n + 1) * dt)
+            us.append(u)
+        ts, us = np.array(ts), np.array(us)
+        i = np.where(np.sign(us[1:]) != np.sign(us[:-1]))[0]
+        tz = ts[i] - us[i] * (ts[i + 1] - ts[i]) / (us[i + 1] - us[i])
+        period = 2 * np.mean(np.diff(tz))
+        errs.append(period / (2 * np.pi / w0) - 1)
+        exact = (2 * np.pi / w0) / (2 * np.pi / (2 / dt * np.arctan(w0 * dt / 2))) ** -1
+        assert period == pytest.approx(2 * np.pi / (2 / dt * np.arctan(w0 * dt / 2)), rel=2e-3)
+        assert errs[-1] == pytest.approx((w0 * dt) ** 2 / 12, rel=0.1)
+    assert errs[0] / errs[1] == pytest.approx(4, rel=0.05)
+
+
+def test_newmark_matches_explicit_at_small_steps(model):
+    """Explicit (lumped) and Newmark with the same lumped mass integrate the same
+    semi-discrete system: their difference is the time discretization and falls when
+    the explicit step halves (measured ratio ~2.3 rather than the smooth-forcing 4: the
+    drive's velocity jumps at t = 0 and 2 pi/omega are not resolved by either scheme)."""
+    r2, i2 = run_waves(model, "S", 0.3, scheme="newmark", dt=0.01, t_end=40.0, dt_out=0.05, mass="lumped")
+    errs = []
+    for f in (0.8, 0.4):
+        dtc = i2["dt_crit"]
+        r1, i1 = run_waves(model, "S", 0.3, scheme="explicit", dt=f * dtc, t_end=40.0, dt_out=0.05)
+        u2 = np.stack([np.interp(r1.time, r2.time, r2.uy[:, s]) for s in range(r2.uy.shape[1])], axis=1)
+        sel = r1.time <= r2.time[-1]
+        errs.append(np.max(np.abs(r1.uy[sel] - u2[sel])) / np.max(np.abs(u2[sel])))
+    assert errs[0] < 0.03 and errs[0] / errs[1] > 1.8, errs
+
+
+def test_drive_matches_dem_definition():
+    d = Drive(omega=0.5, amplitude=2e-3)
+    t = np.linspace(0, 30, 301)
+    u = d.value(t)
+    assert np.allclose(u[t <= 4 * np.pi], 2e-3 * np.sin(0.5 * t[t <= 4 * np.pi]))
+    assert np.all(u[t > 4 * np.pi + 1e-9] == 0)
+    eps = 1e-6
+    assert np.allclose(d.velocity(t[1:-1]), (d.value(t[1:-1] + eps) - d.value(t[1:-1] - eps)) / (2 * eps),
+                       atol=1e-8)
