@@ -434,3 +434,100 @@ def run_wave(setup: WaveSetup, polarization: str, omega: float, amplitude: float
                    ux=arr["ux"], uy=arr["uy"], theta=arr["theta"], theta_rms=arr["theta_rms"],
                    kinetic=arr["kinetic"], elastic=arr["elastic"], total=total, wall_x=setup.wall_width,
                    length=setup.Lx - 2 * setup.wall_width, slice_width=setup.slice_width, extra=extra)
+
+
+# --------------------------------------------------------------------------- linear vs nonlinear
+
+def compare_nonlinear(pk, amplitude: float, duration: float = 20.0, dt: float | None = None,
+                      rng: np.random.Generator | None = None, n_checks: int = 10) -> dict:
+    """Linear (this module) against nonlinear (dem.integrate, issue 2) undamped dynamics in the
+    fixed periodic cell, from the packing's state plus a random initial velocity field.
+
+    Initial condition: positions and rotations of ``pk``, velocities v = A ω_ref ξ (ξ standard
+    normal per dof; the rotational dof scaled by 1/R_i so that R θ̇ is comparable), with
+    ω_ref = 1 ω*: the displacements then have rms of order ``amplitude`` A [d_max]. The nonlinear
+    reference is the difference of a perturbed and an unperturbed nonlinear run (removing the
+    drift of the residual imbalance of the packing). Both use velocity Verlet with the same step
+    dt [t0] (default: the nonlinear engine's step, capped at 0.5 × the linear stable limit).
+
+    Returns ``{"amplitude", "dt", "time", "error"}`` with error(t) = ‖q_nl − q_lin‖/‖q_lin‖
+    over all 3N dofs (θ weighted by the radius), ``max_error`` over the checks, and the number
+    of contacts that slid or broke in the perturbed nonlinear run (``n_changed_contacts``).
+    """
+    from dem.integrate import run as nl_run
+
+    rng = np.random.default_rng(0) if rng is None else rng
+    net = linear.network_from_packing(pk)
+    K = linear.stiffness(net)
+    md = net.mass_diag()
+    sysm = LinearSystem(K, md)
+    if dt is None:
+        from dem.state import default_dt
+
+        dt = min(default_dt(pk.mass), 0.5 * sysm.dt_stable)
+    dt = float(dt)
+    nsteps = int(np.ceil(duration / dt))
+    every = max(1, nsteps // n_checks)
+    R = net.radius
+    xi = rng.normal(size=(net.n, 3))
+    v0 = amplitude * xi
+    v0[:, 2] /= R
+    # linear run with records
+    q = np.zeros(3 * net.n)
+    qn = np.zeros(3 * net.n)
+    v = v0.reshape(-1).copy()  # a_0 = 0 at q = 0: v_{-1/2} = v_0
+    lin = [q.copy()]
+    done = 0
+    while done < nsteps:
+        m = min(every, nsteps - done)
+        q, qn = sysm.step(q, qn, v, dt, m)
+        done += m
+        lin.append(q.copy())
+
+    def nonlinear(vel):
+        p = _copy_packing(pk)
+        p.velocity = vel[:, :2].copy()
+        p.angular_velocity = vel[:, 2].copy()
+        snaps = []
+
+        def cb(sim):
+            snaps.append(np.concatenate([sim.pos.copy(), sim.theta[:, None].copy()], axis=1))
+
+        res = nl_run(p, nsteps, dt=dt, damping=0.0, fixed_cell=True, record_every=every, callback=cb)
+        return snaps, res.packing
+
+    base, _ = nonlinear(np.zeros((net.n, 3)))
+    pert, pend = nonlinear(v0)
+    L = net.lengths
+    errs, times = [], []
+    for k in range(1, len(lin)):
+        d = pert[k] - base[k]
+        d[:, :2] -= np.round(d[:, :2] / L) * L
+        d[:, 2] *= R
+        ql = lin[k].reshape(-1, 3).copy()
+        ql[:, 2] *= R
+        errs.append(float(np.linalg.norm(d - ql) / np.linalg.norm(ql)))
+        times.append(min(k * every, nsteps) * dt)
+    # contacts that slid (|T| reached the Coulomb bound) or broke
+    changed = _changed_contacts(pk, pend)
+    return {"amplitude": float(amplitude), "dt": dt, "time": times, "error": errs,
+            "max_error": float(max(errs)), "n_changed_contacts": changed, "n_contacts": pk.n_contacts}
+
+
+def _copy_packing(pk):
+    import copy
+
+    p = copy.deepcopy(pk)
+    if hasattr(p, "engine_force"):
+        p.engine_force = None
+    return p
+
+
+def _changed_contacts(pk0, pk1) -> int:
+    """Contacts of pk0 missing in pk1 plus those at the Coulomb limit in pk1 (|T| ≥ 0.999 μ N_e)."""
+    a = set(zip(pk0.ci.tolist(), pk0.cj.tolist()))
+    b = set(zip(pk1.ci.tolist(), pk1.cj.tolist()))
+    mu = float(pk1.params.get("mu", 0.0))
+    ne = pk1.normal_force + float(pk1.params.get("F0", 1.0))
+    at_limit = int(np.sum(np.abs(pk1.tangential_force) >= 0.999 * mu * np.maximum(ne, 0))) if mu > 0 else 0
+    return len(a - b) + at_limit
