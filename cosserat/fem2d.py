@@ -312,27 +312,32 @@ class Model2D:
         point data ``u`` [d_max] (vertex values), cell data ``theta`` [rad]."""
         import meshio
 
-        from compare.common import atomic_path
-
         frames = collector.frames
         step = max(1, int(math.ceil(len(frames) / collector.max_frames)))
         cell = "triangle" if self.shape == "tri" else "quad"
         pts = self.mesh.p.T
         cells = [(cell, self.mesh.t.T)]
-        # meshio writes a companion .h5: write both beside each other, then move into place
+        # meshio writes a companion .h5 named after the .xdmf: write both into a private
+        # temporary folder beside the target, then move them into place (atomic per file)
+        import shutil
+        import tempfile
+
         d = os.path.dirname(os.path.abspath(path))
         os.makedirs(d, exist_ok=True)
-        with atomic_path(path, suffix=".xdmf") as tmp:
-            with meshio.xdmf.TimeSeriesWriter(tmp) as w:
+        tmpd = tempfile.mkdtemp(prefix=".xdmf.", dir=d)
+        try:
+            tmp = os.path.join(tmpd, os.path.basename(path))
+            import contextlib
+
+            # meshio 5 writes the .h5 into the *current* directory: write from inside tmpd
+            with contextlib.chdir(tmpd), meshio.xdmf.TimeSeriesWriter(os.path.basename(path)) as w:
                 w.write_points_cells(pts, cells)
                 for t, u, th in frames[::step]:
                     w.write_data(t, point_data={"u": u}, cell_data={"theta": [th]})
-            h5tmp = os.path.splitext(tmp)[0] + ".h5"
-            h5 = os.path.splitext(path)[0] + ".h5"
-            if os.path.exists(h5tmp):
-                with open(tmp) as f:
-                    txt = f.read().replace(os.path.basename(h5tmp), os.path.basename(h5))
-                with open(tmp, "w") as f:
-                    f.write(txt)
-                os.replace(h5tmp, h5)
+            for f in os.listdir(tmpd):
+                if f != os.path.basename(path):
+                    os.replace(os.path.join(tmpd, f), os.path.join(d, f))
+            os.replace(tmp, path)
+        finally:
+            shutil.rmtree(tmpd, ignore_errors=True)
         return path
