@@ -320,7 +320,7 @@ def backbone(n: int, ci: np.ndarray, cj: np.ndarray) -> tuple[np.ndarray, dict]:
     return keep, info
 
 
-def null_space(K: sp.spmatrix, mdiag: np.ndarray, k: int = 8, tol: float = ZERO_TOL,
+def null_space(K: sp.spmatrix, mdiag: np.ndarray, k: int = 24, tol: float = ZERO_TOL,
                dense_max: int = 900) -> tuple[np.ndarray, np.ndarray, float]:
     """Zero modes of the generalized problem K φ = λ M φ (M = diag(mdiag)).
 
@@ -347,7 +347,7 @@ def null_space(K: sp.spmatrix, mdiag: np.ndarray, k: int = 8, tol: float = ZERO_
     kk = k
     while True:
         kk = min(kk, ndof - 2)
-        w, V = spl.eigsh(A, k=kk, sigma=sigma, which="LM", OPinv=op, tol=1e-12)
+        w, V = spl.eigsh(A, k=kk, sigma=sigma, which="LM", OPinv=op, tol=1e-10)
         order = np.argsort(w)
         w, V = w[order], V[:, order]
         z = np.abs(w) < tol * lmax
@@ -413,35 +413,48 @@ def analyse_floppy(net: Network, geometric: bool = False) -> tuple[FloppyReport,
 
 
 class StaticSolver:
-    """Solve K x = f on a network with a known null space Φ (M-orthonormal columns):
+    """Solve K x = f on a network with a known null space Φ (M-orthonormal columns, n × k).
 
-        [ K     MΦ ] [x]   [f]
-        [ ΦᵀM   0  ] [λ] = [0]
-
-    x is the solution M-orthogonal to the null space; λ = ΦᵀM... collects the part of f that
-    the network cannot carry (zero when f is orthogonal to the null space, which holds for
-    strain loading; reported by :meth:`solve` as ``unbalanced``).
+    The null space is removed by pinning k dofs chosen by a column-pivoted QR of Φᵀ (so that
+    the k × k block Φ_p is well conditioned): the reduced matrix K_uu over the other dofs is
+    nonsingular and sparse, and for a load f orthogonal to the null space the solution with
+    x_p = 0 also satisfies the pinned rows exactly (the residual r is zero off p and Φᵀ r =
+    Φ_pᵀ r_p = 0). The load is first projected, f ← f − MΦ Φᵀ f; the removed part, relative
+    to |f|, is returned as ``unbalanced`` (zero for strain loading, which never works on a
+    mechanism; nonzero when a body moment acts on a mechanism that has rotations). The
+    solution is finally made M-orthogonal to the null space, x ← x − Φ Φᵀ M x.
     """
 
     def __init__(self, K: sp.spmatrix, mdiag: np.ndarray, null: np.ndarray):
+        import scipy.linalg as sla
         import scipy.sparse.linalg as spl
 
         self.n = K.shape[0]
         self.k = null.shape[1]
-        C = sp.csr_matrix(mdiag[:, None] * null)
-        A = sp.bmat([[K, C], [C.T, None]], format="csc")
-        self.lu = spl.splu(A)
-        self.C = C
+        self.null = null
+        self.md = mdiag
+        if self.k:
+            _, _, piv = sla.qr(null.T, mode="economic", pivoting=True)
+            self.pinned = np.sort(piv[: self.k])
+        else:
+            self.pinned = np.zeros(0, np.int64)
+        free = np.ones(self.n, bool)
+        free[self.pinned] = False
+        self.free = np.nonzero(free)[0]
+        K = sp.csr_matrix(K)
+        self.lu = spl.splu(K[self.free][:, self.free].tocsc())
 
     def solve(self, f: np.ndarray) -> tuple[np.ndarray, float]:
         f = np.asarray(f, float)
-        nrhs = 1 if f.ndim == 1 else f.shape[1]
-        rhs = np.concatenate([f.reshape(self.n, nrhs), np.zeros((self.k, nrhs))])
-        sol = self.lu.solve(rhs)
-        x = sol[: self.n]
-        lam = sol[self.n:]
-        unb = float(np.linalg.norm(self.C @ lam) / max(np.linalg.norm(f), 1e-300))
-        return (x[:, 0] if f.ndim == 1 else x), unb
+        one = f.ndim == 1
+        F = f.reshape(self.n, -1)
+        Phi, md = self.null, self.md
+        Fp = F - (md[:, None] * Phi) @ (Phi.T @ F)
+        unb = float(np.linalg.norm(F - Fp) / max(np.linalg.norm(F), 1e-300))
+        X = np.zeros_like(F)
+        X[self.free] = self.lu.solve(np.ascontiguousarray(Fp[self.free]))
+        X -= Phi @ (Phi.T @ (md[:, None] * X))
+        return (X[:, 0] if one else X), unb
 
 
 # --------------------------------------------------------------------------- test systems
