@@ -166,10 +166,14 @@ def add_waves(p):
                    help="2D: HDF5/NPZ with x, y and C11, G, alpha, rho, J on the grid (nx, ny) [space-varying]")
     p.add_argument("--scheme", choices=["explicit", "newmark"], default="explicit")
     p.add_argument("--dt", type=float, default=None, help="time step [t0] (default 0.9 of the CFL limit)")
-    p.add_argument("--force", action="store_true", help="run an explicit step above the CFL limit anyway")
+    p.add_argument("--force", "--force-dt", dest="force", action="store_true",
+                   help="run an explicit step above the CFL limit anyway (a blow-up is then reported, exit 2)")
     p.add_argument("--t-end", type=float, default=None, help="duration [t0] (default L / front speed)")
     p.add_argument("--dt-out", type=float, default=None, help="recording interval [t0]")
-    p.add_argument("--amplitude", type=float, default=1e-3, help="drive amplitude A [d_max] (default 1e-3)")
+    p.add_argument("--amplitude", type=float, default=1e-6,
+                   help="drive amplitude A [d_max] (default 1e-6, as the DEM's; the model is linear)")
+    p.add_argument("--near-wall", type=float, default=10.0,
+                   help="near-wall width for the energy fraction [d_max] (default 10)")
     p.add_argument("--out", required=True, help="output waves HDF5")
     p.add_argument("--xdmf", default=None, help="2D: also export fields to this XDMF file (ParaView)")
     p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
@@ -229,7 +233,7 @@ def run_waves(args) -> int:
                          dt_out=args.dt_out, force=args.force, frames=xdmf_frames)
         if info["blew_up"]:
             raise InputError(f"unstable explicit run at omega={w:g}: blew up at t = {info['blowup_time']:.4g} t0 "
-                             f"(dt = {info['dt']:.6g} > dt_crit = {info['dt_crit']:.6g} t0)")
+                             f"(dt = {info['dt']:.6g} > dt_crit = {info['dt_crit'] or info['dt_crit_bound']:.6g} t0)")
         if xdmf_frames is not None:
             base, ext = (args.xdmf.rsplit(".", 1) + ["xdmf"])[:2]
             path = args.xdmf if len(omegas) == 1 else f"{base}_omega{w:g}.{ext}"
@@ -238,7 +242,7 @@ def run_waves(args) -> int:
         info["mesh"] = model.describe()
         runs.append(run)
         infos.append(info)
-        res = summarize(run)
+        res = summarize(run, width=args.near_wall)
         res["solver"] = {k: v for k, v in info.items() if k != "mesh"}
         res["mesh"] = info["mesh"]
         results.append(res)

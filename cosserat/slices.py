@@ -105,7 +105,7 @@ class SliceRecorder:
         self.Qs = (Qs @ T).tocsr() if T is not None else Qs
         self.n_a = len(strain_ops)
         D = np.asarray(D, float)
-        self.D = D if D.ndim == 3 else np.broadcast_to(D[:, :, None], (self.n_a, self.n_a, n_qp))
+        self.D = D  # (n_a, n_a) constant or (n_a, n_a, n_qp) per point
         self.share = None
         if m_lumped is not None:
             # share of each dof's (lumped) mass in each slice, from diag(M_s) = ∫_s dens φ_i²
@@ -117,6 +117,7 @@ class SliceRecorder:
             self.share = (W @ sp.diags(1.0 / col)).tocsr()
             m = np.asarray(m_lumped, float)
             self.theta_consistent = bool(np.isnan(m).any())
+            self.Qt = self.Qv[2 * n_qp:].tocsr()
             self.m_lumped = np.nan_to_num(m, nan=0.0)
 
     def fields(self, u) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -131,7 +132,7 @@ class SliceRecorder:
         if self.share is not None:
             ek = self.share @ (0.5 * self.m_lumped * v * v)
             if self.theta_consistent:
-                qt = self.Qv[2 * self.n_qp:] @ v
+                qt = self.Qt @ v
                 ek = ek + self.S @ (0.5 * self.dens[2 * self.n_qp:] * qt * qt)
             return ek
         q = (self.Qv @ v).reshape(3, self.n_qp)
@@ -141,7 +142,10 @@ class SliceRecorder:
     def elastic(self, u) -> np.ndarray:
         """Elastic energy per slice [K_N d_max²]."""
         q = (self.Qs @ u).reshape(self.n_a, self.n_qp)
-        W = 0.5 * np.einsum("abq,aq,bq->q", self.D, q, q)
+        if self.D.ndim == 2:
+            W = 0.5 * np.sum(q * (self.D @ q), axis=0)
+        else:
+            W = 0.5 * np.einsum("abq,aq,bq->q", self.D, q, q)
         return self.S @ W
 
 

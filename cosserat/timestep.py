@@ -93,37 +93,78 @@ class Drive:
         return np.where(on, self.amplitude * (dde * s + 2 * de * w * c - e * w * w * s), 0.0)
 
 
-def _sym_inv_sqrt(Minv: sp.spmatrix):
-    """A factor L with Lᵀ L = M⁻¹ … used only to symmetrize; for a diagonal M it is diagonal."""
-    d = Minv.diagonal()
+def _symmetric_factor(Minv: sp.spmatrix) -> sp.csr_matrix:
+    """F with F Fᵀ = M⁻¹, for a block-diagonal M⁻¹ (diagonal, plus small DG-θ blocks):
+    Cholesky of each connected block. Then Fᵀ K F is symmetric and similar to M⁻¹K."""
+    from scipy.sparse.csgraph import connected_components
+
+    Minv = Minv.tocsr()
+    n = Minv.shape[0]
     if sp.triu(Minv, 1).nnz == 0:
-        return sp.diags(np.sqrt(d))
-    return None
+        return sp.diags(np.sqrt(Minv.diagonal())).tocsr()
+    ncomp, lab = connected_components(Minv, directed=False)
+    order = np.argsort(lab, kind="stable")
+    sizes = np.bincount(lab)
+    starts = np.concatenate([[0], np.cumsum(sizes)])
+    R, C, V = [], [], []
+    for bs in np.unique(sizes):
+        comps = np.where(sizes == bs)[0]
+        idx = np.stack([order[starts[c]:starts[c] + bs] for c in comps])  # (nb, bs)
+        blocks = np.empty((comps.size, bs, bs))
+        for i in range(bs):
+            for j in range(bs):
+                blocks[:, i, j] = np.asarray(Minv[idx[:, i], idx[:, j]]).ravel()
+        L = np.linalg.cholesky(blocks)
+        R.append(np.repeat(idx[:, :, None], bs, axis=2).ravel())
+        C.append(np.repeat(idx[:, None, :], bs, axis=1).ravel())
+        V.append(L.ravel())
+    return sp.csr_matrix((np.concatenate(V), (np.concatenate(R), np.concatenate(C))), shape=(n, n))
 
 
-def omega_max(K_II: sp.spmatrix, Minv_II: sp.spmatrix) -> float:
-    """Largest frequency √λ_max(M_l⁻¹ K_II) [ω*] of the lumped-mass free system."""
+def omega_max(K_II: sp.spmatrix, Minv_II: sp.spmatrix, max_band: int = 400) -> float:
+    """Largest frequency √λ_max(M_l⁻¹ K_II) [ω*] of the lumped-mass free system.
+
+    A = Fᵀ K F (F Fᵀ = M_l⁻¹) is symmetric; reordered by reverse Cuthill–McKee it is
+    banded in 1D (bandwidth ~ 10), where LAPACK's banded solver returns λ_max exactly in
+    O(n); otherwise (2D) ARPACK (slow: the top of the spectrum is nearly degenerate)."""
+    from scipy.linalg import eigvals_banded
+    from scipy.sparse.csgraph import reverse_cuthill_mckee
+
     n = K_II.shape[0]
-    L = _sym_inv_sqrt(Minv_II)
+    F = _symmetric_factor(Minv_II)
+    A = (F.T @ K_II @ F).tocsr()
+    A = 0.5 * (A + A.T)
     if n <= 400:
-        A = (Minv_II @ K_II).toarray()
-        lam = np.max(np.real(np.linalg.eigvals(A)))
-        return math.sqrt(max(lam, 0.0))
-    if L is not None:
-        A = (L @ K_II @ L).tocsr()
+        return math.sqrt(max(float(np.linalg.eigvalsh(A.toarray())[-1]), 0.0))
+    perm = reverse_cuthill_mckee(A.tocsr(), symmetric_mode=True)
+    Ap = A[perm][:, perm].tocoo()
+    band = int(np.max(np.abs(Ap.row - Ap.col)))
+    if band <= max_band:
+        ab = np.zeros((band + 1, n))
+        up = Ap.col >= Ap.row
+        ab[band + Ap.row[up] - Ap.col[up], Ap.col[up]] = Ap.data[up]
+        lam = eigvals_banded(ab, lower=False, select="i", select_range=(n - 1, n - 1))[0]
+    else:
         lam = spla.eigsh(A, k=1, which="LA", tol=1e-10, return_eigenvectors=False, ncv=min(n, 40))[0]
-    else:  # block-diagonal mass: the eigenvalues of M⁻¹K are those of the pencil (K, M)
-        op = spla.LinearOperator((n, n), matvec=lambda x: Minv_II @ (K_II @ x), dtype=float)
-        lam = np.max(np.real(spla.eigs(op, k=1, which="LR", tol=1e-10, return_eigenvectors=False,
-                                        ncv=min(n, 40))))
     return math.sqrt(max(float(lam), 0.0))
 
 
 def cfl_limit(K: sp.spmatrix, Minv: sp.spmatrix, free: np.ndarray) -> float:
-    """Central-difference stability limit Δt_c = 2/ω_max [t0] on the free dofs."""
+    """Central-difference stability limit Δt_c = 2/ω_max [t0] on the free dofs (exact λ_max)."""
     KI = K[free][:, free].tocsr()
     MI = Minv[free][:, free].tocsr()
     return 2.0 / omega_max(KI, MI)
+
+
+def cfl_bound(K: sp.spmatrix, Minv: sp.spmatrix, free: np.ndarray) -> float:
+    """A safe step 2/√‖M⁻¹K_II‖_∞ ≤ Δt_c [t0] (any induced norm bounds the spectral radius).
+
+    Cheap (one sparse product); used for the default step of large (2D) models, where
+    ARPACK converges slowly (the top of the spectrum is nearly degenerate), and to decide
+    whether the exact limit must be computed at all (only when a requested step exceeds it)."""
+    A = (Minv[free][:, free] @ K[free][:, free]).tocsr()
+    nrm = float(np.max(np.asarray(abs(A).sum(axis=1)).ravel()))
+    return 2.0 / math.sqrt(nrm)
 
 
 @dataclass

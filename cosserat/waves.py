@@ -15,8 +15,9 @@ Defaults (documented choices, each overridable):
   right wall"); at least 1.25 drive periods so that the energy after the drive exists;
 * mesh: ``n_per_slice`` elements per d_max chosen so that the shortest propagating
   wavelength at 2ω (the one-period pulse's spectrum extends to ~2ω) has at least
-  ``per_wavelength`` elements (16 for P1, 8 for P2), between 4 and 64 per slice;
-* explicit step 0.9 Δt_c; Newmark step = min(explicit default, T/40);
+  ``per_wavelength`` elements (16 for P1, 8 for P2), between 4 and 32 per slice;
+* explicit step 0.9 Δt_c (exact in 1D; in 2D 0.9 × the safe bound 2/√‖M⁻¹K‖_∞ unless a
+  larger step is requested, which is then checked against the exact limit); Newmark step = min(explicit default, T/40);
 * output every dt_out = min(0.5, T/40) t0 (at most 4000 frames).
 """
 from __future__ import annotations
@@ -27,26 +28,31 @@ import time
 import numpy as np
 
 from .material import Material
-from .timestep import Drive, aligned_step, central_difference, cfl_limit, newmark
+from .timestep import Drive, aligned_step, central_difference, cfl_bound, cfl_limit, newmark
 
 
-def shortest_wavelength(mat: Material, omega: float) -> float:
-    """Shortest wavelength 2π/|k| [d_max] among the plane waves at ω (propagating or
-    evanescent; |k| capped at 1e3 near the acoustic resonance at the lower gap edge)."""
+def shortest_wavelength(mat: Material, omega: float, propagating: bool = True) -> float:
+    """Shortest length scale 2π/|k| [d_max] at ω: of the propagating waves (real k), or
+    with ``propagating=False`` of the evanescent ones (2π/Im k); inf if there is none."""
     from .dispersion import wavenumbers
 
-    ks = np.abs(wavenumbers(mat, omega))
-    kmax = min(float(np.max(ks)) if ks.size else 0.0, 1e3)
-    kmax = max(kmax, omega / mat.Cs)
-    return 2 * math.pi / kmax
+    ks = wavenumbers(mat, omega)
+    sel = np.abs(ks.imag) == 0 if propagating else np.abs(ks.imag) > 0
+    vals = np.abs(ks.real[sel]) if propagating else np.abs(ks.imag[sel])
+    kmax = float(np.max(vals)) if vals.size else 0.0
+    return 2 * math.pi / kmax if kmax > 0 else math.inf
 
 
 def default_resolution(mat: Material, omega: float, order: int, per_wavelength: float | None = None,
-                       lo: int = 4, hi: int = 64) -> int:
-    """Elements per slice (d_max) for a drive at ω (see module docstring)."""
+                       lo: int = 4, hi: int = 32) -> int:
+    """Elements per slice (d_max) for a drive at ω: ``per_wavelength`` elements (16 for
+    P1, 8 for P2) on the shortest propagating wavelength at 2ω (the one-period pulse's
+    spectrum extends to ~2ω) and on the evanescent decay length 2π/Im k at ω, clamped
+    to [4, 32] (the continuum at wavelengths below d_max is outside its validity anyway)."""
     pw = per_wavelength if per_wavelength is not None else (16 if order == 1 else 8)
-    lam = min(shortest_wavelength(mat, 2 * omega), shortest_wavelength(mat, omega))
-    n = int(math.ceil(pw / lam))
+    lam = min(shortest_wavelength(mat, 2 * omega), shortest_wavelength(mat, omega),
+              shortest_wavelength(mat, omega, propagating=False))
+    n = int(math.ceil(pw / lam)) if math.isfinite(lam) else lo
     return int(min(max(n, lo), hi))
 
 
@@ -87,14 +93,18 @@ def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, s
     pres = np.concatenate([dd, fixed])
     free = np.setdiff1d(np.arange(model.N), pres)
     t_setup = time.perf_counter()
-    dt_crit = cfl_limit(model.K, model.M_lumped_inv, free)
-    info = {"scheme": scheme, "dt_crit": dt_crit, "cfl_safety": cfl_safety}
+    # The exact CFL limit (ARPACK) is cheap in 1D; in 2D it is computed only when a
+    # requested explicit step exceeds the safe bound 2/sqrt(||M^-1 K||_inf).
+    dt_bound = cfl_bound(model.K, model.M_lumped_inv, free)
+    need_exact = model.dim == 1 or (dt is not None and scheme == "explicit" and dt > dt_bound)
+    dt_crit = cfl_limit(model.K, model.M_lumped_inv, free) if need_exact else None
+    info = {"scheme": scheme, "dt_crit": dt_crit, "dt_crit_bound": dt_bound, "cfl_safety": cfl_safety}
     if dt is None:
-        dt = cfl_safety * dt_crit
+        dt = cfl_safety * (dt_crit if dt_crit is not None else dt_bound)
         if scheme == "newmark":
             dt = min(dt, Tdrive / 40)
     dt_req = dt
-    if scheme == "explicit" and dt_req > dt_crit:
+    if scheme == "explicit" and dt_crit is not None and dt_req > dt_crit:
         if not force:
             from compare.common import InputError
 
@@ -123,7 +133,8 @@ def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, s
     info["setup_s"] = time.perf_counter() - t_setup
     if scheme == "explicit":
         res = central_difference(model.K, model.M_lumped_inv, dd, fixed, drive, dt, t_end, record,
-                                 record_every=every, dt_crit=dt_crit, force=force)
+                                 record_every=every, dt_crit=dt_crit if dt_crit is not None else dt_bound,
+                                 force=force)
     elif scheme == "newmark":
         res = newmark(model.K, model.M_lumped if mass == "lumped" else model.M, dd, fixed, drive, dt, t_end, record, record_every=every)
     else:
@@ -136,5 +147,6 @@ def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, s
     run = WaveRun(polarization=pol, omega=float(omega), amplitude=float(amplitude), x=model.slice_x,
                   time=a["time"], ux=a["ux"], uy=a["uy"], theta=a["theta"], kinetic=a["kinetic"],
                   elastic=a["elastic"], wall_x=0.0, length=model.length, slice_width=1.0, total=a["total"],
-                  extra={"scheme": scheme, "dt": dt, "dt_crit": dt_crit, "cycles": float(cycles)})
+                  extra={"scheme": scheme, "dt": dt, "dt_crit": dt_crit if dt_crit is not None else float("nan"),
+                         "dt_crit_bound": dt_bound, "cycles": float(cycles)})
     return run, info

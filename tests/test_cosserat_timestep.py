@@ -19,7 +19,11 @@ def model():
     return Model1D(seed_material(), 30.0, order=1, n_per_slice=4, height=1.0)
 
 
-def test_cfl_limit_matches_dense_eigenvalues(model):
+@pytest.mark.parametrize("order", [1, 2])
+def test_cfl_limit_matches_dense_eigenvalues(order):
+    # > 400 dofs: the banded (reverse Cuthill-McKee + LAPACK) path, checked against dense
+    model = Model1D(seed_material(), 30.0, order=order, n_per_slice=8 // order, height=1.0)
+    assert model.N > 400
     pres = np.concatenate([model.drive_dofs["P"], model.drive_dofs["S"], model.fixed_dofs])
     free = np.setdiff1d(np.arange(model.N), pres)
     dtc = cfl_limit(model.K, model.M_lumped_inv, free)
@@ -124,3 +128,19 @@ def test_drive_matches_dem_definition():
     eps = 1e-6
     assert np.allclose(d.velocity(t[1:-1]), (d.value(t[1:-1] + eps) - d.value(t[1:-1] - eps)) / (2 * eps),
                        atol=1e-8)
+
+
+def test_2d_cfl_bound_is_safe_and_exact_limit_enforced():
+    from cosserat.fem2d import Model2D
+    from cosserat.timestep import cfl_bound
+
+    m2 = Model2D(seed_material(), 8.0, 2.0, n_per_slice=2, ny=4)
+    pres = np.concatenate([m2.drive_dofs["P"], m2.drive_dofs["S"], m2.fixed_dofs])
+    free = np.setdiff1d(np.arange(m2.N), pres)
+    exact = cfl_limit(m2.K, m2.M_lumped_inv, free)
+    bound = cfl_bound(m2.K, m2.M_lumped_inv, free)
+    assert 0.5 * exact < bound <= exact
+    with pytest.raises(InputError, match="CFL limit"):
+        run_waves(m2, "P", 0.5, dt=1.02 * exact, t_end=10.0)
+    run, info = run_waves(m2, "P", 0.5, dt=0.98 * exact, t_end=100.0)
+    assert info["dt_crit"] == pytest.approx(exact) and not info["blew_up"]
