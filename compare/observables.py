@@ -23,6 +23,10 @@ Definitions (all documented so DEM and continuum are measured identically):
   ended (t > 2π/ω); zero for an exactly conservative integrator.
 * **Coherent / incoherent rotation**: rms over slices of the slice-mean rotation,
   and rms of the within-slice spread (``theta_rms``) where recorded.
+* **First-signal velocity** (:func:`first_signal_velocity`, added for the seed's Fig. 14
+  remark "register the first signal arriving"): as the time of flight, but a slice's arrival
+  is the first time |u| exceeds ``rel`` × that slice's own largest |u| over the run, so a
+  strongly attenuated high-frequency signal is still timed by its first arrival.
 """
 from __future__ import annotations
 
@@ -71,6 +75,21 @@ def _window(run, skip: float, x_max: float | None):
 def tof_velocity(run, rel: float = 0.01, skip: float = 5.0, x_max: float | None = None) -> float:
     """Time-of-flight velocity of the first displacement arrival [d_max ω*]."""
     ta = arrival_times(run.time, drive_component(run), rel * abs(run.amplitude))
+    sel = _window(run, skip, x_max)
+    return slope_fit(ta[sel], _distance(run)[sel])
+
+
+def first_signal_velocity(run, rel: float = 0.01, skip: float = 5.0, x_max: float | None = None,
+                          floor: float = 1e-9) -> float:
+    """Slope [d_max ω*] of distance against the first time each slice's |u along the drive|
+    exceeds ``rel`` × its own maximum (slices whose maximum is below ``floor`` × the drive
+    amplitude count as not reached)."""
+    u = np.abs(np.asarray(drive_component(run), float))
+    peak = u.max(axis=0) if u.size else np.zeros(len(run.x))
+    reached = peak > floor * abs(run.amplitude)
+    a = u > rel * peak[None, :]
+    first = np.argmax(a, axis=0)
+    ta = np.where(reached & a.any(axis=0), np.asarray(run.time, float)[first], np.nan)
     sel = _window(run, skip, x_max)
     return slope_fit(ta[sel], _distance(run)[sel])
 

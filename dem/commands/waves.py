@@ -28,7 +28,7 @@ def run(args):
     import numpy as np
 
     from compare.common import InputError, emit_json, float_list, positive, progress
-    from compare.observables import rotation_parts, summarize
+    from compare.observables import first_signal_velocity, rotation_parts, summarize
     from compare.wavefile import write_waves
     from dem import waves
     from dem.io import read_packing
@@ -67,6 +67,7 @@ def run(args):
             coh, inc = rotation_parts(r)
             s.update({k: r.extra[k] for k in ("dt", "dt_stable", "steps", "t_end", "blew_up",
                                               "shadow_energy_drift", "ns_per_grain_step")})
+            s["first_signal_velocity"] = first_signal_velocity(r)
             s["rotation_coherent_max"] = float(np.max(coh)) if len(coh) else float("nan")
             s["rotation_incoherent_max"] = float(np.max(inc)) if inc is not None and len(inc) else float("nan")
             results.append(s)
