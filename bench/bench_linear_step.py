@@ -1,7 +1,7 @@
 """Benchmark: the linear wave step (CSR mat-vec fused with the leapfrog update, dem.waves).
 
 Prints ns per grain per time step at N = 6300 and N = 10^6 (synthetic disordered networks:
-jittered polydisperse triangular arrangements with geometric contacts, z ≈ 3.9), for the serial
+jittered polydisperse triangular arrangements with geometric contacts, z ≈ 3.6), for the serial
 and the prange kernel, against the memory-traffic bound of the step:
 
     bytes/step = 12 nnz (CSR values + int32 column) + 8 (3N+1) (int64 row pointers)
@@ -22,7 +22,7 @@ import time
 import numpy as np
 
 
-def network(n_target, rng, spacing=0.9):
+def network(n_target, rng, spacing=0.88):
     from dem import linear
 
     ny = int(np.sqrt(n_target / 2) / 2) * 2
