@@ -3,7 +3,9 @@
 Conventions (DESIGN.md): n = unit vector from i to j, t = ẑ × n, overlap
 h = R_i + R_j − |r_ij|. Normal force N (positive repulsive): N = K_n h − F0 for h ≥ 0,
 N = −F0 (1 + h/D0) for −D0 ≤ h < 0 (attraction range), plus the viscous term
-c_n ḣ with c_n = damping · 2 sqrt(m_ij K_n). Tangential force T along t: T = K_t ξ where the
+c_n ḣ_p with c_n = damping · 2 sqrt(m_ij K_n), ḣ_p the rate of approach from the peculiar
+velocities (relative to the affine field of a deforming cell, so that a slow cell
+deformation does not create a viscous stress). Tangential force T along t: T = K_t ξ where the
 spring ξ grows by the relative tangential displacement at the contact,
 dξ = [t·(v_j − v_i) − (R_i ω_i + R_j ω_j)] dt, and is capped so that |T| ≤ μ N_e
 (N_e = K_n max(h, 0), the elastic part). ξ is a scalar along the current t, so the spring
@@ -43,7 +45,8 @@ def pair_pass(pos, vel, omega, radius, mass, L, edot, start, nbr, shx, shy, act,
     """Per-pair forces of the half list (one pass, row-parallel, each slot written once).
 
     fk[k] = force on i from j, tqi[k]/tqj[k] = torques on i/j, srow[i] = row sums of
-    f_{i→j} ⊗ r_ij (xx, yy, xy, yx). With ``update`` the history (act, xi, psi) advances
+    f_{i→j} ⊗ r_ij (xx, yy, xy, yx) with the conservative part of f (no viscous terms, no
+    rolling moment: in equilibrium, velocities zero, it is the full static stress). With ``update`` the history (act, xi, psi) advances
     by one step of length dt using the (half-step) velocities ``vel``, ``omega`` and the
     cell strain rates ``edot`` (affine part of the relative velocity); without it the
     forces of the current history are evaluated (history frozen, newly touching pairs
@@ -104,10 +107,12 @@ def pair_pass(pos, vel, omega, radius, mass, L, edot, start, nbr, shx, shy, act,
             else:
                 ne = 0.0
                 nc = -f0 * (1.0 + h / d0)
-            rvx = vel[j, 0] - vel[i, 0] + edot[0] * dx
-            rvy = vel[j, 1] - vel[i, 1] + edot[1] * dy
-            vn = rvx * nx + rvy * ny
-            vt = rvx * tx + rvy * ty - (ri * omega[i] + radius[j] * omega[j])
+            # peculiar relative velocity (damping acts on it) and affine part (spring)
+            pvx = vel[j, 0] - vel[i, 0]
+            pvy = vel[j, 1] - vel[i, 1]
+            vn = pvx * nx + pvy * ny
+            vtp = pvx * tx + pvy * ty - (ri * omega[i] + radius[j] * omega[j])
+            vt = vtp + (edot[0] * dx) * tx + (edot[1] * dy) * ty
             mi = mass[i]
             mj = mass[j]
             meff = mi * mj / (mi + mj)
@@ -127,7 +132,7 @@ def pair_pass(pos, vel, omega, radius, mass, L, edot, start, nbr, shx, shy, act,
                 sliding = True
             ttot = t
             if ct > 0.0 and not sliding:
-                ttot += ct * 2.0 * math.sqrt(meff * Kt) * vt
+                ttot += ct * 2.0 * math.sqrt(meff * Kt) * vtp
             mrol = 0.0
             if Kr > 0.0:
                 pr = p_old + (omega[i] - omega[j]) * dt if update else p_old
@@ -147,10 +152,14 @@ def pair_pass(pos, vel, omega, radius, mass, L, edot, start, nbr, shx, shy, act,
             fk[k, 1] = fy
             tqi[k] = ri * ttot + mrol
             tqj[k] = radius[j] * ttot - mrol
-            sxx -= fx * dx
-            syy -= fy * dy
-            sxy -= fx * dy
-            syx -= fy * dx
+            # stress of the conservative part (elastic + adhesion + spring): the viscous
+            # forces do not enter the stress that drives the barostat
+            gx = -nc * nx + t * tx
+            gy = -nc * ny + t * ty
+            sxx -= gx * dx
+            syy -= gy * dy
+            sxy -= gx * dy
+            syx -= gy * dx
         srow[i, 0] = sxx
         srow[i, 1] = syy
         srow[i, 2] = sxy

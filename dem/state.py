@@ -87,26 +87,28 @@ class Sim:
         self.cutmax = 2 * rmax + self.extra
 
     # ---- barostat ---------------------------------------------------------------------
-    def set_barostat(self, pressure, cell_mass=1.0, damping_rate=None, inertial_number=1e-2):
+    def set_barostat(self, pressure, cell_mass=1.0, damping_rate=2.0, inertial_number=1e-2):
         """Drive L_x, L_y to the isotropic stress ``pressure`` [P*] (None: fixed cell).
 
-        Equation for the strain rates ε̇_a = L̇_a/L_a [1/t0]:
-        ε̈_a = (L_b/L_a)(σ_aa − P)/M_c − γ ε̇_a, M_c = cell_mass × Σ m (Parrinello–Rahman-like,
-        the cell breathing mode then has the period of the lowest acoustic mode),
-        γ = damping_rate [1/t0] (default 2π/(L_max/c_est) ... see docs), and |ε̇_a| is capped at
-        inertial_number × sqrt(P/m) (the quasistatic limit on the compression rate, inertial
-        number I = ε̇ sqrt(m/P)).
+        The strain rates ε̇_a = L̇_a/L_a [1/t0] are dynamic variables (Parrinello–Rahman-like):
+            M_c ε̈_a = (L_b/L_a)(σ_aa − P) − M_c γ ε̇_a,   |ε̇_a| ≤ r_max = I sqrt(P/m),
+        with γ = ``damping_rate`` [1/t0], the rate cap set by the inertial number
+        I = ``inertial_number`` (quasistatic compression: I ≪ 1), and the cell mass
+        M_c = ``cell_mass`` × P/(γ r_max) [m/d_max² in engine units], so that a relative
+        stress error of 1 drives the cell at the capped rate (terminal velocity) and the cell
+        relaxes towards the target stress in a time ~ sqrt(P m)/(C I) (C the sample modulus).
+        σ is the contact stress (kinetic part neglected); grains move with the affine field.
         """
         if pressure is None:
             self.baro[:] = 0.0
             self.edot[:] = 0.0
             return
         Ps = float(pressure) / self.params.Kn
-        mc = float(cell_mass) * float(self.mass.sum())
-        if damping_rate is None:
-            damping_rate = 0.0
-        rmax = inertial_number * math.sqrt(Ps / 1.0)
-        self.baro[:] = [1.0, Ps, mc, float(damping_rate), rmax]
+        rmax = float(inertial_number) * math.sqrt(Ps / 1.0)
+        gam = float(damping_rate)
+        mc = float(cell_mass) * Ps / (gam * rmax)
+        self.baro[:] = [1.0, Ps, mc, gam, rmax]
+        self.p_target = float(pressure)
 
     # ---- neighbour list ---------------------------------------------------------------
     def rebuild(self):

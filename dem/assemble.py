@@ -1,0 +1,351 @@
+"""Assembly of cohesive packings (seed §2.2; Gilabert, Roux & Castellanos, PRE 75 011303, 2007).
+
+1. Gas: N disks (diameters uniform in [d_min, d_max]) placed at random without overlap
+   (random sequential addition) at solid fraction ``phi_gas`` in a periodic cell of aspect
+   ratio ``aspect`` (L_x/L_y); random Gaussian velocities of rms ``v0`` [d_max/t0] per
+   component, zero total momentum.
+2. Ballistic aggregation in the fixed cell with dissipative, sticky collisions (normal
+   viscous damping ``damping_agg`` × critical, ≥ 1 makes every normal impact sticky) until
+   all grains are in one connected cluster and the kinetic energy per grain is below
+   ``ke_tol``, or ``agg_max_steps``.
+3. Quasistatic isotropic compression through the ladder of P* = ``pressures``: at each rung
+   the barostat (dem.state.Sim.set_barostat) drives the cell, with normal damping
+   ``damping`` × critical, tangential damping ``damping_t`` and background drag ``drag``,
+   until: largest net force < ``force_tol`` F0, largest torque / R < ``force_tol`` F0,
+   |σ_aa − P| < ``stress_tol`` P (a = x, y), kinetic energy per grain < ``ke_tol`` F0 d_max,
+   or ``rung_max_steps``. Each rung's equilibrium is kept (ladder/k in the packing file).
+
+Checkpoints: every ``checkpoint_steps`` steps (and at every stage change) the state is
+written to ``<out>.ckpt.h5``; a checkpoint is always preceded by a neighbour-list rebuild,
+also when no file is written, so that a resumed run follows the uninterrupted trajectory
+bitwise.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import time as _time
+from dataclasses import asdict, dataclass, field, fields
+
+import numpy as np
+from numba import njit
+
+from compare.common import InputError
+from dem.params import ContactParams, SizeParams
+
+
+@dataclass
+class AssemblyParams:
+    n: int = 400
+    pressures: list = field(default_factory=lambda: [0.01, 0.03, 0.1, 0.3, 1.0])
+    seed: int = 1
+    aspect: float = 2.0
+    phi_gas: float = 0.35
+    v0: float = 1e-2  # rms velocity per component [d_max/t0]
+    damping_agg: float = 1.0  # normal damping during aggregation (fraction of critical)
+    damping: float = 0.5  # normal damping during compression
+    damping_t: float = 0.0
+    damping_t_agg: float = 1.0  # tangential damping during aggregation
+    drag_agg: float = 0.0  # background drag rate during aggregation [1/t0]
+    drag: float = 0.01  # background drag rate during compression [1/t0]
+    cell_mass: float = 1.0  # barostat mass factor (dem.state.Sim.set_barostat)
+    cell_damping: float = 2.0  # barostat damping rate [1/t0]
+    inertial_number: float = 0.1  # cap on |dln L/dt| sqrt(m/P)
+    force_tol: float = 1e-4  # [F0]
+    stress_tol: float = 1e-3  # relative
+    ke_tol: float = 1e-10  # kinetic energy per grain [F0 d_max]
+    check_every: int = 500  # steps between convergence checks
+    checkpoint_steps: int = 50000
+    agg_max_steps: int = 100000
+    rung_max_steps: int = 1000000
+    dt_safety: float = 0.2
+
+    def __post_init__(self):
+        if int(self.n) < 2:
+            raise InputError(f"n must be at least 2, got {self.n}")
+        self.n = int(self.n)
+        self.pressures = [float(p) for p in self.pressures]
+        if not self.pressures or any(not (math.isfinite(p) and p > 0) for p in self.pressures):
+            raise InputError(f"pressures must be positive, got {self.pressures}")
+        for name in ("aspect", "phi_gas", "cell_mass", "inertial_number", "force_tol", "stress_tol", "ke_tol",
+                     "dt_safety"):
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and v > 0):
+                raise InputError(f"{name} must be positive, got {getattr(self, name)!r}")
+            setattr(self, name, v)
+        if self.phi_gas >= 0.6:
+            raise InputError(f"phi_gas must be below 0.6 (random addition), got {self.phi_gas}")
+        for name in ("v0", "damping_agg", "damping", "damping_t", "damping_t_agg", "drag", "drag_agg", "cell_damping"):
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and v >= 0):
+                raise InputError(f"{name} must be non-negative, got {getattr(self, name)!r}")
+            setattr(self, name, v)
+        for name in ("check_every", "checkpoint_steps", "agg_max_steps", "rung_max_steps"):
+            v = int(getattr(self, name))
+            if v <= 0:
+                raise InputError(f"{name} must be a positive integer")
+            setattr(self, name, v)
+        if self.checkpoint_steps % self.check_every:
+            self.checkpoint_steps = (self.checkpoint_steps // self.check_every + 1) * self.check_every
+
+
+@njit(cache=True)
+def _rsa(radius, L, cand, cell_size):
+    """Random sequential addition: grain i takes the first candidate point not overlapping
+    the grains already placed (grid of cells of size >= d_max). Returns positions, ok."""
+    n = radius.shape[0]
+    ncx = max(1, int(L[0] / cell_size))
+    ncy = max(1, int(L[1] / cell_size))
+    cap = 16
+    grid = -np.ones((ncx, ncy, cap), np.int64)
+    cnt = np.zeros((ncx, ncy), np.int64)
+    pos = np.zeros((n, 2))
+    c = 0
+    for i in range(n):
+        placed = False
+        while c < cand.shape[0]:
+            x = cand[c, 0] * L[0]
+            y = cand[c, 1] * L[1]
+            c += 1
+            cx = min(int(x / L[0] * ncx), ncx - 1)
+            cy = min(int(y / L[1] * ncy), ncy - 1)
+            ok = True
+            for ox in range(-1, 2):
+                for oy in range(-1, 2):
+                    gx = (cx + ox) % ncx
+                    gy = (cy + oy) % ncy
+                    for q in range(cnt[gx, gy]):
+                        j = grid[gx, gy, q]
+                        dx = pos[j, 0] - x
+                        dy = pos[j, 1] - y
+                        dx -= L[0] * round(dx / L[0])
+                        dy -= L[1] * round(dy / L[1])
+                        rr = radius[i] + radius[j]
+                        if dx * dx + dy * dy < rr * rr:
+                            ok = False
+                            break
+                    if not ok:
+                        break
+                if not ok:
+                    break
+            if ok and cnt[cx, cy] < cap:
+                pos[i, 0] = x
+                pos[i, 1] = y
+                grid[cx, cy, cnt[cx, cy]] = i
+                cnt[cx, cy] += 1
+                placed = True
+                break
+        if not placed:
+            return pos, False
+    return pos, True
+
+
+def make_gas(ap: AssemblyParams, sp: SizeParams, cp: ContactParams, rng):
+    """The initial granular gas as a Packing (see module docstring)."""
+    from dem.io import Packing
+
+    radius = sp.sample(ap.n, rng) / sp.d_max * 1.0 if sp.d_max != 1.0 else sp.sample(ap.n, rng)
+    area = float(np.pi * np.sum(radius**2)) / ap.phi_gas
+    Ly = math.sqrt(area / ap.aspect)
+    Lx = ap.aspect * Ly
+    L = np.array([Lx, Ly])
+    if L.min() < 2 * (2 * radius.max() + cp.D0) * 1.05:
+        raise InputError(f"n = {ap.n} too small for a periodic cell at phi_gas = {ap.phi_gas} "
+                         f"(cell {Lx:.2f} x {Ly:.2f} must exceed 2 (d_max + D0))")
+    cand = rng.random((200 * ap.n + 1000, 2))
+    pos, ok = _rsa(radius, L, cand, float(2 * radius.max()))
+    if not ok:
+        raise InputError(f"could not place {ap.n} grains at phi_gas = {ap.phi_gas}")
+    vel = rng.normal(0.0, ap.v0, size=(ap.n, 2))
+    m = 4 * radius**2
+    vel -= (m[:, None] * vel).sum(0) / m.sum()
+    return Packing(lengths=L, position=pos, radius=radius, params=cp.as_dict(), velocity=vel)
+
+
+def n_clusters(n, ci, cj) -> int:
+    """Number of connected clusters of the contact network (union-find)."""
+    parent = np.arange(n)
+
+    def find(a):
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    for a, b in zip(np.asarray(ci).tolist(), np.asarray(cj).tolist()):
+        ra, rb = find(a), find(b)
+        if ra != rb:
+            parent[max(ra, rb)] = min(ra, rb)
+    return int(sum(1 for a in range(n) if find(a) == a))
+
+
+def _metrics(sim, target=None):
+    Kn = sim.params.Kn
+    f = np.sqrt((sim.force**2).sum(1)) * Kn
+    tq = np.abs(sim.torque) / sim.radius * Kn
+    ke = sim.kinetic_energy() / len(sim.radius)
+    out = {"max_force": float(f.max()), "max_torque_R": float(tq.max()), "ke": ke,
+           "P": sim.pressure(), "phi": float(np.pi * np.sum(sim.radius**2) / (sim.L[0] * sim.L[1]))}
+    if target is not None:
+        s = sim.stress * Kn
+        out["stress_err"] = float(max(abs(s[0] - target), abs(s[1] - target)) / target)
+    out["z"] = 2.0 * int(np.count_nonzero(sim.act)) / len(sim.radius)
+    return out
+
+
+def _install(sim, ap: AssemblyParams, stage: str, rung: int):
+    if stage == "aggregate":
+        sim.par[5] = ap.damping_agg
+        sim.par[6] = ap.damping_t_agg
+        sim.drag = ap.drag_agg
+        sim.set_barostat(None)
+    else:
+        sim.par[5] = ap.damping
+        sim.par[6] = ap.damping_t
+        sim.drag = ap.drag
+        e = sim.edot.copy()
+        sim.set_barostat(ap.pressures[rung], cell_mass=ap.cell_mass, damping_rate=ap.cell_damping,
+                         inertial_number=ap.inertial_number)
+        sim.edot[:] = e
+
+
+def _ckpt_path(out):
+    return str(out) + ".ckpt.h5"
+
+
+def _save_ckpt(path, pk, ladder, info):
+    import h5py
+
+    from compare.common import atomic_path
+    from dem.io import write_group
+
+    with atomic_path(path, suffix=".h5") as tmp:
+        with h5py.File(tmp, "w") as f:
+            write_group(f, pk)
+            f.attrs["assembly_state"] = json.dumps(info)
+            if ladder:
+                lg = f.create_group("ladder")
+                for k, st in enumerate(ladder):
+                    write_group(lg.create_group(str(k)), st)
+
+
+def _load_ckpt(path):
+    from compare.common import open_h5_read
+    from dem.io import read_group
+
+    with open_h5_read(path) as f:
+        if "assembly_state" not in f.attrs:
+            raise InputError(f"{path}: not a pack checkpoint")
+        info = json.loads(f.attrs["assembly_state"])
+        pk = read_group(f, path)
+        ladder = []
+        if "ladder" in f:
+            ladder = [read_group(f["ladder"][k], path) for k in sorted(f["ladder"].keys(), key=int)]
+    return pk, ladder, info
+
+
+def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams | None = None, out=None,
+             resume=False, progress=None, log=None, stop_after_steps=None):
+    """Run the whole assembly; returns (final Packing, ladder list, info dict).
+
+    ``out``: the packing path, used for the checkpoint ``<out>.ckpt.h5`` (None: no files).
+    ``resume``: continue from that checkpoint. ``stop_after_steps``: stop (after writing a
+    checkpoint) once this many steps are done, for tests of resume; returns None then.
+    """
+    from dem.state import Sim
+
+    cp = cp or ContactParams()
+    sp = sp or SizeParams()
+    config = {"assembly": asdict(ap), "contact": cp.as_dict(), "sizes": asdict(sp)}
+    t_start = _time.perf_counter()
+    ckpt = _ckpt_path(out) if out is not None else None
+    if resume:
+        if ckpt is None or not os.path.exists(ckpt):
+            raise InputError(f"--resume: no checkpoint {ckpt}")
+        pk, ladder, info = _load_ckpt(ckpt)
+        if info.get("config") != json.loads(json.dumps(config, default=str)):
+            raise InputError(f"{ckpt}: checkpoint was written with a different configuration")
+        sim = Sim.from_packing(pk)
+        stage, rung, stage_steps = info["stage"], info["rung"], info["stage_steps"]
+        seconds_before = info.get("seconds", 0.0)
+    else:
+        rng = np.random.default_rng(ap.seed)
+        gas = make_gas(ap, sp, cp, rng)
+        sim = Sim.from_packing(gas)
+        ladder = []
+        stage, rung, stage_steps = "aggregate", 0, 0
+        seconds_before = 0.0
+    sim.dt = ap.dt_safety * math.sqrt(float(sim.mass.min()))
+    _install(sim, ap, stage, rung)
+    history = []
+
+    def checkpoint():
+        sim.rebuild()
+        if ckpt is not None:
+            pk = sim.to_packing(seed=ap.seed, config=config)
+            pk.pressure_target = ap.pressures[rung] if stage == "ladder" else float("nan")
+            info = {"stage": stage, "rung": rung, "stage_steps": stage_steps, "config": json.loads(
+                json.dumps(config, default=str)), "seconds": seconds_before + _time.perf_counter() - t_start}
+            _save_ckpt(ckpt, pk, ladder, info)
+
+    while stage != "done":
+        sim.step(ap.check_every)
+        stage_steps += ap.check_every
+        if stage == "aggregate":
+            m = _metrics(sim)
+            finished = False
+            if stage_steps % (10 * ap.check_every) == 0 or stage_steps >= ap.agg_max_steps:
+                c = sim.contact_arrays()
+                ncl = n_clusters(len(sim.radius), c["i"], c["j"])
+                m["clusters"] = ncl
+                finished = (ncl == 1 and m["ke"] < ap.ke_tol) or stage_steps >= ap.agg_max_steps
+            if progress is not None:
+                progress.set_postfix_str(f"aggregation phi={m['phi']:.3f} z={m['z']:.2f} ke={m['ke']:.1e}"
+                                         + (f" clusters={m['clusters']}" if "clusters" in m else ""))
+                progress.update(ap.check_every)
+            if finished:
+                history.append({"stage": "aggregate", "steps": stage_steps, **m})
+                if log:
+                    log(history[-1])
+                stage, rung, stage_steps = "ladder", 0, 0
+                _install(sim, ap, stage, rung)
+                checkpoint()
+                continue
+        else:
+            P = ap.pressures[rung]
+            m = _metrics(sim, P)
+            if progress is not None:
+                progress.set_postfix_str(f"P*={P:g} phi={m['phi']:.4f} z={m['z']:.2f} "
+                                         f"dF={m['max_force']:.1e} dP={m['stress_err']:.1e}")
+                progress.update(ap.check_every)
+            ok = (m["max_force"] < ap.force_tol and m["max_torque_R"] < ap.force_tol
+                  and m["stress_err"] < ap.stress_tol and m["ke"] < ap.ke_tol)
+            if ok or stage_steps >= ap.rung_max_steps:
+                m.update(stage="ladder", rung=rung, pressure_target=P, steps=stage_steps, converged=bool(ok))
+                history.append(m)
+                if log:
+                    log(m)
+                sim.rebuild()
+                st = sim.to_packing(seed=ap.seed, config=config)
+                st.pressure_target = P
+                ladder.append(st)
+                rung += 1
+                stage_steps = 0
+                if rung == len(ap.pressures):
+                    stage = "done"
+                    break
+                _install(sim, ap, stage, rung)
+                checkpoint()
+                continue
+        if stage_steps % ap.checkpoint_steps == 0:
+            checkpoint()
+        if stop_after_steps is not None and sim.steps >= stop_after_steps:
+            checkpoint()
+            return None
+    final = ladder[-1]
+    info = {"history": history, "steps": sim.steps, "seconds": seconds_before + _time.perf_counter() - t_start,
+            "rebuilds": sim.rebuilds}
+    if ckpt is not None and os.path.exists(ckpt):
+        os.remove(ckpt)
+    return final, ladder, info
