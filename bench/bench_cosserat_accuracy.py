@@ -115,6 +115,28 @@ def main(outdir="/tmp"):
                   f"{wall:6.2f} s (incl. assembly)")
             rows.append(("1d-default", f"{pol} omega={w:g}", float("nan"), wall))
 
+    # ---- Newmark period error -------------------------------------------------------------
+    print("\n## Newmark average acceleration: period error of a free oscillation at omega0 vs (omega dt)^2/12")
+    import scipy.sparse as sp
+
+    from cosserat.timestep import Drive, newmark
+
+    w0 = mat.omega0  # dof 1: an oscillator at omega0 coupled to a driven dof 0 (timestep.newmark)
+    K = sp.csr_matrix([[1.0, -0.5], [-0.5, w0 * w0]])
+    M = sp.identity(2, format="csr")
+    for dt in (0.4, 0.2, 0.1, 0.05):
+        drive = Drive(omega=1.0, amplitude=1.0)
+        rec = []
+        newmark(K, M, np.array([0]), np.array([], int), drive, dt, 80.0, lambda t, u, v: rec.append((t, u[1])))
+        ts, us = np.array(rec).T
+        sel = ts > drive.duration + dt
+        ts, us = ts[sel], us[sel]
+        i = np.where(np.sign(us[1:]) != np.sign(us[:-1]))[0]
+        tz = ts[i] - us[i] * dt / (us[i + 1] - us[i])
+        err = 2 * np.mean(np.diff(tz)) / (2 * np.pi / w0) - 1
+        print(f"dt = {dt:5.3f}: omega0 dt = {w0 * dt:5.3f}, period error {err:.3e}, (omega0 dt)^2/12 = "
+              f"{(w0 * dt) ** 2 / 12:.3e}")
+
     # ---- 3. 2D -------------------------------------------------------------------------------
     print(f"\n## 2D, {L:g} x {Ly:.1f} d_max, P1 triangles, S drive omega = 0.3")
     d2 = []

@@ -166,7 +166,6 @@ def assemble(mat: Material, mesh, order: int = 1, theta: str = "auto", intorder:
     """Assemble K and M on a 1D mesh (MeshLine or MeshLine1DG) for (u_x, u_y, θ).
     ``D`` overrides the energy matrix (used to split K by powers of h)."""
     import skfem as fe
-    from skfem.helpers import dot  # noqa: F401  (idiom; 1D uses grad[0])
 
     theta = resolve_theta(mat, theta)
     io = intorder if intorder is not None else 2 * order

@@ -157,12 +157,14 @@ def cfl_limit(K: sp.spmatrix, Minv: sp.spmatrix, free: np.ndarray) -> float:
 
 
 def cfl_bound(K: sp.spmatrix, Minv: sp.spmatrix, free: np.ndarray) -> float:
-    """A safe step 2/√‖M⁻¹K_II‖_∞ ≤ Δt_c [t0] (any induced norm bounds the spectral radius).
+    """A safe step 2/√g ≤ Δt_c [t0], g = max row sum of |Fᵀ K_II F| (F Fᵀ = M_l⁻¹): the
+    Gershgorin bound on the largest eigenvalue of that symmetric matrix, similar to M⁻¹K.
 
     Cheap (one sparse product); used for the default step of large (2D) models, where
     ARPACK converges slowly (the top of the spectrum is nearly degenerate), and to decide
     whether the exact limit must be computed at all (only when a requested step exceeds it)."""
-    A = (Minv[free][:, free] @ K[free][:, free]).tocsr()
+    F = _symmetric_factor(Minv[free][:, free])
+    A = (F.T @ K[free][:, free] @ F).tocsr()
     nrm = float(np.max(np.asarray(abs(A).sum(axis=1)).ravel()))
     return 2.0 / math.sqrt(nrm)
 

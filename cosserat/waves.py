@@ -16,7 +16,7 @@ Defaults (documented choices, each overridable):
 * mesh: ``n_per_slice`` elements per d_max chosen so that the shortest propagating
   wavelength at 2ω (the one-period pulse's spectrum extends to ~2ω) has at least
   ``per_wavelength`` elements (16 for P1, 8 for P2), between 4 and 32 per slice;
-* explicit step 0.9 Δt_c (exact in 1D; in 2D 0.9 × the safe bound 2/√‖M⁻¹K‖_∞ unless a
+* explicit step 0.9 Δt_c (exact in 1D; in 2D 0.9 × the safe Gershgorin bound (cfl_bound) unless a
   larger step is requested, which is then checked against the exact limit); Newmark step = min(explicit default, T/40);
 * output every dt_out = min(0.5, T/40) t0 (at most 4000 frames).
 """
@@ -94,7 +94,7 @@ def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, s
     free = np.setdiff1d(np.arange(model.N), pres)
     t_setup = time.perf_counter()
     # The exact CFL limit (ARPACK) is cheap in 1D; in 2D it is computed only when a
-    # requested explicit step exceeds the safe bound 2/sqrt(||M^-1 K||_inf).
+    # requested explicit step exceeds the safe (Gershgorin) bound of cfl_bound.
     dt_bound = cfl_bound(model.K, model.M_lumped_inv, free)
     need_exact = model.dim == 1 or (dt is not None and scheme == "explicit" and dt > dt_bound)
     dt_crit = cfl_limit(model.K, model.M_lumped_inv, free) if need_exact else None

@@ -13,8 +13,6 @@ with ``python -m compare observables`` on the DEM's waves file.
 import os
 import sys
 
-import numpy as np
-
 from compare.observables import summarize
 from compare.wavefile import write_waves
 from cosserat.fem1d import Model1D

@@ -68,37 +68,29 @@ def test_newmark_stable_at_large_steps(model):
 
 
 def test_newmark_period_error_law():
-    """A free oscillator (one FE mode: the uniform rotation at omega0 of a fixed cell)
-    integrated by average acceleration has period elongation (w dt)^2/12 (+O(dt^4)),
-    measured from zero crossings; the error falls by 4 when dt halves."""
+    """timestep.newmark on a 2-dof system: dof 0 is the driven wall, dof 1 an oscillator
+    of frequency w0 coupled to it. After the one-period drive dof 1 oscillates freely; its
+    period from zero crossings has the average-acceleration elongation
+    (w0 dt)^2/12 (+O(dt^4)), exactly 2 pi / ((2/dt) arctan(w0 dt/2)); x4 per halving."""
     import scipy.sparse as sp
 
     w0 = 2.0
-    K = sp.csr_matrix([[w0 * w0]])
-    M = sp.csr_matrix([[1.0]])
+    K = sp.csr_matrix([[1.0, -0.5], [-0.5, w0 * w0]])
+    M = sp.identity(2, format="csr")
     errs = []
     for dt in (0.2, 0.1, 0.05):
-        # drive the single dof through the "wall" force path: give it an initial state by
-        # a half-period drive on a second, prescribed dof coupled to it is overkill;
-        # instead integrate u'' = -w0^2 u from u=1 with the same update formulas.
-        u, v, a = 1.0, 0.0, -w0 * w0
-        c = 4 / dt**2
-        S = w0 * w0 + c
-        ts, us = [0.0], [u]
-        for n in range(int(40 / dt)):
-            u1 = (c * u + 4 / dt * v + a) / S
-            a1 = c * (u1 - u) - 4 / dt * v - a
-            v = v + dt / 2 * (a + a1)
-            u, a = u1, a1
-            ts.append((n + 1) * dt)
-            us.append(u)
+        drive = Drive(omega=1.0, amplitude=1.0)
+        ts, us = [], []
+        newmark(K, M, np.array([0]), np.array([], int), drive, dt, 60.0,
+                lambda t, u, v: (ts.append(t), us.append(u[1])))
         ts, us = np.array(ts), np.array(us)
+        sel = ts > drive.duration + dt
+        ts, us = ts[sel], us[sel]
         i = np.where(np.sign(us[1:]) != np.sign(us[:-1]))[0]
         tz = ts[i] - us[i] * (ts[i + 1] - ts[i]) / (us[i + 1] - us[i])
         period = 2 * np.mean(np.diff(tz))
-        errs.append(period / (2 * np.pi / w0) - 1)
-        exact = (2 * np.pi / w0) / (2 * np.pi / (2 / dt * np.arctan(w0 * dt / 2))) ** -1
         assert period == pytest.approx(2 * np.pi / (2 / dt * np.arctan(w0 * dt / 2)), rel=2e-3)
+        errs.append(period / (2 * np.pi / w0) - 1)
         assert errs[-1] == pytest.approx((w0 * dt) ** 2 / 12, rel=0.1)
     assert errs[0] / errs[1] == pytest.approx(4, rel=0.05)
 

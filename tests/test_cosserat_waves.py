@@ -1,11 +1,9 @@
 """Wall-driven waves on the continuum: time of flight, the exact half-space solution,
 band-gap evanescence, 2D = 1D, space-varying moduli, output layout."""
-import math
-
 import numpy as np
 import pytest
 
-from compare.observables import arrival_times, energy_drift, summarize, tof_velocity
+from compare.observables import energy_drift, summarize, tof_velocity
 from compare.wavefile import read_waves, write_waves
 from cosserat.dispersion import decay_rate, semi_infinite_response
 from cosserat.fem1d import Model1D
