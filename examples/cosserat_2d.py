@@ -42,7 +42,7 @@ def main(outdir="/tmp"):
     np.savez(grid, x=x, y=y, **g)
     args = ["--C11", str(mat.C11), "--G", str(mat.G), "--alpha", str(mat.alpha), "--rho", str(mat.rho),
             "--J", str(mat.J), "--polarization", "S", "--omega", "0.3", "--length", str(L), "--height", str(H),
-            "--dim", "2", "--elements-per-slice", "2", "--json"]
+            "--dim", "2", "--elements-per-slice", "4", "--json"]
     for name, extra in (("homogeneous", []), ("heterogeneous", ["--moduli-grid", grid])):
         out = os.path.join(outdir, f"cosserat_2d_{name}.h5")
         xdmf = os.path.join(outdir, f"cosserat_2d_{name}.xdmf")
