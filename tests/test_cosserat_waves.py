@@ -157,3 +157,29 @@ def test_xdmf_export(tmp_path):
         t, pd, cd = r.read_data(r.num_steps - 1)
         assert pd["u"].shape == (pts.shape[0], 3) and "theta" in cd
         assert 1 < r.num_steps <= 5
+
+
+@pytest.mark.parametrize("extra", [{"beta": 0.1}, {"gamma": 0.02}])
+def test_2d_equals_1d_with_coupling_and_couple_stress(extra):
+    """The beta and gamma terms of the 2D forms reduce to the 1D ones for y-independent fields."""
+    mat = seed_material(**extra)
+    m1 = Model1D(mat, 12.0, order=1, n_per_slice=4, height=2.0)
+    m2 = Model2D(mat, 12.0, 2.0, order=1, n_per_slice=4, ny=3)
+    for pol in ("P", "S"):
+        r1, _ = run_waves(m1, pol, 0.5, scheme="newmark", dt=0.05, t_end=15.0)
+        r2, _ = run_waves(m2, pol, 0.5, scheme="newmark", dt=0.05, t_end=15.0)
+        for name in ("ux", "uy", "theta", "kinetic", "elastic"):
+            a, b = getattr(r1, name), getattr(r2, name)
+            assert np.max(np.abs(a - b)) <= 1e-6 * max(np.max(np.abs(a)), 1e-3 * r1.amplitude), (pol, name)
+
+
+def test_longitudinal_wave_carries_rotation_only_with_beta():
+    """beta = 0: a P drive leaves theta and u_y exactly zero; beta != 0: the L wave carries a
+    rotation (the volumetric-rotational coupling the seed's DEM L-waves suggest)."""
+    for beta, expect in ((0.0, False), (0.1, True)):
+        mod = Model1D(seed_material(beta=beta), 20.0, order=1, n_per_slice=4, height=1.0)
+        run, _ = run_waves(mod, "P", 0.5, t_end=20.0)
+        rot = np.max(np.abs(run.theta))
+        assert (rot > 1e-3 * run.amplitude) == expect, rot
+        if not expect:
+            assert rot == 0.0 and np.max(np.abs(run.uy)) == 0.0
