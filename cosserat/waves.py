@@ -131,16 +131,18 @@ def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, s
             frames(t, u)
 
     info["setup_s"] = time.perf_counter() - t_setup
-    if scheme == "explicit":
-        res = central_difference(model.K, model.M_lumped_inv, dd, fixed, drive, dt, t_end, record,
-                                 record_every=every, dt_crit=dt_crit if dt_crit is not None else dt_bound,
-                                 force=force)
-    elif scheme == "newmark":
-        res = newmark(model.K, model.M_lumped if mass == "lumped" else model.M, dd, fixed, drive, dt, t_end, record, record_every=every)
-    else:
-        from compare.common import InputError
+    from compare.common import InputError, progress
 
+    if scheme not in ("explicit", "newmark"):
         raise InputError(f"scheme must be explicit or newmark, got {scheme!r}")
+    with progress(total=int(math.ceil(t_end / dt - 1e-9)), desc=f"{scheme} {pol} omega={omega:g}") as bar:
+        if scheme == "explicit":
+            res = central_difference(model.K, model.M_lumped_inv, dd, fixed, drive, dt, t_end, record,
+                                     record_every=every, dt_crit=dt_crit if dt_crit is not None else dt_bound,
+                                     force=force, progress=bar)
+        else:
+            res = newmark(model.K, model.M_lumped if mass == "lumped" else model.M, dd, fixed, drive, dt, t_end,
+                          record, record_every=every, progress=bar)
     info.update(steps=res.steps, integrate_s=res.wall_s, blew_up=res.blew_up, blowup_time=res.blowup_time,
                 t_end=t_end, dt_out=every * dt)
     a = buf.arrays()
