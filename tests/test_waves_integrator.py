@@ -125,3 +125,25 @@ def test_cli_waves_json_and_bad_input(tmp_path, setup):
         r = _dem("waves", f, *flat, "--out", tmp_path / "x.h5")
         assert r.returncode == 2, (bad, r.stderr)
         assert r.stderr.count("\n") == 1 and msg in r.stderr and "Traceback" not in r.stderr
+
+
+def test_cli_waves_resume(tmp_path, setup):
+    """Runs already in OUT.partial.h5 with the same settings are reused, not recomputed."""
+    import shutil
+
+    from compare.wavefile import read_waves
+
+    pk, s = setup
+    f = tmp_path / "pk.h5"
+    write_packing(f, pk)
+    a = tmp_path / "a.h5"
+    assert _dem("waves", f, "--polarization", "P", "--omega", "0.5", "--out", a, "--records", "20").returncode == 0
+    b = tmp_path / "b.h5"
+    shutil.copy(a, str(b) + ".partial.h5")
+    r = _dem("waves", f, "--polarization", "P", "--omega", "0.5,2", "--out", b, "--records", "20", "--resume")
+    assert r.returncode == 0, r.stderr
+    _, ra = read_waves(a)
+    _, rb = read_waves(b)
+    assert len(rb) == 2 and not (tmp_path / "b.h5.partial.h5").exists()
+    assert rb[0].extra["step_seconds"] == ra[0].extra["step_seconds"]  # reused, bit for bit
+    np.testing.assert_array_equal(rb[0].ux, ra[0].ux)

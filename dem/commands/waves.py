@@ -19,6 +19,8 @@ def add_arguments(p):
     p.add_argument("--records", type=int, default=200, help="number of recorded times (default 200)")
     p.add_argument("--geometric", action="store_true", help="include the geometric (prestress) stiffness term")
     p.add_argument("--near-wall", type=float, default=10.0, help="near-wall width for the energy fraction [d_max]")
+    p.add_argument("--resume", action="store_true",
+                   help="reuse the runs already in OUT.partial.h5 (written after every run) with the same settings")
     p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
 
 
@@ -55,14 +57,30 @@ def run(args):
     cp = mod["Cp"]
     runs, results = [], []
     t0 = time.perf_counter()
+    import os
+
+    from compare.wavefile import read_waves
+
+    partial = str(args.out) + ".partial.h5"
+    settings = {"packing": os.path.abspath(str(args.packing)), "amplitude": args.amplitude, "t_end": args.t_end,
+                "dt": args.dt, "safety": safety, "wall_width": args.wall_width, "records": args.records,
+                "geometric": bool(args.geometric)}
+    done = {}
+    if args.resume and os.path.exists(partial):
+        pattrs, pruns = read_waves(partial)
+        if pattrs.get("config", {}).get("settings") == settings:
+            done = {(r.polarization, float(r.omega)): r for r in pruns}
     bar = progress(total=len(pols) * len(omegas), desc="waves")
     for p in pols:
         sysm = setup.system(p)
         sysm.resolve_dt(args.dt, safety, args.force_dt)  # refuse an unstable step before any run
         for w in omegas:
-            r = waves.run_wave(setup, p, w, amplitude=args.amplitude, t_end=args.t_end, cp=cp, dt=args.dt,
-                               safety=safety, force=args.force_dt, n_records=args.records)
+            r = done.get((p, float(w)))
+            if r is None:
+                r = waves.run_wave(setup, p, w, amplitude=args.amplitude, t_end=args.t_end, cp=cp, dt=args.dt,
+                                   safety=safety, force=args.force_dt, n_records=args.records)
             runs.append(r)
+            write_waves(partial, runs, model="dem-linear", config={"settings": settings}, source=str(args.packing))
             s = summarize(r, width=args.near_wall)
             coh, inc = rotation_parts(r)
             s.update({k: r.extra[k] for k in ("dt", "dt_stable", "steps", "t_end", "blew_up",
@@ -80,9 +98,11 @@ def run(args):
         "slice_width": setup.slice_width, "Cp_static": cp, "Cs_static": mod["Cs"], "C11": mod["C11"], "G": mod["G"],
         "rho": mod["rho"], "Kn": setup.net.Kn, "Kt": setup.net.Kt, "n_grains": setup.net.n,
         "n_contacts_cut_seam": setup.net.info.get("n_cut_seam", 0), "floppy": setup.floppy,
-        "integrator": "leapfrog (velocity Verlet), undamped, linear",
+        "integrator": "leapfrog (velocity Verlet), undamped, linear", "settings": settings,
     }
     write_waves(args.out, runs, model="dem-linear", config=config, source=str(args.packing))
+    if os.path.exists(partial):
+        os.remove(partial)
     wall = time.perf_counter() - t0
     out = {"model": "dem-linear", "out": str(args.out), "Cp_static": cp, "Cs_static": mod["Cs"],
            "wall_seconds": wall, "results": results,
