@@ -48,17 +48,22 @@ class AssemblyParams:
     damping_t: float = 0.0
     damping_t_agg: float = 1.0  # tangential damping during aggregation
     drag_agg: float = 0.0  # background drag rate during aggregation [1/t0]
-    drag: float = 0.01  # background drag rate during compression [1/t0]
-    cell_mass: float = 1.0  # barostat mass factor (dem.state.Sim.set_barostat)
-    cell_damping: float = 2.0  # barostat damping rate [1/t0]
-    inertial_number: float = 0.1  # cap on |dln L/dt| sqrt(m/P)
+    drag: float = 0.005  # background drag rate during compression [1/t0]
+    barostat: str = "pr"  # "pr": Parrinello-Rahman-like (Sim.set_barostat); "adaptive": first order
+    cell_mass: float = 1.0  # PR cell mass factor (Sim.set_barostat)
+    cell_damping: float = 2.0  # PR cell damping rate [1/t0]
+    final_rung_max_steps: int = 1000000
+    barostat_rate: float = 0.02  # adaptive: target relaxation rate of the stress error [1/t0]
+    stiffness_min: float = 1e-4  # bounds of the secant-stiffness estimate [K_n]
+    stiffness_max: float = 1.0
+    inertial_number: float = 0.03  # cap on |dln L/dt| sqrt(m/P)
     force_tol: float = 1e-4  # [F0]
     stress_tol: float = 1e-3  # relative
     ke_tol: float = 1e-10  # kinetic energy per grain [F0 d_max]
     check_every: int = 500  # steps between convergence checks
     checkpoint_steps: int = 50000
     agg_max_steps: int = 100000
-    rung_max_steps: int = 1000000
+    rung_max_steps: int = 200000
     dt_safety: float = 0.2
 
     def __post_init__(self):
@@ -68,7 +73,7 @@ class AssemblyParams:
         self.pressures = [float(p) for p in self.pressures]
         if not self.pressures or any(not (math.isfinite(p) and p > 0) for p in self.pressures):
             raise InputError(f"pressures must be positive, got {self.pressures}")
-        for name in ("aspect", "phi_gas", "cell_mass", "inertial_number", "force_tol", "stress_tol", "ke_tol",
+        for name in ("aspect", "phi_gas", "cell_mass", "cell_damping", "barostat_rate", "stiffness_min", "stiffness_max", "inertial_number", "force_tol", "stress_tol", "ke_tol",
                      "dt_safety"):
             v = float(getattr(self, name))
             if not (math.isfinite(v) and v > 0):
@@ -76,12 +81,14 @@ class AssemblyParams:
             setattr(self, name, v)
         if self.phi_gas >= 0.6:
             raise InputError(f"phi_gas must be below 0.6 (random addition), got {self.phi_gas}")
-        for name in ("v0", "damping_agg", "damping", "damping_t", "damping_t_agg", "drag", "drag_agg", "cell_damping"):
+        for name in ("v0", "damping_agg", "damping", "damping_t", "damping_t_agg", "drag", "drag_agg"):
             v = float(getattr(self, name))
             if not (math.isfinite(v) and v >= 0):
                 raise InputError(f"{name} must be non-negative, got {getattr(self, name)!r}")
             setattr(self, name, v)
-        for name in ("check_every", "checkpoint_steps", "agg_max_steps", "rung_max_steps"):
+        if self.barostat not in ("pr", "adaptive"):
+            raise InputError(f"barostat must be 'pr' or 'adaptive', got {self.barostat!r}")
+        for name in ("check_every", "checkpoint_steps", "agg_max_steps", "rung_max_steps", "final_rung_max_steps"):
             v = int(getattr(self, name))
             if v <= 0:
                 raise InputError(f"{name} must be a positive integer")
@@ -279,13 +286,37 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
     sim.dt = ap.dt_safety * math.sqrt(float(sim.mass.min()))
     _install(sim, ap, stage, rung)
     history = []
+    # adaptive barostat gain: secant stiffness C_a = |Δσ_aa/Δε_a| over the last check interval
+    # (bounded), gain_a = barostat_rate / C_a: ε̇_a = gain_a (σ_aa − P), capped by the inertial
+    # number. Stiff (elastic) states get a small gain (stable), collapsing states a large one.
+    gs = info.get("gain_state") if resume else None
+    if gs is None:
+        gs = {"C": [ap.stiffness_max, ap.stiffness_max], "s": [float(sim.stress[0]), float(sim.stress[1])],
+              "e": [math.log(sim.L[0]), math.log(sim.L[1])]}
+
+    def update_gain():
+        if ap.barostat != "adaptive":
+            return
+        for a in range(2):
+            s_now = float(sim.stress[a])
+            e_now = math.log(sim.L[a])
+            de = e_now - gs["e"][a]
+            if abs(de) > 1e-12:
+                c = abs(s_now - gs["s"][a]) / abs(de)
+                gs["C"][a] = min(max(c, ap.stiffness_min, 0.25 * gs["C"][a]), ap.stiffness_max)
+            gs["s"][a] = s_now
+            gs["e"][a] = e_now
+        sim.set_gain(ap.barostat_rate / gs["C"][0], ap.barostat_rate / gs["C"][1])
+
+    if stage == "ladder" and ap.barostat == "adaptive":
+        sim.set_gain(ap.barostat_rate / gs["C"][0], ap.barostat_rate / gs["C"][1])
 
     def checkpoint():
         sim.rebuild()
         if ckpt is not None:
             pk = sim.to_packing(seed=ap.seed, config=config)
             pk.pressure_target = ap.pressures[rung] if stage == "ladder" else float("nan")
-            info = {"stage": stage, "rung": rung, "stage_steps": stage_steps, "config": json.loads(
+            info = {"stage": stage, "rung": rung, "stage_steps": stage_steps, "gain_state": gs, "config": json.loads(
                 json.dumps(config, default=str)), "seconds": seconds_before + _time.perf_counter() - t_start}
             _save_ckpt(ckpt, pk, ladder, info)
 
@@ -310,10 +341,12 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
                     log(history[-1])
                 stage, rung, stage_steps = "ladder", 0, 0
                 _install(sim, ap, stage, rung)
+                update_gain()
                 checkpoint()
                 continue
         else:
             P = ap.pressures[rung]
+            update_gain()
             m = _metrics(sim, P)
             if progress is not None:
                 progress.set_postfix_str(f"P*={P:g} phi={m['phi']:.4f} z={m['z']:.2f} "
@@ -321,7 +354,8 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
                 progress.update(ap.check_every)
             ok = (m["max_force"] < ap.force_tol and m["max_torque_R"] < ap.force_tol
                   and m["stress_err"] < ap.stress_tol and m["ke"] < ap.ke_tol)
-            if ok or stage_steps >= ap.rung_max_steps:
+            last = rung == len(ap.pressures) - 1
+            if ok or stage_steps >= (ap.final_rung_max_steps if last else ap.rung_max_steps):
                 m.update(stage="ladder", rung=rung, pressure_target=P, steps=stage_steps, converged=bool(ok))
                 history.append(m)
                 if log:
@@ -336,6 +370,8 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
                     stage = "done"
                     break
                 _install(sim, ap, stage, rung)
+                if ap.barostat == "adaptive":
+                    sim.set_gain(ap.barostat_rate / gs["C"][0], ap.barostat_rate / gs["C"][1])
                 checkpoint()
                 continue
         if stage_steps % ap.checkpoint_steps == 0:
@@ -344,7 +380,7 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
             checkpoint()
             return None
     final = ladder[-1]
-    info = {"history": history, "steps": sim.steps, "seconds": seconds_before + _time.perf_counter() - t_start,
+    info = {"gain_state": gs, "history": history, "steps": sim.steps, "seconds": seconds_before + _time.perf_counter() - t_start,
             "rebuilds": sim.rebuilds}
     if ckpt is not None and os.path.exists(ckpt):
         os.remove(ckpt)

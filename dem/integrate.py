@@ -93,17 +93,23 @@ def rebuild(pos, radius, L, extra, cell_size, start, nbr, act, xi, psi):
 
 @njit(cache=True)
 def _baro_half(edot, L, stress, baro, dt, area):
-    # baro = [on, P, Mc, gamma, rate_max]
-    if baro[0] == 0.0:
+    """Cell strain rates. baro = [mode, P, Mc, gamma, rate_max, gain_x, gain_y].
+
+    mode 1 (Parrinello–Rahman-like, second order): ε̈_a = (L_b/L_a)(σ_aa − P)/M_c − γ ε̇_a.
+    mode 2 (overdamped limit, first order): ε̇_a = gain_a (σ_aa − P).
+    In both |ε̇_a| ≤ rate_max."""
+    mode = baro[0]
+    if mode == 0.0:
         return
     P = baro[1]
-    mc = baro[2]
-    gam = baro[3]
     rmax = baro[4]
     for a in range(2):
         b = 1 - a
-        acc = (L[b] / L[a]) * (stress[a] - P) / mc - gam * edot[a]
-        e = edot[a] + 0.5 * dt * acc
+        if mode == 1.0:
+            acc = (L[b] / L[a]) * (stress[a] - P) / baro[2] - baro[3] * edot[a]
+            e = edot[a] + 0.5 * dt * acc
+        else:
+            e = baro[5 + a] * (stress[a] - P)
         if e > rmax:
             e = rmax
         elif e < -rmax:

@@ -49,7 +49,7 @@ class Sim:
         self.rebuilds = 0
         rmax = float(self.radius.max())
         self.skin = 0.1 * 2 * rmax if skin is None else float(skin)
-        self.baro = np.zeros(5)
+        self.baro = np.zeros(7)
         self._set_cut()
         self.disp2 = np.zeros(n)
         self.srow = np.zeros((n, 4))
@@ -90,14 +90,12 @@ class Sim:
     def set_barostat(self, pressure, cell_mass=1.0, damping_rate=2.0, inertial_number=1e-2):
         """Drive L_x, L_y to the isotropic stress ``pressure`` [P*] (None: fixed cell).
 
-        The strain rates ε̇_a = L̇_a/L_a [1/t0] are dynamic variables (Parrinello–Rahman-like):
+        Parrinello–Rahman-like: the strain rates ε̇_a = L̇_a/L_a [1/t0] are dynamic variables,
             M_c ε̈_a = (L_b/L_a)(σ_aa − P) − M_c γ ε̇_a,   |ε̇_a| ≤ r_max = I sqrt(P/m),
         with γ = ``damping_rate`` [1/t0], the rate cap set by the inertial number
-        I = ``inertial_number`` (quasistatic compression: I ≪ 1), and the cell mass
-        M_c = ``cell_mass`` × P/(γ r_max) [m/d_max² in engine units], so that a relative
-        stress error of 1 drives the cell at the capped rate (terminal velocity) and the cell
-        relaxes towards the target stress in a time ~ sqrt(P m)/(C I) (C the sample modulus).
-        σ is the contact stress (kinetic part neglected); grains move with the affine field.
+        I = ``inertial_number``, and M_c = ``cell_mass`` × P/(γ r_max). σ is the conservative
+        contact stress. For the assembly, :meth:`set_gain` switches to the overdamped limit
+        (first order) with a stiffness-adapted gain.
         """
         if pressure is None:
             self.baro[:] = 0.0
@@ -107,8 +105,14 @@ class Sim:
         rmax = float(inertial_number) * math.sqrt(Ps / 1.0)
         gam = float(damping_rate)
         mc = float(cell_mass) * Ps / (gam * rmax)
-        self.baro[:] = [1.0, Ps, mc, gam, rmax]
+        self.baro[:5] = [1.0, Ps, mc, gam, rmax]
         self.p_target = float(pressure)
+
+    def set_gain(self, gx, gy):
+        """Overdamped (first-order) barostat: ε̇_a = g_a (σ_aa − P) [1/(t0 K_n)], still capped."""
+        self.baro[0] = 2.0
+        self.baro[5] = float(gx)
+        self.baro[6] = float(gy)
 
     # ---- neighbour list ---------------------------------------------------------------
     def rebuild(self):

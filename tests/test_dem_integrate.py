@@ -1,0 +1,76 @@
+"""Undamped energy conservation, save/load continuing bitwise, thread-count independence."""
+import numpy as np
+import pytest
+
+from dem.integrate import run
+from dem.io import Packing, read_packing, write_packing
+from dem.lammps import fill_contacts
+
+
+def lattice(nx=8, ny=8, overlap=4e-5, seed=0, v=2e-6, mu=10.0):
+    """A compressed triangular lattice of equal disks (every contact stays closed) with
+    random small velocities and spins [d_max/t0]."""
+    a = 1.0 - overlap
+    pos = np.array([[(i + 0.5 * (j % 2)) * a, j * a * np.sqrt(3) / 2] for j in range(ny) for i in range(nx)])
+    L = [nx * a, ny * a * np.sqrt(3) / 2]
+    rng = np.random.default_rng(seed)
+    n = len(pos)
+    pk = Packing(lengths=L, position=pos + 0.01, radius=np.full(n, 0.5),
+                 params=dict(Kn=1e5, Kt=1e5, mu=mu, F0=1.0, D0=0.0),
+                 velocity=rng.normal(scale=v, size=(n, 2)), angular_velocity=rng.normal(scale=v, size=n))
+    pk.velocity -= pk.velocity.mean(0)
+    fill_contacts(pk)  # contacts from the geometry (all closed), zero springs
+    return pk
+
+
+def test_undamped_energy_conservation():
+    pk = lattice()
+    res = run(pk, 4000, damping=0.0, record_every=200)
+    e = res.record["kinetic"] + res.record["elastic"]
+    ke0 = res.record["kinetic"][0]
+    assert ke0 > 0
+    assert res.packing.n_contacts == 3 * pk.n  # no contact lost
+    # energy exchanged between kinetic and elastic, total conserved to O(dt^2)
+    assert np.ptp(res.record["kinetic"]) > 0.1 * ke0
+    assert np.ptp(e) < 0.1 * ke0  # velocity-Verlet shadow-energy fluctuation ~ (omega dt)^2
+    # halving dt reduces the fluctuation of the total ~4x (second order)
+    res2 = run(pk, 8000, dt=0.05, damping=0.0, record_every=400)
+    e2 = res2.record["kinetic"] + res2.record["elastic"]
+    assert np.ptp(e2) < 0.4 * np.ptp(e)
+
+
+def test_damped_energy_decreases():
+    pk = lattice()
+    res = run(pk, 2000, damping=0.3, record_every=100)
+    e = res.record["kinetic"] + res.record["elastic"]
+    ke0 = res.record["kinetic"][0]
+    assert e[0] - e[-1] > 0.5 * ke0  # most of the kinetic energy dissipated
+    assert np.all(np.diff(e) < 0.05 * ke0)  # never gains more than the Verlet fluctuation
+
+
+def test_save_load_continues_bitwise(tmp_path):
+    pk = lattice(mu=0.05, v=3e-5)  # sliding contacts and breaking: history matters
+    a = run(pk, 600, damping=0.1).packing
+    write_packing(tmp_path / "a.h5", a)
+    b = read_packing(tmp_path / "a.h5")
+    c1 = run(a, 600, damping=0.1).packing
+    c2 = run(b, 600, damping=0.1).packing
+    straight = run(pk, 1200, damping=0.1).packing
+    for x in (c2, straight):
+        assert np.array_equal(c1.position, x.position)
+        assert np.array_equal(c1.velocity, x.velocity)
+        assert np.array_equal(c1.angular_velocity, x.angular_velocity)
+        assert np.array_equal(c1.tangential_spring, x.tangential_spring)
+    assert np.abs(c1.tangential_force).max() > 1e-3  # the springs carry load: history matters
+
+
+def test_thread_count_does_not_change_trajectory():
+    import numba
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("one thread only")
+    pk = lattice(mu=0.05, v=3e-5)
+    a = run(pk, 300, damping=0.1, threads=1).packing
+    b = run(pk, 300, damping=0.1, threads=2).packing
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    assert np.array_equal(a.position, b.position) and np.array_equal(a.tangential_spring, b.tangential_spring)
