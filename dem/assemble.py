@@ -376,9 +376,8 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
                 continue
         if stage_steps % ap.checkpoint_steps == 0:
             checkpoint()
-        if stop_after_steps is not None and sim.steps >= stop_after_steps:
-            checkpoint()
-            return None
+            if stop_after_steps is not None and sim.steps >= stop_after_steps:
+                return None  # simulated interruption, right after a regular checkpoint
     final = ladder[-1]
     info = {"gain_state": gs, "history": history, "steps": sim.steps, "seconds": seconds_before + _time.perf_counter() - t_start,
             "rebuilds": sim.rebuilds}

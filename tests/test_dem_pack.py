@@ -1,0 +1,128 @@
+"""Pressure control, a small assembly, resume reproducing the uninterrupted run bitwise,
+the CLI (pack, import, plot) and its bad-input handling."""
+import json
+import os
+import subprocess
+import sys
+
+import h5py
+import numpy as np
+import pytest
+
+from dem.assemble import AssemblyParams, assemble, make_gas
+from dem.io import read_ladder, read_packing, write_packing
+from dem.params import ContactParams, SizeParams
+from dem.state import Sim
+
+ENV = dict(os.environ, MPLBACKEND="Agg")
+
+
+def small(**kw):
+    d = dict(n=80, pressures=[0.1, 1.0], seed=3, agg_max_steps=4000, rung_max_steps=6000,
+             final_rung_max_steps=6000, checkpoint_steps=2000, check_every=500)
+    d.update(kw)
+    return AssemblyParams(**d)
+
+
+def test_pressure_control_reaches_target():
+    # a dense random gas compressed by the barostat alone to P* = 1: equilibrium to the tolerances
+    ap = AssemblyParams(n=150, phi_gas=0.45, v0=0.0, seed=2)
+    gas = make_gas(ap, SizeParams(), ContactParams(), np.random.default_rng(2))
+    sim = Sim.from_packing(gas)
+    sim.par[5] = 0.5
+    sim.drag = 0.005
+    sim.set_barostat(1.0, inertial_number=0.03)
+    for _ in range(300):
+        sim.step(500)
+        s = sim.stress * 1e5
+        f = np.abs(sim.force).max() * 1e5
+        if max(abs(s[0] - 1), abs(s[1] - 1)) < 1e-3 and f < 1e-4:
+            break
+    s = sim.stress * 1e5
+    assert abs(s[0] - 1.0) < 1e-3 and abs(s[1] - 1.0) < 1e-3
+    assert np.sqrt((sim.force**2).sum(1)).max() * 1e5 < 1e-4
+
+
+def test_resume_reproduces_uninterrupted_run(tmp_path):
+    ap = small()
+    out_a = tmp_path / "a.h5"
+    final_a, ladder_a, _ = assemble(ap, out=out_a)
+    out_b = tmp_path / "b.h5"
+    assert assemble(ap, out=out_b, stop_after_steps=5000) is None  # "interrupted"
+    assert os.path.exists(str(out_b) + ".ckpt.h5")
+    final_b, ladder_b, _ = assemble(ap, out=out_b, resume=True)
+    assert final_a.steps == final_b.steps and len(ladder_a) == len(ladder_b) == 2
+    for x, y in [(final_a, final_b)] + list(zip(ladder_a, ladder_b)):
+        assert np.array_equal(x.position, y.position)
+        assert np.array_equal(x.velocity, y.velocity)
+        assert np.array_equal(x.lengths, y.lengths)
+        assert np.array_equal(x.ci, y.ci) and np.array_equal(x.tangential_spring, y.tangential_spring)
+
+
+def run_cli(*args, check_rc=None):
+    p = subprocess.run([sys.executable, "-m", "dem", *args], capture_output=True, text=True, env=ENV)
+    if check_rc is not None:
+        assert p.returncode == check_rc, p.stderr
+    return p
+
+
+def test_cli_pack_import_plot(tmp_path):
+    out = tmp_path / "p.h5"
+    scene = tmp_path / "s.toml"
+    scene.write_text("[assembly]\nagg_max_steps = 3000\nrung_max_steps = 3000\nfinal_rung_max_steps = 3000\n")
+    p = run_cli("pack", "--n", "60", "--pressure", "0.3,1", "--seed", "1", "--out", str(out), "--json",
+                "--config", str(scene), check_rc=0)
+    js = json.loads(p.stdout.strip().splitlines()[-1])
+    for k in ("n", "phi", "z", "z_nonrattler", "rattler_fraction", "pressure", "max_force_imbalance", "steps",
+              "seconds"):
+        assert k in js
+    assert js["n"] == 60 and 0.3 < js["phi"] < 0.95
+    pk = read_packing(out)
+    assert len(read_ladder(out)) == 2 and pk.pressure_target == 1.0
+    with h5py.File(out) as f:
+        for k in ("Kn", "Kt", "mu", "F0", "D0", "pressure", "seed", "n_grains", "phi", "z", "format_version"):
+            assert k in f.attrs
+        assert f["contacts/normal_force"].attrs["unit"].startswith("F0")
+    # the stored contact forces are those of the geometry and history
+    nrm = np.linalg.norm(pk.normal, axis=1)
+    assert np.allclose(nrm, 1)
+    assert np.allclose(pk.normal_force[pk.overlap >= 0], 1e5 * pk.overlap[pk.overlap >= 0] - 1)
+    # LAMMPS round trip: same contacts from the geometry
+    from dem.lammps import write_lammps_data
+
+    write_lammps_data(tmp_path / "p.data", pk)
+    run_cli("import", str(tmp_path / "p.data"), "--format", "lammps-data", "--out", str(tmp_path / "q.h5"),
+            check_rc=0)
+    q = read_packing(tmp_path / "q.h5")
+    assert set(zip(q.ci.tolist(), q.cj.tolist())) == set(zip(pk.ci.tolist(), pk.cj.tolist()))
+    assert np.allclose(q.normal_force, pk.normal_force, atol=1e-6)
+    run_cli("plot", str(out), "--out", str(tmp_path / "f.png"), check_rc=0)
+    assert (tmp_path / "f.png").stat().st_size > 1000
+
+
+@pytest.mark.parametrize("args", [
+    ["pack", "--n", "1", "--out", "X"],
+    ["pack", "--n", "0", "--out", "X"],
+    ["pack", "--n", "50", "--pressure", "0.1,-1", "--out", "X"],
+    ["pack", "--n", "50", "--pressure", "0", "--out", "X"],
+    ["pack", "--n", "50", "--Kn", "0", "--out", "X"],
+    ["pack", "--n", "50", "--Kn", "-5", "--out", "X"],
+    ["pack", "--n", "50", "--d-min", "2", "--out", "X"],
+    ["pack", "--n", "50", "--d-min", "-0.1", "--out", "X"],
+    ["pack", "--n", "50", "--pressure", "abc", "--out", "X"],
+    ["plot", "MISSING.h5", "--out", "X.png"],
+    ["plot", "NOTH5", "--out", "X.png"],
+    ["plot", "WRONG.h5", "--out", "X.png"],
+    ["import", "NOTH5", "--out", "X.h5"],
+    ["import", "MISSING.data", "--out", "X.h5"],
+])
+def test_cli_bad_input(tmp_path, args):
+    (tmp_path / "NOTH5").write_text("hello\n")
+    with h5py.File(tmp_path / "WRONG.h5", "w") as f:
+        f["x"] = 1
+    args = [str(tmp_path / a) if a in ("X", "X.png", "X.h5", "MISSING.h5", "NOTH5", "WRONG.h5", "MISSING.data")
+            else a for a in args]
+    p = run_cli(*args)
+    assert p.returncode == 2, p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr
+    assert not (tmp_path / "X").exists()
