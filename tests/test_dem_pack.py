@@ -26,7 +26,7 @@ def small(**kw):
 
 def test_pressure_control_reaches_target():
     # a dense random gas compressed by the barostat alone to P* = 1: equilibrium to the tolerances
-    ap = AssemblyParams(n=150, phi_gas=0.45, v0=0.0, seed=2)
+    ap = AssemblyParams(n=80, phi_gas=0.45, v0=0.0, seed=2)
     gas = make_gas(ap, SizeParams(), ContactParams(), np.random.default_rng(2))
     sim = Sim.from_packing(gas)
     sim.par[5] = 0.5

@@ -1,0 +1,110 @@
+"""Side by side, one core: this engine vs LAMMPS (pair_style granular, hooke normal +
+linear_history tangential, atom_style sphere, 2D) on the same dense packing.
+
+Same grains, positions, stiffnesses K_n = K_t = 1e5, μ = 0.3, normal damping, time step
+0.1 t0, skin 0.1 d_max, fixed periodic cell. Not representable in LAMMPS' granular styles:
+the constant adhesion −F0 (LAMMPS runs hooke without adhesion), so LAMMPS' forces differ by
+F0 per contact; the cost per step (neighbour search, pair forces with history, integration)
+is what is compared. Skips cleanly if ``lmp`` is not installed.
+
+    flock /tmp/pw-bench.lock python bench/bench_dem_lammps.py [--packing FILE.h5] [--steps 2000]
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, os.path.dirname(__file__))
+
+LMP_IN = """units lj
+dimension 2
+atom_style sphere
+boundary p p p
+comm_modify vel yes
+read_data {data}
+set group all density/disc 1.2732395447351628
+pair_style granular
+pair_coeff * * hooke {kn} {eta} tangential linear_history {kt} 0.0 0.3
+neighbor {skin} bin
+neigh_modify delay 0 every 1 check yes
+fix 1 all nve/sphere disc
+fix 2 all enforce2d
+timestep {dt}
+thermo {steps}
+run {warm}
+run {steps}
+"""
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--packing", default=None, help="dense packing (default: bench/dem_states.py, N = 6300)")
+    ap.add_argument("--steps", type=int, default=2000)
+    a = ap.parse_args()
+    lmp = shutil.which("lmp") or shutil.which("lmp_serial")
+    if lmp is None:
+        print("SKIP: LAMMPS (lmp) not installed")
+        return 0
+    import numba
+    import numpy as np
+
+    from dem.io import read_packing
+    from dem.lammps import write_lammps_data
+    from dem.state import Sim
+
+    numba.set_num_threads(1)
+    if a.packing:
+        pk = read_packing(a.packing)
+    else:
+        from dem_states import state
+
+        pk = state(6300)
+    print(f"# {time.strftime('%Y-%m-%d %H:%M:%S')} load {os.getloadavg()} cpus {os.cpu_count()} N={pk.n} "
+          f"z={pk.z:.2f} phi={pk.phi:.3f}")
+    Kn = 1e5
+    t0 = 1.0 / math.sqrt(Kn)  # in LAMMPS lj time units (m = 1, d = 1, F0 = 1)
+    dt_t0 = 0.1
+    skin = 0.1
+    # ours
+    sim = Sim.from_packing(pk, damping=0.5, skin=skin)
+    sim.dt = dt_t0
+    sim.step(50)
+    t = time.perf_counter()
+    sim.step(a.steps)
+    ours = (time.perf_counter() - t) / a.steps / pk.n * 1e9
+    print(f"powderwaves: {ours:.1f} ns/particle-step (1 thread, {a.steps} steps, rebuilds {sim.rebuilds})")
+    # LAMMPS
+    with tempfile.TemporaryDirectory() as d:
+        data = os.path.join(d, "state.data")
+        write_lammps_data(data, pk)
+        # critical damping fraction 0.5 of the mean pair: LAMMPS hooke damping is eta_n (mass_velocity)
+        m = float(np.mean(4 * pk.radius**2))
+        eta = 0.5 * 2 * math.sqrt(Kn / (m / 2)) if False else 0.5 * 2 * math.sqrt(Kn * m / 2) / (m / 2)
+        inp = LMP_IN.format(data=data, kn=Kn, kt=Kn, eta=eta, skin=skin, dt=dt_t0 * t0, steps=a.steps, warm=50)
+        with open(os.path.join(d, "in.bench"), "w") as f:
+            f.write(inp)
+        p = subprocess.run([lmp, "-in", "in.bench", "-log", "log.lammps", "-screen", "none"], cwd=d,
+                           capture_output=True, text=True, env=dict(os.environ, OMP_NUM_THREADS="1"))
+        log = open(os.path.join(d, "log.lammps")).read() if os.path.exists(os.path.join(d, "log.lammps")) else ""
+        if p.returncode != 0:
+            print("LAMMPS failed:", (p.stderr or log)[-2000:])
+            return 1
+        loops = re.findall(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", log)
+        sec, procs, steps, atoms = loops[-1]
+        lmp_ns = float(sec) / int(steps) / int(atoms) * 1e9
+        neigh = re.findall(r"Neighbor list builds = (\d+)", log)
+        print(f"LAMMPS ({lmp}, 1 proc): {lmp_ns:.1f} ns/particle-step ({steps} steps, neighbour builds "
+              f"{neigh[-1] if neigh else '?'})")
+    print(f"ratio LAMMPS / powderwaves = {lmp_ns / ours:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
