@@ -69,8 +69,9 @@ def plot_polarization(runs, outdir, pol, width=10.0):
         return files
     with figure_style() as plt:
         fig, ax = plt.subplots(figsize=(6, 4))
-        for r in rs:
-            ax.plot(r.time, obs.energy_fraction_near_wall(r, width), label=f"{r.omega:g}")
+        colors = plt.cm.viridis(np.linspace(0, 0.95, len(rs)))
+        for r, c in zip(rs, colors):
+            ax.plot(r.time, obs.energy_fraction_near_wall(r, width), label=f"{r.omega:g}", color=c)
         ax.set(xlabel="t [t0]", ylabel=f"energy fraction within {width:g} d_max of wall",
                title=f"{pol} waves", xscale="log")
         ax.set_ylim(0, 1.05)
