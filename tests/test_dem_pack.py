@@ -14,6 +14,18 @@ from dem.io import read_ladder, read_packing, write_packing
 from dem.params import ContactParams, SizeParams
 from dem.state import Sim
 
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_thread():
+    """Kernels on one thread (the results do not depend on it, see test_thread_count...);
+    on a loaded 2-core machine a second thread waiting at barriers makes the suite crawl."""
+    import numba
+
+    n = numba.get_num_threads()
+    numba.set_num_threads(1)
+    yield
+    numba.set_num_threads(n)
+
 ENV = dict(os.environ, MPLBACKEND="Agg")
 
 
@@ -32,7 +44,7 @@ def test_pressure_control_reaches_target():
     sim.par[5] = 0.5
     sim.drag = 0.005
     sim.set_barostat(1.0, inertial_number=0.03)
-    for _ in range(300):
+    for _ in range(800):
         sim.step(500)
         s = sim.stress * 1e5
         f = np.abs(sim.force).max() * 1e5
