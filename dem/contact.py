@@ -39,7 +39,7 @@ def param_vector(p) -> np.ndarray:
     )
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=True)
 def pair_pass(pos, vel, omega, radius, mass, L, edot, start, nbr, shx, shy, act, xi, psi, par, dt, update,
               fk, tqi, tqj, srow):
     """Per-pair forces of the half list (one pass, row-parallel, each slot written once).
