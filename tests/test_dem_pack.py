@@ -138,3 +138,17 @@ def test_cli_bad_input(tmp_path, args):
     assert p.returncode == 2, p.stderr
     assert len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr
     assert not (tmp_path / "X").exists()
+
+
+@pytest.mark.slow
+def test_full_default_pack_reaches_equilibrium(tmp_path):
+    """Default protocol, N = 1600 (≈ 6 min on one core): final state at P* = 1 within the
+    tolerances, dense (Φ ≈ 0.77 measured; the seed's 0.80 is for N = 6300)."""
+    from dem import measure
+
+    final, ladder, info = assemble(AssemblyParams(n=1600, seed=1), out=tmp_path / "p.h5")
+    s = measure.summary(final)
+    assert len(ladder) == 5
+    assert s["max_force_imbalance"] < 1e-4 and s["max_torque_imbalance"] < 1e-4
+    assert abs(s["pressure"] - 1) < 1e-3
+    assert 0.7 < s["phi"] < 0.85 and 3.0 < s["z"] < 4.0
