@@ -354,6 +354,11 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
                 progress.update(ap.check_every)
             ok = (m["max_force"] < ap.force_tol and m["max_torque_R"] < ap.force_tol
                   and m["stress_err"] < ap.stress_tol and m["ke"] < ap.ke_tol)
+            if ok:  # confirm on the conservative forces (no damping), as measure.summary reports
+                fs, ts = sim.static_forces()
+                m["max_force"] = float(np.sqrt((fs**2).sum(1)).max())
+                m["max_torque_R"] = float((np.abs(ts) / sim.radius).max())
+                ok = m["max_force"] < ap.force_tol and m["max_torque_R"] < ap.force_tol
             last = rung == len(ap.pressures) - 1
             if ok or stage_steps >= (ap.final_rung_max_steps if last else ap.rung_max_steps):
                 m.update(stage="ladder", rung=rung, pressure_target=P, steps=stage_steps, converged=bool(ok))

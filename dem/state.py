@@ -155,6 +155,24 @@ class Sim:
         contact.stress_sum(self.srow, self.L[0] * self.L[1], self.stress)
         contact.gather(self.start, self.tstart, self.tslot, self.fk, self.tqi, self.tqj, self.force, self.torque)
 
+    def static_forces(self):
+        """Net forces and torques [F0, F0 d_max] of the conservative law at the current state
+        (history frozen, no damping), without touching the evolving state."""
+        par = self.par.copy()
+        par[contact.CN] = 0.0
+        par[contact.CT] = 0.0
+        fk = np.zeros_like(self.fk)
+        t1 = np.zeros_like(self.tqi)
+        t2 = np.zeros_like(self.tqj)
+        srow = np.zeros_like(self.srow)
+        contact.pair_pass(self.pos, self.vel, self.omega, self.radius, self.mass, self.L, self.edot, self.start,
+                          self.nbr, self.shx, self.shy, self.act.copy(), self.xi.copy(), self.psi.copy(), par, self.dt,
+                          False, fk, t1, t2, srow)
+        f = np.zeros_like(self.force)
+        tq = np.zeros_like(self.torque)
+        contact.gather(self.start, self.tstart, self.tslot, fk, t1, t2, f, tq)
+        return f * self.params.Kn, tq * self.params.Kn
+
     def step(self, n: int):
         """Advance n velocity-Verlet steps."""
         if n <= 0:
