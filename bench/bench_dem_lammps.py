@@ -84,9 +84,10 @@ def main():
     with tempfile.TemporaryDirectory() as d:
         data = os.path.join(d, "state.data")
         write_lammps_data(data, pk)
-        # critical damping fraction 0.5 of the mean pair: LAMMPS hooke damping is eta_n (mass_velocity)
+        # normal damping 0.5 of critical for the mean pair: LAMMPS' hooke damping (default
+        # mass_velocity model) is F = -eta_n0 m_eff v_n, so eta_n0 = 2 zeta sqrt(Kn / m_eff)
         m = float(np.mean(4 * pk.radius**2))
-        eta = 0.5 * 2 * math.sqrt(Kn / (m / 2)) if False else 0.5 * 2 * math.sqrt(Kn * m / 2) / (m / 2)
+        eta = 0.5 * 2 * math.sqrt(Kn / (m / 2))
         inp = LMP_IN.format(data=data, kn=Kn, kt=Kn, eta=eta, skin=skin, dt=dt_t0 * t0, steps=a.steps, warm=50)
         with open(os.path.join(d, "in.bench"), "w") as f:
             f.write(inp)
