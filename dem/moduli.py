@@ -200,3 +200,42 @@ def compute_moduli(pk, geometric: bool = False, omega0_duration: float = 100.0, 
                J_backbone=J_bb, area=A, lever=lever)
     out["units"] = UNITS
     return out
+
+
+def long_wave_modes(pk, n_modes: int = 60, min_weight: float = 0.5) -> dict:
+    """The longest waves of the periodic packing, for an independent check of C11 and G.
+
+    The lowest ``n_modes`` eigenpairs of K φ = ω² M φ (shift-invert Lanczos, all grains) are
+    projected on k_x = 2π/L_x: a mode whose mass-weighted u_y (u_x) Fourier amplitude at k_x
+    carries more than ``min_weight`` of its norm (a plane wave carries 1/√2 ≈ 0.71) is a shear
+    (compressional) wave along x. Returns the first two of each, their phase velocities ω/k_x
+    [d_max ω*] and k_x [1/d_max].
+    """
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spl
+
+    net = linear.network_from_packing(pk)
+    K = linear.stiffness(net)
+    md = net.mass_diag()
+    s = 1.0 / np.sqrt(md)
+    A = (sp.diags(s) @ K @ sp.diags(s)).tocsc()
+    sig = -1e-6
+    lu = spl.splu((A - sig * sp.identity(A.shape[0])).tocsc())
+    op = spl.LinearOperator(A.shape, matvec=lu.solve, dtype=float)
+    w, V = spl.eigsh(A, k=min(n_modes, A.shape[0] - 2), sigma=sig, OPinv=op)
+    kx = 2 * np.pi / net.lengths[0]
+    c = np.exp(1j * kx * net.position[:, 0])
+    m = net.mass
+    shear, comp = [], []
+    for k in np.argsort(w):
+        if w[k] <= 1e-8:
+            continue
+        phi = V[:, k] * s
+        ux, uy = phi[0::3], phi[1::3]
+        norm = np.sqrt(np.sum(m * (ux**2 + uy**2)) * m.sum())
+        if abs(np.sum(m * uy * c)) / norm > min_weight:
+            shear.append(float(np.sqrt(w[k])))
+        elif abs(np.sum(m * ux * c)) / norm > min_weight:
+            comp.append(float(np.sqrt(w[k])))
+    return {"kx": kx, "shear_omega": shear[:2], "compression_omega": comp[:2],
+            "shear_velocity": [o / kx for o in shear[:2]], "compression_velocity": [o / kx for o in comp[:2]]}
