@@ -1,6 +1,6 @@
 """Speed against accuracy of the reduced Cosserat solvers (prints a table, saves a chart).
 
-    flock /tmp/pw-bench.lock python bench/bench_cosserat_accuracy.py [OUTDIR]   (default /tmp)
+    python bench/bench_cosserat_accuracy.py [OUTDIR]   (default runs/)
 
 Material: the seed's moduli (C11 = 0.46, μ = 0.16, α = 0.158 K_N) with ρ, J of a Φ = 0.8
 packing (cosserat.material.seed_material). Sections:
@@ -38,7 +38,7 @@ def exact_slices(mat, run, dt=0.02):
     return np.stack([np.interp(run.time, t, u[:, s]) for s in range(u.shape[1])], axis=1)
 
 
-def main(outdir="/tmp"):
+def main(outdir="runs"):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -187,4 +187,4 @@ def main(outdir="/tmp"):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1] if len(sys.argv) > 1 else "/tmp")
+    main(sys.argv[1] if len(sys.argv) > 1 else "runs")

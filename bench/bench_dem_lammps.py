@@ -7,7 +7,7 @@ the constant adhesion −F0 (LAMMPS runs hooke without adhesion), so LAMMPS' for
 F0 per contact; the cost per step (neighbour search, pair forces with history, integration)
 is what is compared. Skips cleanly if ``lmp`` is not installed.
 
-    flock /tmp/pw-bench.lock python bench/bench_dem_lammps.py [--packing FILE.h5] [--steps 2000]
+    python bench/bench_dem_lammps.py [--packing FILE.h5] [--steps 2000]
 """
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 states at N = 1000, 6300, 100800 (tiled), 1 and 2 threads, assembly kernel (normal damping
 0.5, drag, history, neighbour-list rebuilds included) with the cell fixed.
 
-    flock /tmp/pw-bench.lock python bench/bench_dem_step.py [--sizes 1000,6300,100800] [--steps 400]
+    python bench/bench_dem_step.py [--sizes 1000,6300,100800] [--steps 400]
 """
 from __future__ import annotations
 

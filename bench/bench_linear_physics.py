@@ -12,7 +12,7 @@ largest net force is below 1e-3 F0 and the stress within 1 % of P*). It exists b
 seed's protocol (dem pack) needs hours for N = 6300 on the 2-core machine.
 
     python bench/bench_linear_physics.py PACK.h5 [PACK2.h5 ...] [--sweep] [--out DIR]
-    python bench/bench_linear_physics.py --quick 2000 --seeds 1,2,3 --sweep --out /tmp/lin_phys
+    python bench/bench_linear_physics.py --quick 2000 --seeds 1,2,3 --sweep --out runs/lin_phys
 """
 from __future__ import annotations
 
@@ -74,7 +74,7 @@ def main():
     ap.add_argument("--seeds", default="1,2,3")
     ap.add_argument("--sweep", action="store_true", help="also run the P and S sweeps (10 frequencies)")
     ap.add_argument("--omegas", default=OMEGAS)
-    ap.add_argument("--out", default="/tmp/lin_phys")
+    ap.add_argument("--out", default="runs/lin_phys")
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
     files = list(args.packings)

@@ -11,7 +11,7 @@ divided by the bandwidth measured in the same run with a numba STREAM triad (a =
 24 bytes per element, arrays of 2^25 doubles, same thread count). The x-gather q[col] is
 counted once (neighbouring grains are close in memory). Usage:
 
-    flock /tmp/pw-bench.lock python bench/bench_linear_step.py [--big N] [--steps S]
+    python bench/bench_linear_step.py [--big N] [--steps S]
 """
 from __future__ import annotations
 

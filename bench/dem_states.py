@@ -1,5 +1,5 @@
 """Dense benchmark states: a random gas compressed by the barostat to P* ≈ 1 (not fully
-equilibrated, z ≈ 3), tiled periodically for large N. Cached under /tmp/pw-bench."""
+equilibrated, z ≈ 3), tiled periodically for large N. Cached under $PW_BENCH_CACHE (default runs/pw-bench)."""
 from __future__ import annotations
 
 import math
@@ -12,7 +12,7 @@ from dem.io import Packing, read_packing, write_packing
 from dem.params import ContactParams, SizeParams
 from dem.state import Sim
 
-CACHE = "/tmp/pw-bench"
+CACHE = os.environ.get("PW_BENCH_CACHE", os.path.join("runs", "pw-bench"))
 
 
 def dense_base(n, seed=0, steps=40000):
@@ -43,11 +43,11 @@ def tile(pk: Packing, kx: int, ky: int) -> Packing:
     return fill_contacts(out)
 
 
-BASE = os.environ.get("PW_BENCH_BASE", "/tmp/pw/n1600_s1.h5")
+BASE = os.environ.get("PW_BENCH_BASE", os.path.join("runs", "pw", "n1600_s1.h5"))
 
 
 def state(n_target):
-    """Dense states. If the packing ``$PW_BENCH_BASE`` (default /tmp/pw/n1600_s1.h5, an
+    """Dense states. If the packing ``$PW_BENCH_BASE`` (default runs/pw/n1600_s1.h5, an
     equilibrated N = 1600 packing at P* = 1 from bench/run_dem_packs.sh) exists, it is tiled
     k × k with k = round(sqrt(n_target/1600)) (1600, 6400, 102400 grains). Otherwise:
     N = 1000 (a base of its own), 6300 (2 × 2 tiles of 1575), 100800 (8 × 8 tiles) of

@@ -3,7 +3,7 @@
 # 0.01, 0.03, 0.1, 0.3, 1), aspect 2, for several seeds and sizes, one thread each.
 # Usage: bench/run_dem_packs.sh OUTDIR "N1 N2 ..." "SEED1 SEED2 ..."
 set -euo pipefail
-out=${1:-/tmp/pw}; sizes=${2:-6300}; seeds=${3:-"1 2 3"}
+out=${1:-runs/pw}; sizes=${2:-6300}; seeds=${3:-"1 2 3"}
 mkdir -p "$out"
 for n in $sizes; do
   for s in $seeds; do

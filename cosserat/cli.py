@@ -268,7 +268,7 @@ def run_waves(args) -> int:
 # ---------------------------------------------------------------------------------------
 def add_plot(p):
     _material_args(p)
-    p.add_argument("--out", default="/tmp/cosserat_dispersion.png", help="PNG path (default /tmp)")
+    p.add_argument("--out", default="cosserat_dispersion.png", help="PNG path (default cosserat_dispersion.png)")
     p.add_argument("--kmax", type=float, default=None, help="largest k [1/d_max] (default 3 omega0/Cs)")
     p.add_argument("--fem", action="store_true", help="overlay the FE Bloch dispersion")
     p.add_argument("--elements", type=float, default=6.0, help="fem overlay: elements per wavelength (default 6)")

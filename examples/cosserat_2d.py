@@ -29,7 +29,7 @@ def smooth_field(rng, shape, corr_cells):
     return f / np.max(np.abs(f))
 
 
-def main(outdir="/tmp"):
+def main(outdir="."):
     mat = seed_material()
     L, H = 40.0, 20.0
     x = np.arange(0, L + 1e-9, 2.0)

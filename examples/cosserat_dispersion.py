@@ -5,7 +5,7 @@
 Without a moduli file the seed's values are used (C11 = 0.46, mu = 0.16, alpha = 0.158 K_N,
 rho, J of a Phi = 0.8 packing of disks with diameters uniform in [0.5, 1] d_max). Prints
 omega0, the band gap, C_p, C_s, the decay length inside the gap, and the FE (P2, Bloch)
-error at 20 elements per wavelength; writes the dispersion figure (default /tmp).
+error at 20 elements per wavelength; writes the dispersion figure (default: the current folder).
 """
 import sys
 
@@ -17,7 +17,7 @@ from cosserat.material import material_from_moduli, seed_material
 from cosserat.plot import plot_dispersion
 
 
-def main(moduli=None, out="/tmp/cosserat_dispersion.png"):
+def main(moduli=None, out="cosserat_dispersion.png"):
     mat = material_from_moduli(moduli) if moduli else seed_material()
     s = an.summary(mat)
     print(f"omega0 = {s['omega0']:.4f} omega*, band gap = ({s['band_gap'][0]:.4f}, {s['band_gap'][1]:.4f}) omega*")

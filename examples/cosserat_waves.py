@@ -4,7 +4,7 @@
 
 Runs P and S drives (one-period sine at the wall x = 0, fixed wall at x = L = 85 d_max,
 the seed's sample length from cosserat.material.seed_sample_size) at omega = 0.05 ... 4,
-writes /tmp/cosserat_waves_{P,S}.h5 in the shared waves layout and prints, for each
+writes cosserat_waves_{P,S}.h5 in the shared waves layout and prints, for each
 frequency, the shared observables (compare.observables.summarize): time-of-flight and
 energy velocity, the energy fraction within 10 d_max of the wall at the end, the energy
 drift after the drive — the continuum counterpart of the seed's Figs. 13-15. Compare
@@ -20,7 +20,7 @@ from cosserat.material import material_from_moduli, seed_material, seed_sample_s
 from cosserat.waves import default_resolution, run_waves
 
 
-def main(moduli=None, outdir="/tmp"):
+def main(moduli=None, outdir="."):
     mat = material_from_moduli(moduli) if moduli else seed_material()
     Lx, Ly = seed_sample_size()
     L = float(round(Lx))

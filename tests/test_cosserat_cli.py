@@ -76,9 +76,9 @@ def test_waves_2d_with_xdmf(tmp_path):
     (["dispersion", "--C11", "0.46"], "missing"),
     (["dispersion", "--from-moduli", "/nonexistent/m.json"], "not found"),
     (["dispersion", *MAT, "--k", "a,b"], "--k"),
-    (["waves", *MAT, "--polarization", "P", "--omega", "0.5", "--length", "20", "--dt", "5", "--out", "/tmp/x.h5"],
+    (["waves", *MAT, "--polarization", "P", "--omega", "0.5", "--length", "20", "--dt", "5", "--out", "never_written.h5"],
      "CFL"),
-    (["waves", *MAT, "--polarization", "P", "--omega", "-1", "--out", "/tmp/x.h5"], "omega"),
+    (["waves", *MAT, "--polarization", "P", "--omega", "-1", "--out", "never_written.h5"], "omega"),
 ])
 def test_bad_input_one_line_exit_2(args, word):
     r = cli(*args)
