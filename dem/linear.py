@@ -295,18 +295,10 @@ def backbone(n: int, ci: np.ndarray, cj: np.ndarray) -> tuple[np.ndarray, dict]:
     """
     ci = np.asarray(ci, np.int64)
     cj = np.asarray(cj, np.int64)
+    from .measure import peel
+
     deg0 = np.bincount(ci, minlength=n) + np.bincount(cj, minlength=n)
-    keep = np.ones(n, bool)
-    active = np.ones(len(ci), bool)
-    rounds = 0
-    while True:
-        deg = np.bincount(ci[active], minlength=n) + np.bincount(cj[active], minlength=n)
-        drop = keep & (deg < 2)
-        if not drop.any():
-            break
-        keep &= ~drop
-        active &= keep[ci] & keep[cj]
-        rounds += 1
+    keep, active, rounds = peel(n, ci, cj)
     n_removed = int((~keep).sum())
     n_removed_contacts = int((~active).sum())
     info = {

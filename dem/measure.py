@@ -11,10 +11,20 @@ def rattlers(n: int, ci, cj) -> np.ndarray:
     """Boolean mask of rattlers: grains left with fewer than 2 contacts after iteratively
     removing grains with fewer than 2 contacts (in a cohesive packing a grain with a single
     contact is in equilibrium only with N = T = 0: it carries no load)."""
+    return ~peel(n, ci, cj)[0]
+
+
+def peel(n: int, ci, cj) -> tuple[np.ndarray, np.ndarray, int]:
+    """Iteratively remove grains with fewer than 2 contacts.
+
+    Returns (grain mask of the backbone, contact mask of the contacts between backbone
+    grains, number of peeling rounds). Shared by :func:`rattlers` and dem.linear.backbone.
+    """
     ci = np.asarray(ci, np.int64)
     cj = np.asarray(cj, np.int64)
     alive = np.ones(n, bool)
     keep = np.ones(len(ci), bool)
+    rounds = 0
     while True:
         deg = np.bincount(ci[keep], minlength=n) + np.bincount(cj[keep], minlength=n)
         bad = alive & (deg < 2)
@@ -22,7 +32,8 @@ def rattlers(n: int, ci, cj) -> np.ndarray:
             break
         alive &= ~bad
         keep &= alive[ci] & alive[cj]
-    return ~alive
+        rounds += 1
+    return alive, keep, rounds
 
 
 def coordination(n: int, ci, cj) -> dict:
