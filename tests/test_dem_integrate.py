@@ -8,16 +8,7 @@ from dem.lammps import fill_contacts
 
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    """Kernels on one thread (the results do not depend on it, see test_thread_count...);
-    on a loaded 2-core machine a second thread waiting at barriers makes the suite crawl."""
-    import numba
-
-    n = numba.get_num_threads()
-    numba.set_num_threads(1)
-    yield
-    numba.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 def lattice(nx=8, ny=8, overlap=4e-5, seed=0, v=2e-6, mu=10.0):
     """A compressed triangular lattice of equal disks (every contact stays closed) with

@@ -6,16 +6,7 @@ from dem import neighbors
 
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    """Kernels on one thread (the results do not depend on it, see test_thread_count...);
-    on a loaded 2-core machine a second thread waiting at barriers makes the suite crawl."""
-    import numba
-
-    n = numba.get_num_threads()
-    numba.set_num_threads(1)
-    yield
-    numba.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 def _check(n, L, extra, seed):
     rng = np.random.default_rng(seed)

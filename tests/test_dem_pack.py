@@ -15,16 +15,7 @@ from dem.params import ContactParams, SizeParams
 from dem.state import Sim
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    """Kernels on one thread (the results do not depend on it, see test_thread_count...);
-    on a loaded 2-core machine a second thread waiting at barriers makes the suite crawl."""
-    import numba
-
-    n = numba.get_num_threads()
-    numba.set_num_threads(1)
-    yield
-    numba.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 ENV = dict(os.environ, MPLBACKEND="Agg")
 
