@@ -354,7 +354,23 @@ class WaveSetup:
 def run_wave(setup: WaveSetup, polarization: str, omega: float, amplitude: float = 1e-6,
              t_end: float | None = None, cp: float | None = None, dt: float | None = None,
              safety: float = SAFETY, force: bool = False, n_records: int = 200):
-    """One wall-driven run; returns a :class:`compare.wavefile.WaveRun` (extra: dt, steps, ...)."""
+    """One wall-driven run; returns a :class:`compare.wavefile.WaveRun` (extra: dt, steps, ...).
+
+    The BLAS thread pool is limited to one thread for the run: OpenBLAS workers left spinning
+    by the Lanczos estimate and the recording's dot products otherwise hold the cores that the
+    prange kernel needs (measured at N = 6300 with the prange kernel forced: 524 ns/grain/step
+    against 69 with the limit; BENCHMARKS.md).
+    """
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _run_wave(setup, polarization, omega, amplitude=amplitude, t_end=t_end, cp=cp, dt=dt,
+                         safety=safety, force=force, n_records=n_records)
+
+
+def _run_wave(setup: WaveSetup, polarization: str, omega: float, amplitude: float = 1e-6,
+              t_end: float | None = None, cp: float | None = None, dt: float | None = None,
+              safety: float = SAFETY, force: bool = False, n_records: int = 200):
     from compare.wavefile import WaveRun
 
     pol = str(polarization).upper()
