@@ -207,6 +207,15 @@ def gather(start, tstart, tslot, fk, tqi, tqj, force, torque):
 
 
 @njit(cache=True)
+def _pair_geometry(pos, radius, L, i, j, sx, sy):
+    """Branch vector (dx, dy) from i to j with image shift (sx, sy), distance d, overlap h."""
+    dx = pos[j, 0] - pos[i, 0] + sx * L[0]
+    dy = pos[j, 1] - pos[i, 1] + sy * L[1]
+    d = math.sqrt(dx * dx + dy * dy)
+    return dx, dy, d, radius[i] + radius[j] - d
+
+
+@njit(cache=True)
 def contact_table(pos, radius, L, start, nbr, shx, shy, act, xi, psi, par):
     """Active contacts (history act = 1) as arrays: i, j, nx, ny, h, N (conservative part,
     adhesion included), T = K_t ξ, M (rolling), xi, psi. Serial, in (i, j) order."""
@@ -233,10 +242,7 @@ def contact_table(pos, radius, L, start, nbr, shx, shy, act, xi, psi, par):
             if act[k] == 0:
                 continue
             j = nbr[k]
-            dx = pos[j, 0] - pos[i, 0] + shx[k] * L[0]
-            dy = pos[j, 1] - pos[i, 1] + shy[k] * L[1]
-            d = math.sqrt(dx * dx + dy * dy)
-            hh = radius[i] + radius[j] - d
+            dx, dy, d, hh = _pair_geometry(pos, radius, L, i, j, shx[k], shy[k])
             ci[c] = i
             cj[c] = j
             nrm[c, 0] = dx / d
@@ -271,10 +277,7 @@ def elastic_energy(pos, radius, L, start, nbr, shx, shy, act, xi, psi, par):
             if act[k] == 0:
                 continue
             j = nbr[k]
-            dx = pos[j, 0] - pos[i, 0] + shx[k] * L[0]
-            dy = pos[j, 1] - pos[i, 1] + shy[k] * L[1]
-            d = math.sqrt(dx * dx + dy * dy)
-            hh = radius[i] + radius[j] - d
+            dx, dy, d, hh = _pair_geometry(pos, radius, L, i, j, shx[k], shy[k])
             if hh >= 0.0:
                 u += 0.5 * Kn * hh * hh - f0 * hh
             elif d0 > 0:

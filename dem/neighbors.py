@@ -48,19 +48,26 @@ def _bin(pos, L, ncx, ncy):
         if cy < 0:
             cy = 0
         cell[i] = cx * ncy + cy
-    nc = ncx * ncy
-    cstart = np.zeros(nc + 1, np.int64)
-    for i in range(n):
-        cstart[cell[i] + 1] += 1
-    for c in range(nc):
-        cstart[c + 1] += cstart[c]
-    fill = cstart[:-1].copy()
-    cpart = np.empty(n, np.int64)
-    for i in range(n):  # serial: particles of a cell in increasing index
-        c = cell[i]
-        cpart[fill[c]] = i
-        fill[c] += 1
+    cstart, cpart = _counting_sort(cell, ncx * ncy)
     return cell, cstart, cpart
+
+
+@njit(cache=True)
+def _counting_sort(keys, nbins):
+    """CSR grouping of items by key: items of bin b are order[start[b]:start[b+1]], in
+    increasing item index (serial, so the order is deterministic)."""
+    start = np.zeros(nbins + 1, np.int64)
+    for i in range(keys.shape[0]):
+        start[keys[i] + 1] += 1
+    for b in range(nbins):
+        start[b + 1] += start[b]
+    fill = start[:-1].copy()
+    order = np.empty(keys.shape[0], np.int64)
+    for i in range(keys.shape[0]):
+        b = keys[i]
+        order[fill[b]] = i
+        fill[b] += 1
+    return start, order
 
 
 @njit(cache=True)
@@ -142,23 +149,6 @@ def _scan(pos, radius, L, extra, ncx, ncy, cell, cstart, cpart, start, nbr, shx,
 
 
 @njit(cache=True)
-def _transpose(n, start, nbr):
-    p = nbr.shape[0]
-    tstart = np.zeros(n + 1, np.int64)
-    for k in range(p):
-        tstart[nbr[k] + 1] += 1
-    for i in range(n):
-        tstart[i + 1] += tstart[i]
-    fill = tstart[:-1].copy()
-    tslot = np.empty(p, np.int64)
-    for k in range(p):
-        j = nbr[k]
-        tslot[fill[j]] = k
-        fill[j] += 1
-    return tstart, tslot
-
-
-@njit(cache=True)
 def build(pos, radius, L, extra, cell_size):
     """Build the half neighbour list. ``extra`` = D0 + skin, ``cell_size`` >= 2 R_max + extra.
 
@@ -180,7 +170,7 @@ def build(pos, radius, L, extra, cell_size):
     shx = np.empty(p, np.int8)
     shy = np.empty(p, np.int8)
     _scan(pos, radius, L, extra, ncx, ncy, cell, cstart, cpart, start, nbr, shx, shy, False, counts)
-    tstart, tslot = _transpose(n, start, nbr)
+    tstart, tslot = _counting_sort(nbr, n)  # transposed index: slots by j
     return start, nbr, shx, shy, tstart, tslot
 
 
