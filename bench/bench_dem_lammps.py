@@ -101,6 +101,9 @@ def main():
         sec, procs, steps, atoms = loops[-1]
         lmp_ns = float(sec) / int(steps) / int(atoms) * 1e9
         neigh = re.findall(r"Neighbor list builds = (\d+)", log)
+        aven = re.findall(r"Ave neighs/atom = ([0-9.eE+-]+)", log)
+        print(f"LAMMPS: Ave neighs/atom = {aven[-1] if aven else '?'} (powderwaves half list: "
+              f"{len(sim.nbr) / pk.n:.2f} pairs/grain, {2 * int((sim.act != 0).sum()) / pk.n:.2f} contacts/grain)")
         print(f"LAMMPS ({lmp}, 1 proc): {lmp_ns:.1f} ns/particle-step ({steps} steps, neighbour builds "
               f"{neigh[-1] if neigh else '?'})")
     print(f"ratio LAMMPS / powderwaves = {lmp_ns / ours:.2f}")

@@ -39,8 +39,96 @@ def param_vector(p) -> np.ndarray:
     )
 
 
-@njit(parallel=True, cache=True, fastmath=True)
-def pair_pass(pos, vel, omega, radius, mass, L, edot, start, nbr, shx, shy, act, xi, psi, par, dt, update,
+@njit(cache=True, inline="always")
+def pair_law(i, j, k, dx, dy, d2, pos, vel, omega, radius, cm, edot, act, xi, psi, par, skn, skt, dt, update):
+    """The contact law of listed pair k = (i, j) with branch vector (dx, dy), d2 = |r_ij|².
+
+    Returns (c, fx, fy, ti, tj, gx, gy): c = False when the pair carries no force (fx .. gy
+    are then 0); (fx, fy) = force on i from j, ti/tj = torques on i/j, (gx, gy) = the
+    conservative part of the force (no viscous terms), for the stress. With ``update`` the
+    history (act, xi, psi) of slot k advances by one step dt (see pair_pass). ``cm[k]`` =
+    2 sqrt(m_i m_j/(m_i + m_j)) (:func:`pair_mass_factor`), ``skn``, ``skt`` = sqrt(K_n),
+    sqrt(K_t): the critical damping of the pair is cm[k] skn (normal), cm[k] skt (tangential)."""
+    Kn = par[KN]
+    ri = radius[i]
+    rj = radius[j]
+    rs = ri + rj
+    a = act[k]
+    if a == 0 and d2 >= rs * rs:
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    d0 = par[D0]
+    d = math.sqrt(d2)
+    h = rs - d
+    if h < -d0 or (a == 0 and h < 0.0):
+        if update:
+            act[k] = 0
+            xi[k] = 0.0
+            psi[k] = 0.0
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    x_old = xi[k] if a != 0 else 0.0
+    inv = 1.0 / d
+    nx = dx * inv
+    ny = dy * inv
+    tx = -ny
+    ty = nx
+    if h >= 0.0:
+        ne = Kn * h
+        nc = ne - par[F0]
+    else:
+        ne = 0.0
+        nc = -par[F0] * (1.0 + h / d0)
+    # peculiar relative velocity (damping acts on it) and affine part (spring)
+    pvx = vel[j, 0] - vel[i, 0]
+    pvy = vel[j, 1] - vel[i, 1]
+    vn = pvx * nx + pvy * ny
+    vtp = pvx * tx + pvy * ty - (ri * omega[i] + rj * omega[j])
+    vt = vtp + (edot[0] * dx) * tx + (edot[1] * dy) * ty
+    cn = par[CN]
+    ct = par[CT]
+    Kt = par[KT]
+    ntot = nc
+    if cn > 0.0:
+        ntot -= cn * cm[k] * skn * vn
+    if update:
+        x = x_old + vt * dt
+    else:
+        x = x_old
+    t = Kt * x
+    lim = par[MU] * ne
+    sliding = False
+    if abs(t) > lim:
+        t = lim if t > 0 else -lim
+        x = t / Kt
+        sliding = True
+    ttot = t
+    if ct > 0.0 and not sliding:
+        ttot += ct * cm[k] * skt * vtp
+    mrol = 0.0
+    Kr = par[KR]
+    if Kr > 0.0:
+        p_old = psi[k] if a != 0 else 0.0
+        pr = p_old + (omega[i] - omega[j]) * dt if update else p_old
+        mrol = -Kr * pr
+        mlim = par[MUR] * ne
+        if abs(mrol) > mlim:
+            mrol = mlim if mrol > 0 else -mlim
+            pr = -mrol / Kr
+        if update:
+            psi[k] = pr
+    if update:
+        act[k] = 1
+        xi[k] = x
+    fx = -ntot * nx + ttot * tx
+    fy = -ntot * ny + ttot * ty
+    # stress of the conservative part (elastic + adhesion + spring): the viscous
+    # forces do not enter the stress that drives the barostat
+    gx = -nc * nx + t * tx
+    gy = -nc * ny + t * ty
+    return True, fx, fy, ri * ttot + mrol, rj * ttot - mrol, gx, gy
+
+
+@njit(parallel=True, cache=True)
+def pair_pass(pos, vel, omega, radius, L, edot, start, nbr, shx, shy, act, xi, psi, cm, par, dt, update,
               fk, tqi, tqj, srow):
     """Per-pair forces of the half list (one pass, row-parallel, each slot written once).
 
@@ -53,117 +141,47 @@ def pair_pass(pos, vel, omega, radius, mass, L, edot, start, nbr, shx, shy, act,
     counted as in contact).
     """
     n = pos.shape[0]
-    Kn = par[KN]
-    Kt = par[KT]
-    mu = par[MU]
-    f0 = par[F0]
-    d0 = par[D0]
-    cn = par[CN]
-    ct = par[CT]
-    Kr = par[KR]
-    mur = par[MUR]
     Lx = L[0]
     Ly = L[1]
+    skn = math.sqrt(par[KN])
+    skt = math.sqrt(par[KT])
     for i in prange(n):
         sxx = 0.0
         syy = 0.0
         sxy = 0.0
         syx = 0.0
-        ri = radius[i]
         for k in range(start[i], start[i + 1]):
             j = nbr[k]
             dx = pos[j, 0] - pos[i, 0] + shx[k] * Lx
             dy = pos[j, 1] - pos[i, 1] + shy[k] * Ly
-            d2 = dx * dx + dy * dy
-            rs = ri + radius[j]
-            a = act[k]
-            if a == 0 and d2 >= rs * rs:
-                fk[k, 0] = 0.0
-                fk[k, 1] = 0.0
-                tqi[k] = 0.0
-                tqj[k] = 0.0
-                continue
-            d = math.sqrt(d2)
-            h = rs - d
-            if h < -d0 or (a == 0 and h < 0.0):
-                if update:
-                    act[k] = 0
-                    xi[k] = 0.0
-                    psi[k] = 0.0
-                fk[k, 0] = 0.0
-                fk[k, 1] = 0.0
-                tqi[k] = 0.0
-                tqj[k] = 0.0
-                continue
-            x_old = xi[k] if a != 0 else 0.0
-            p_old = psi[k] if a != 0 else 0.0
-            nx = dx / d
-            ny = dy / d
-            tx = -ny
-            ty = nx
-            if h >= 0.0:
-                ne = Kn * h
-                nc = ne - f0
-            else:
-                ne = 0.0
-                nc = -f0 * (1.0 + h / d0)
-            # peculiar relative velocity (damping acts on it) and affine part (spring)
-            pvx = vel[j, 0] - vel[i, 0]
-            pvy = vel[j, 1] - vel[i, 1]
-            vn = pvx * nx + pvy * ny
-            vtp = pvx * tx + pvy * ty - (ri * omega[i] + radius[j] * omega[j])
-            vt = vtp + (edot[0] * dx) * tx + (edot[1] * dy) * ty
-            mi = mass[i]
-            mj = mass[j]
-            meff = mi * mj / (mi + mj)
-            ntot = nc
-            if cn > 0.0:
-                ntot -= cn * 2.0 * math.sqrt(meff * Kn) * vn
-            if update:
-                x = x_old + vt * dt
-            else:
-                x = x_old
-            t = Kt * x
-            lim = mu * ne
-            sliding = False
-            if abs(t) > lim:
-                t = lim if t > 0 else -lim
-                x = t / Kt
-                sliding = True
-            ttot = t
-            if ct > 0.0 and not sliding:
-                ttot += ct * 2.0 * math.sqrt(meff * Kt) * vtp
-            mrol = 0.0
-            if Kr > 0.0:
-                pr = p_old + (omega[i] - omega[j]) * dt if update else p_old
-                mrol = -Kr * pr
-                mlim = mur * ne
-                if abs(mrol) > mlim:
-                    mrol = mlim if mrol > 0 else -mlim
-                    pr = -mrol / Kr
-                if update:
-                    psi[k] = pr
-            if update:
-                act[k] = 1
-                xi[k] = x
-            fx = -ntot * nx + ttot * tx
-            fy = -ntot * ny + ttot * ty
+            c, fx, fy, ti, tj, gx, gy = pair_law(i, j, k, dx, dy, dx * dx + dy * dy, pos, vel, omega, radius,
+                                                 cm, edot, act, xi, psi, par, skn, skt, dt, update)
             fk[k, 0] = fx
             fk[k, 1] = fy
-            tqi[k] = ri * ttot + mrol
-            tqj[k] = radius[j] * ttot - mrol
-            # stress of the conservative part (elastic + adhesion + spring): the viscous
-            # forces do not enter the stress that drives the barostat
-            gx = -nc * nx + t * tx
-            gy = -nc * ny + t * ty
-            sxx -= gx * dx
-            syy -= gy * dy
-            sxy -= gx * dy
-            syx -= gy * dx
+            tqi[k] = ti
+            tqj[k] = tj
+            if c:
+                sxx -= gx * dx
+                syy -= gy * dy
+                sxy -= gx * dy
+                syx -= gy * dx
         srow[i, 0] = sxx
         srow[i, 1] = syy
         srow[i, 2] = sxy
         srow[i, 3] = syx
+
+
+@njit(cache=True)
+def pair_mass_factor(start, nbr, mass):
+    """cm[k] = 2 sqrt(m_i m_j / (m_i + m_j)) for each listed pair k = (i, nbr[k]) [sqrt(m)]:
+    the critical damping of the pair is cm[k] sqrt(K) (computed once per list build)."""
+    cm = np.empty(nbr.shape[0])
+    for i in range(start.shape[0] - 1):
+        mi = mass[i]
+        for k in range(start[i], start[i + 1]):
+            mj = mass[nbr[k]]
+            cm[k] = 2.0 * math.sqrt(mi * mj / (mi + mj))
+    return cm
 
 
 @njit(cache=True)
@@ -186,21 +204,23 @@ def stress_sum(srow, area, out):
 
 @njit(parallel=True, cache=True)
 def gather(start, tstart, tslot, fk, tqi, tqj, force, torque):
-    """Net force and torque on each grain: its row slots (as i) then its column slots (as j)."""
+    """Net force and torque on each grain: its column slots (as j, increasing k) then its row
+    slots (as i), the order in which the serial scatter of integrate.advance_serial adds them
+    (bitwise the same sums)."""
     n = start.shape[0] - 1
     for p in prange(n):
         fx = 0.0
         fy = 0.0
         tq = 0.0
-        for k in range(start[p], start[p + 1]):
-            fx += fk[k, 0]
-            fy += fk[k, 1]
-            tq += tqi[k]
         for q in range(tstart[p], tstart[p + 1]):
             k = tslot[q]
             fx -= fk[k, 0]
             fy -= fk[k, 1]
             tq += tqj[k]
+        for k in range(start[p], start[p + 1]):
+            fx += fk[k, 0]
+            fy += fk[k, 1]
+            tq += tqi[k]
         force[p, 0] = fx
         force[p, 1] = fy
         torque[p] = tq

@@ -22,12 +22,20 @@ with its history frozen (no damping).
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit, prange
+from numba.core.errors import NumbaPerformanceWarning
 
 from dem import contact, neighbors
+from dem.contact import KN, KT
+
+# advance_serial / scatter_forces are compiled with parallel=True but hold no prange (see
+# advance_serial): numba's warning that nothing was parallelised is expected for them.
+warnings.filterwarnings("ignore", message=r"(?s).*'parallel=True' was specified but no transformation",
+                        category=NumbaPerformanceWarning)
 
 
 @njit(parallel=True, cache=True)
@@ -61,15 +69,15 @@ def gather_kick(start, tstart, tslot, fk, tqi, tqj, force, torque, vel, omega, m
         fx = 0.0
         fy = 0.0
         tq = 0.0
-        for k in range(start[p], start[p + 1]):
-            fx += fk[k, 0]
-            fy += fk[k, 1]
-            tq += tqi[k]
         for q in range(tstart[p], tstart[p + 1]):
             k = tslot[q]
             fx -= fk[k, 0]
             fy -= fk[k, 1]
             tq += tqj[k]
+        for k in range(start[p], start[p + 1]):
+            fx += fk[k, 0]
+            fy += fk[k, 1]
+            tq += tqi[k]
         force[p, 0] = fx
         force[p, 1] = fy
         torque[p] = tq
@@ -79,7 +87,7 @@ def gather_kick(start, tstart, tslot, fk, tqi, tqj, force, torque, vel, omega, m
 
 
 @njit(cache=True)
-def rebuild(pos, radius, L, extra, cell_size, start, nbr, act, xi, psi):
+def rebuild(pos, radius, mass, L, extra, cell_size, start, nbr, act, xi, psi):
     """Wrap positions, build a new list and carry the contact history over."""
     neighbors.wrap_positions(pos, L)
     nstart, nnbr, shx, shy, tstart, tslot = neighbors.build(pos, radius, L, extra, cell_size)
@@ -88,7 +96,8 @@ def rebuild(pos, radius, L, extra, cell_size, start, nbr, act, xi, psi):
     nxi = np.zeros(p)
     npsi = np.zeros(p)
     neighbors.carry_history(start, nbr, act, xi, psi, nstart, nnbr, nact, nxi, npsi)
-    return nstart, nnbr, shx, shy, tstart, tslot, nact, nxi, npsi
+    cm = contact.pair_mass_factor(nstart, nnbr, mass)
+    return nstart, nnbr, shx, shy, tstart, tslot, nact, nxi, npsi, cm
 
 
 @njit(cache=True)
@@ -120,7 +129,7 @@ def _baro_half(edot, L, stress, baro, dt, area):
 @njit(cache=True)
 def advance(nsteps, dt, drag, pos, vel, omega, theta, force, torque, minv, iinv, radius, mass, L, edot, stress,
             baro, par, extra, cell_size, skin, cutmax, pos_ref, L_ref,
-            start, nbr, shx, shy, tstart, tslot, act, xi, psi, fk, tqi, tqj, srow, disp2):
+            start, nbr, shx, shy, tstart, tslot, act, xi, psi, cm, fk, tqi, tqj, srow, disp2):
     """n steps of velocity Verlet (translation, rotation, cell strain rates); rebuilds the
     neighbour list when the largest peculiar displacement since the last build plus the
     affine strain could bring an unlisted pair into contact. Returns the (possibly new)
@@ -142,8 +151,8 @@ def advance(nsteps, dt, drag, pos, vel, omega, theta, force, torque, minv, iinv,
                 dmax = disp2[i]
         strain = max(abs(rx - 1.0), abs(ry - 1.0))
         if 2.0 * math.sqrt(dmax) + strain * cutmax > skin:
-            start, nbr, shx, shy, tstart, tslot, act, xi, psi = rebuild(
-                pos, radius, L, extra, cell_size, start, nbr, act, xi, psi)
+            start, nbr, shx, shy, tstart, tslot, act, xi, psi, cm = rebuild(
+                pos, radius, mass, L, extra, cell_size, start, nbr, act, xi, psi)
             p = nbr.shape[0]
             fk = np.zeros((p, 2))
             tqi = np.zeros(p)
@@ -151,12 +160,142 @@ def advance(nsteps, dt, drag, pos, vel, omega, theta, force, torque, minv, iinv,
             pos_ref[:, :] = pos
             L_ref[:] = L
             nreb += 1
-        contact.pair_pass(pos, vel, omega, radius, mass, L, edot, start, nbr, shx, shy, act, xi, psi, par, dt,
+        contact.pair_pass(pos, vel, omega, radius, L, edot, start, nbr, shx, shy, act, xi, psi, cm, par, dt,
                           True, fk, tqi, tqj, srow)
         contact.stress_sum(srow, L[0] * L[1], stress)
         gather_kick(start, tstart, tslot, fk, tqi, tqj, force, torque, vel, omega, minv, iinv, dt, drag)
         _baro_half(edot, L, stress, baro, dt, L[0] * L[1])
-    return start, nbr, shx, shy, tstart, tslot, act, xi, psi, fk, tqi, tqj, nreb
+    return start, nbr, shx, shy, tstart, tslot, act, xi, psi, cm, fk, tqi, tqj, nreb
+
+
+@njit(parallel=True, cache=True)  # no prange inside: see the note in advance_serial
+def scatter_forces(pos, vel, omega, radius, L, edot, start, nbr, shx, shy, act, xi, psi, cm, par, dt,
+                   force, torque, srow, stress):
+    """Serial pair loop adding each pair's force to both grains (force, torque hold the sums
+    so far: zero, as set by the drift); the history advances by one step dt; srow and
+    stress as in contact.pair_pass + contact.stress_sum."""
+    n = pos.shape[0]
+    Lx = L[0]
+    Ly = L[1]
+    skn = math.sqrt(par[KN])
+    skt = math.sqrt(par[KT])
+    a0 = 0.0
+    a1 = 0.0
+    a2 = 0.0
+    a3 = 0.0
+    for i in range(n):
+        fxi = force[i, 0]
+        fyi = force[i, 1]
+        tqa = torque[i]
+        sxx = 0.0
+        syy = 0.0
+        sxy = 0.0
+        syx = 0.0
+        pix = pos[i, 0]
+        piy = pos[i, 1]
+        for k in range(start[i], start[i + 1]):
+            j = nbr[k]
+            dx = pos[j, 0] - pix + shx[k] * Lx
+            dy = pos[j, 1] - piy + shy[k] * Ly
+            c, fx, fy, ti, tj, gx, gy = contact.pair_law(i, j, k, dx, dy, dx * dx + dy * dy, pos, vel, omega,
+                                                         radius, cm, edot, act, xi, psi, par, skn, skt, dt, True)
+            if c:
+                fxi += fx
+                fyi += fy
+                tqa += ti
+                force[j, 0] -= fx
+                force[j, 1] -= fy
+                torque[j] += tj
+                sxx -= gx * dx
+                syy -= gy * dy
+                sxy -= gx * dy
+                syx -= gy * dx
+        force[i, 0] = fxi
+        force[i, 1] = fyi
+        torque[i] = tqa
+        srow[i, 0] = sxx
+        srow[i, 1] = syy
+        srow[i, 2] = sxy
+        srow[i, 3] = syx
+        a0 += sxx
+        a1 += syy
+        a2 += sxy
+        a3 += syx
+    area = L[0] * L[1]
+    stress[0] = a0 / area
+    stress[1] = a1 / area
+    stress[2] = a2 / area
+    stress[3] = a3 / area
+
+
+@njit(parallel=True, cache=True)  # no prange inside: see the note in advance_serial
+def advance_serial(nsteps, dt, drag, pos, vel, omega, theta, force, torque, minv, iinv, radius, mass, L, edot,
+                   stress, baro, par, extra, cell_size, skin, cutmax, pos_ref, L_ref,
+                   start, nbr, shx, shy, tstart, tslot, act, xi, psi, cm, fk, tqi, tqj, srow, disp2):
+    """The step of :func:`advance` fused into one serial loop per stage, for one thread.
+
+    Forces are scattered pair by pair (Newton's third law) instead of written to per-pair
+    slots and gathered; a grain's sum receives its column pairs (as j, in increasing slot)
+    then its row pairs (as i), the order of :func:`gather_kick`, so both paths give bitwise
+    the same trajectory. The per-slot arrays fk, tqi, tqj and disp2 are not written.
+
+    Compiled with ``parallel=True`` although nothing in it runs in parallel (the
+    NumbaPerformanceWarning saying so is expected): with numba 0.6x the same serial code
+    compiled as a plain ``njit`` ran 5x slower (200 vs 38 ns per particle-step, N = 6400,
+    measured while writing it), the inlined contact law apparently not optimised in that
+    pipeline; the parallel pipeline gives the fast code."""
+    n = pos.shape[0]
+    nreb = 0
+    h = 0.5 * dt
+    keep = 1.0 - h * drag
+    for s in range(nsteps):
+        _baro_half(edot, L, stress, baro, dt, L[0] * L[1])
+        sx = math.exp(edot[0] * dt)
+        sy = math.exp(edot[1] * dt)
+        L[0] *= sx
+        L[1] *= sy
+        rx = L[0] / L_ref[0]
+        ry = L[1] / L_ref[1]
+        dmax = 0.0
+        for i in range(n):
+            vx = vel[i, 0] * keep + h * force[i, 0] * minv[i]
+            vy = vel[i, 1] * keep + h * force[i, 1] * minv[i]
+            w = omega[i] * keep + h * torque[i] * iinv[i]
+            vel[i, 0] = vx
+            vel[i, 1] = vy
+            omega[i] = w
+            x = pos[i, 0] * sx + vx * dt
+            y = pos[i, 1] * sy + vy * dt
+            pos[i, 0] = x
+            pos[i, 1] = y
+            theta[i] += w * dt
+            ddx = x - rx * pos_ref[i, 0]
+            ddy = y - ry * pos_ref[i, 1]
+            d2 = ddx * ddx + ddy * ddy
+            if d2 > dmax:
+                dmax = d2
+            force[i, 0] = 0.0
+            force[i, 1] = 0.0
+            torque[i] = 0.0
+        strain = max(abs(rx - 1.0), abs(ry - 1.0))
+        if 2.0 * math.sqrt(dmax) + strain * cutmax > skin:
+            start, nbr, shx, shy, tstart, tslot, act, xi, psi, cm = rebuild(
+                pos, radius, mass, L, extra, cell_size, start, nbr, act, xi, psi)
+            p = nbr.shape[0]
+            fk = np.zeros((p, 2))
+            tqi = np.zeros(p)
+            tqj = np.zeros(p)
+            pos_ref[:, :] = pos
+            L_ref[:] = L
+            nreb += 1
+        scatter_forces(pos, vel, omega, radius, L, edot, start, nbr, shx, shy, act, xi, psi, cm, par, dt,
+                       force, torque, srow, stress)
+        for i in range(n):
+            vel[i, 0] = vel[i, 0] * keep + h * force[i, 0] * minv[i]
+            vel[i, 1] = vel[i, 1] * keep + h * force[i, 1] * minv[i]
+            omega[i] = omega[i] * keep + h * torque[i] * iinv[i]
+        _baro_half(edot, L, stress, baro, dt, L[0] * L[1])
+    return start, nbr, shx, shy, tstart, tslot, act, xi, psi, cm, fk, tqi, tqj, nreb
 
 
 @dataclass

@@ -155,8 +155,8 @@ def _energy_after(sim, i, dof, eps):
     t1 = np.zeros_like(sim.tqi)
     t2 = np.zeros_like(sim.tqj)
     srow = np.zeros_like(sim.srow)
-    contact.pair_pass(pos, vel, om, sim.radius, sim.mass, sim.L, np.zeros(2), sim.start, sim.nbr, sim.shx, sim.shy,
-                      act, xi, psi, sim.par, sim.dt, True, fk, t1, t2, srow)
+    contact.pair_pass(pos, vel, om, sim.radius, sim.L, np.zeros(2), sim.start, sim.nbr, sim.shx, sim.shy,
+                      act, xi, psi, sim.cm, sim.par, sim.dt, True, fk, t1, t2, srow)
     return contact.elastic_energy(pos, sim.radius, sim.L, sim.start, sim.nbr, sim.shx, sim.shy, act, xi, psi,
                                   contact.param_vector(sim.params))
 

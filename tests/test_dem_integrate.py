@@ -77,3 +77,39 @@ def test_thread_count_does_not_change_trajectory():
     b = run(pk, 300, damping=0.1, threads=2).packing
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     assert np.array_equal(a.position, b.position) and np.array_equal(a.tangential_spring, b.tangential_spring)
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_serial_and_parallel_steps_agree_bitwise(threads):
+    """The fused serial step (scatter) and the row-parallel step (slots + gather) are two
+    implementations of one trajectory: compared bitwise through a barostat compression of a
+    damped gas with rolling springs, contacts made and broken and list rebuilds."""
+    import numba
+
+    from dem.assemble import AssemblyParams, make_gas
+    from dem.params import ContactParams, SizeParams
+    from dem.state import Sim
+
+    if threads > numba.config.NUMBA_NUM_THREADS:
+        pytest.skip("one thread only")
+    cp = ContactParams(Kr=2e3, mu_r=0.05, D0=0.02)
+    gas = make_gas(AssemblyParams(n=150, phi_gas=0.45, v0=0.02, seed=3), SizeParams(), cp,
+                   np.random.default_rng(3))
+    out = []
+    numba.set_num_threads(threads)
+    try:
+        for parallel in (False, True):
+            sim = Sim.from_packing(gas)
+            sim.parallel = parallel
+            sim.par[5] = 0.3
+            sim.par[6] = 0.2
+            sim.drag = 0.01
+            sim.set_barostat(0.5, inertial_number=0.05)
+            sim.step(3000)
+            out.append(sim)
+    finally:
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    a, b = out
+    assert a.rebuilds > 3 and np.count_nonzero(a.act) > 100 and np.abs(a.psi).max() > 0
+    for name in ("pos", "vel", "omega", "theta", "force", "torque", "L", "edot", "stress", "act", "xi", "psi"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
