@@ -1,4 +1,5 @@
-"""The contact law as Numba kernels over the half neighbour list, with contact history.
+"""The contact law of one listed pair (inlined into dem.integrate.scatter_forces), with
+contact history, and per-contact tables and energies over the half neighbour list.
 
 Conventions (DESIGN.md): n = unit vector from i to j, t = ẑ × n, overlap
 h = R_i + R_j − |r_ij|. Normal force N (positive repulsive): N = K_n h − F0 for h ≥ 0,
@@ -23,7 +24,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 # indices into the parameter vector
 KN, KT, MU, F0, D0, CN, CT, KR, MUR = range(9)
@@ -46,7 +47,10 @@ def pair_law(i, j, k, dx, dy, d2, pos, vel, omega, radius, cm, edot, act, xi, ps
     Returns (c, fx, fy, ti, tj, gx, gy): c = False when the pair carries no force (fx .. gy
     are then 0); (fx, fy) = force on i from j, ti/tj = torques on i/j, (gx, gy) = the
     conservative part of the force (no viscous terms), for the stress. With ``update`` the
-    history (act, xi, psi) of slot k advances by one step dt (see pair_pass). ``cm[k]`` =
+    history (act, xi, psi) of slot k advances by one step dt using the (half-step)
+    velocities and the cell strain rates ``edot`` (affine part of the relative velocity);
+    without it the forces of the current history are evaluated (history frozen, newly
+    touching pairs counted as in contact). ``cm[k]`` =
     2 sqrt(m_i m_j/(m_i + m_j)) (:func:`pair_mass_factor`), ``skn``, ``skt`` = sqrt(K_n),
     sqrt(K_t): the critical damping of the pair is cm[k] skn (normal), cm[k] skt (tangential)."""
     Kn = par[KN]
@@ -127,50 +131,6 @@ def pair_law(i, j, k, dx, dy, d2, pos, vel, omega, radius, cm, edot, act, xi, ps
     return True, fx, fy, ri * ttot + mrol, rj * ttot - mrol, gx, gy
 
 
-@njit(parallel=True, cache=True)
-def pair_pass(pos, vel, omega, radius, L, edot, start, nbr, shx, shy, act, xi, psi, cm, par, dt, update,
-              fk, tqi, tqj, srow):
-    """Per-pair forces of the half list (one pass, row-parallel, each slot written once).
-
-    fk[k] = force on i from j, tqi[k]/tqj[k] = torques on i/j, srow[i] = row sums of
-    f_{i→j} ⊗ r_ij (xx, yy, xy, yx) with the conservative part of f (no viscous terms, no
-    rolling moment: in equilibrium, velocities zero, it is the full static stress). With ``update`` the history (act, xi, psi) advances
-    by one step of length dt using the (half-step) velocities ``vel``, ``omega`` and the
-    cell strain rates ``edot`` (affine part of the relative velocity); without it the
-    forces of the current history are evaluated (history frozen, newly touching pairs
-    counted as in contact).
-    """
-    n = pos.shape[0]
-    Lx = L[0]
-    Ly = L[1]
-    skn = math.sqrt(par[KN])
-    skt = math.sqrt(par[KT])
-    for i in prange(n):
-        sxx = 0.0
-        syy = 0.0
-        sxy = 0.0
-        syx = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
-            dx = pos[j, 0] - pos[i, 0] + shx[k] * Lx
-            dy = pos[j, 1] - pos[i, 1] + shy[k] * Ly
-            c, fx, fy, ti, tj, gx, gy = pair_law(i, j, k, dx, dy, dx * dx + dy * dy, pos, vel, omega, radius,
-                                                 cm, edot, act, xi, psi, par, skn, skt, dt, update)
-            fk[k, 0] = fx
-            fk[k, 1] = fy
-            tqi[k] = ti
-            tqj[k] = tj
-            if c:
-                sxx -= gx * dx
-                syy -= gy * dy
-                sxy -= gx * dy
-                syx -= gy * dx
-        srow[i, 0] = sxx
-        srow[i, 1] = syy
-        srow[i, 2] = sxy
-        srow[i, 3] = syx
-
-
 @njit(cache=True)
 def pair_mass_factor(start, nbr, mass):
     """cm[k] = 2 sqrt(m_i m_j / (m_i + m_j)) for each listed pair k = (i, nbr[k]) [sqrt(m)]:
@@ -200,30 +160,6 @@ def stress_sum(srow, area, out):
     out[1] = a1 / area
     out[2] = a2 / area
     out[3] = a3 / area
-
-
-@njit(parallel=True, cache=True)
-def gather(start, tstart, tslot, fk, tqi, tqj, force, torque):
-    """Net force and torque on each grain: its column slots (as j, increasing k) then its row
-    slots (as i), the order in which the serial scatter of integrate.advance_serial adds them
-    (bitwise the same sums)."""
-    n = start.shape[0] - 1
-    for p in prange(n):
-        fx = 0.0
-        fy = 0.0
-        tq = 0.0
-        for q in range(tstart[p], tstart[p + 1]):
-            k = tslot[q]
-            fx -= fk[k, 0]
-            fy -= fk[k, 1]
-            tq += tqj[k]
-        for k in range(start[p], start[p + 1]):
-            fx += fk[k, 0]
-            fy += fk[k, 1]
-            tq += tqi[k]
-        force[p, 0] = fx
-        force[p, 1] = fy
-        torque[p] = tq
 
 
 @njit(cache=True)

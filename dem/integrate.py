@@ -22,31 +22,35 @@ with its history frozen (no damping).
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit, prange
-from numba.core.errors import NumbaPerformanceWarning
 
 from dem import contact, neighbors
 from dem.contact import KN, KT
 
-# advance_serial / scatter_forces are compiled with parallel=True but hold no prange (see
-# advance_serial): numba's warning that nothing was parallelised is expected for them.
-warnings.filterwarnings("ignore", message=r"(?s).*'parallel=True' was specified but no transformation",
-                        category=NumbaPerformanceWarning)
-
 
 @njit(parallel=True, cache=True)
-def kick_drift(pos, vel, omega, theta, force, torque, minv, iinv, dt, drag, sx, sy, pos_ref, rx, ry, disp2):
+def kick_drift(pos, vel, omega, theta, force, torque, minv, iinv, dt, drag, sx, sy, pos_ref, rx, ry, disp2, closing):
+    """Half kick with the old forces (two half kicks, the closing one of the previous step
+    first, when ``closing``: the same arithmetic as two separate passes), drift (affine cell
+    scaling sx, sy included), squared peculiar displacement since the last list build into
+    disp2; zeroes force and torque for the scatter that follows."""
     n = pos.shape[0]
     h = 0.5 * dt
     keep = 1.0 - h * drag
     for i in prange(n):
-        vx = vel[i, 0] * keep + h * force[i, 0] * minv[i]
-        vy = vel[i, 1] * keep + h * force[i, 1] * minv[i]
-        w = omega[i] * keep + h * torque[i] * iinv[i]
+        vx = vel[i, 0]
+        vy = vel[i, 1]
+        w = omega[i]
+        if closing:
+            vx = vx * keep + h * force[i, 0] * minv[i]
+            vy = vy * keep + h * force[i, 1] * minv[i]
+            w = w * keep + h * torque[i] * iinv[i]
+        vx = vx * keep + h * force[i, 0] * minv[i]
+        vy = vy * keep + h * force[i, 1] * minv[i]
+        w = w * keep + h * torque[i] * iinv[i]
         vel[i, 0] = vx
         vel[i, 1] = vy
         omega[i] = w
@@ -58,46 +62,113 @@ def kick_drift(pos, vel, omega, theta, force, torque, minv, iinv, dt, drag, sx, 
         ddx = x - rx * pos_ref[i, 0]
         ddy = y - ry * pos_ref[i, 1]
         disp2[i] = ddx * ddx + ddy * ddy
+        force[i, 0] = 0.0
+        force[i, 1] = 0.0
+        torque[i] = 0.0
 
 
 @njit(parallel=True, cache=True)
-def gather_kick(start, tstart, tslot, fk, tqi, tqj, force, torque, vel, omega, minv, iinv, dt, drag):
-    n = start.shape[0] - 1
+def kick(force, torque, vel, omega, minv, iinv, dt, drag):
+    """Second half kick with the new forces."""
     h = 0.5 * dt
     keep = 1.0 - h * drag
-    for p in prange(n):
-        fx = 0.0
-        fy = 0.0
-        tq = 0.0
-        for q in range(tstart[p], tstart[p + 1]):
-            k = tslot[q]
-            fx -= fk[k, 0]
-            fy -= fk[k, 1]
-            tq += tqj[k]
-        for k in range(start[p], start[p + 1]):
-            fx += fk[k, 0]
-            fy += fk[k, 1]
-            tq += tqi[k]
-        force[p, 0] = fx
-        force[p, 1] = fy
-        torque[p] = tq
-        vel[p, 0] = vel[p, 0] * keep + h * fx * minv[p]
-        vel[p, 1] = vel[p, 1] * keep + h * fy * minv[p]
-        omega[p] = omega[p] * keep + h * tq * iinv[p]
+    for i in prange(vel.shape[0]):
+        vel[i, 0] = vel[i, 0] * keep + h * force[i, 0] * minv[i]
+        vel[i, 1] = vel[i, 1] * keep + h * force[i, 1] * minv[i]
+        omega[i] = omega[i] * keep + h * torque[i] * iinv[i]
+
+
+@njit(cache=True)
+def stripes(pos, L, width):
+    """Rows of the half list grouped in stripes along x of width >= ``width`` (the list
+    cutoff), for the race-free scatter: ``sstart, srows`` (CSR, rows of stripe s in increasing
+    index) and the number of stripes S, a multiple of 3 (or 1 when the cell is narrower than
+    3 stripes). A listed pair joins grains of the same or adjacent stripes, so stripes of
+    the same colour (s mod 3) write disjoint sets of grains."""
+    n = pos.shape[0]
+    ns = int(L[0] / width)
+    ns = 3 * (ns // 3) if ns >= 3 else 1
+    w = L[0] / ns
+    key = np.empty(n, np.int64)
+    for i in range(n):
+        s = int(pos[i, 0] / w)
+        key[i] = min(max(s, 0), ns - 1)
+    sstart, srows = neighbors._counting_sort(key, ns)
+    return sstart, srows, ns
+
+
+@njit(parallel=True, cache=True)
+def scatter_forces(pos, vel, omega, radius, L, edot, start, nbr, shx, shy, act, xi, psi, cm, par, dt, update,
+                   sstart, srows, nstripes, force, torque, srow, stress):
+    """Forces, torques and stress of the half list, each pair added to both grains (Newton's
+    third law) by the thread that owns the row's stripe; the three colours of stripes run one
+    after the other, the stripes of a colour in parallel (no two write the same grain). The
+    sum of a grain thus receives its pairs in an order fixed by the geometry at the last list
+    build (colour, then row index): bitwise the same for any number of threads.
+    ``force``, ``torque`` must be zero on entry. With ``update`` the history advances by one
+    step dt (see contact.pair_law). srow[i] = row sums of f_{i→j} ⊗ r_ij (conservative
+    part); stress = Σ_i srow[i] / area, summed in row order."""
+    Lx = L[0]
+    Ly = L[1]
+    skn = math.sqrt(par[KN])
+    skt = math.sqrt(par[KT])
+    ncol = 3 if nstripes >= 3 else 1
+    for col in range(ncol):
+        for q in prange((nstripes - col + ncol - 1) // ncol):
+            s = col + ncol * q
+            for r in range(sstart[s], sstart[s + 1]):
+                i = srows[r]
+                fxi = force[i, 0]
+                fyi = force[i, 1]
+                tqa = torque[i]
+                sxx = 0.0
+                syy = 0.0
+                sxy = 0.0
+                syx = 0.0
+                pix = pos[i, 0]
+                piy = pos[i, 1]
+                for k in range(start[i], start[i + 1]):
+                    j = nbr[k]
+                    dx = pos[j, 0] - pix + shx[k] * Lx
+                    dy = pos[j, 1] - piy + shy[k] * Ly
+                    c, fx, fy, ti, tj, gx, gy = contact.pair_law(i, j, k, dx, dy, dx * dx + dy * dy, pos, vel,
+                                                                 omega, radius, cm, edot, act, xi, psi, par, skn,
+                                                                 skt, dt, update)
+                    if c:
+                        fxi += fx
+                        fyi += fy
+                        tqa += ti
+                        force[j, 0] -= fx
+                        force[j, 1] -= fy
+                        torque[j] += tj
+                        sxx -= gx * dx
+                        syy -= gy * dy
+                        sxy -= gx * dy
+                        syx -= gy * dx
+                force[i, 0] = fxi
+                force[i, 1] = fyi
+                torque[i] = tqa
+                srow[i, 0] = sxx
+                srow[i, 1] = syy
+                srow[i, 2] = sxy
+                srow[i, 3] = syx
+    contact.stress_sum(srow, L[0] * L[1], stress)
 
 
 @njit(cache=True)
 def rebuild(pos, radius, mass, L, extra, cell_size, start, nbr, act, xi, psi):
-    """Wrap positions, build a new list and carry the contact history over."""
+    """Wrap positions, build a new list, carry the contact history over; stripes for the
+    scatter (width cell_size >= the list cutoff) and the pair damping factors."""
     neighbors.wrap_positions(pos, L)
-    nstart, nnbr, shx, shy, tstart, tslot = neighbors.build(pos, radius, L, extra, cell_size)
+    nstart, nnbr, shx, shy = neighbors.build(pos, radius, L, extra, cell_size)
     p = nnbr.shape[0]
     nact = np.zeros(p, np.int8)
     nxi = np.zeros(p)
     npsi = np.zeros(p)
     neighbors.carry_history(start, nbr, act, xi, psi, nstart, nnbr, nact, nxi, npsi)
     cm = contact.pair_mass_factor(nstart, nnbr, mass)
-    return nstart, nnbr, shx, shy, tstart, tslot, nact, nxi, npsi, cm
+    sstart, srows, ns = stripes(pos, L, cell_size)
+    return nstart, nnbr, shx, shy, nact, nxi, npsi, cm, sstart, srows, ns
 
 
 @njit(cache=True)
@@ -129,173 +200,41 @@ def _baro_half(edot, L, stress, baro, dt, area):
 @njit(cache=True)
 def advance(nsteps, dt, drag, pos, vel, omega, theta, force, torque, minv, iinv, radius, mass, L, edot, stress,
             baro, par, extra, cell_size, skin, cutmax, pos_ref, L_ref,
-            start, nbr, shx, shy, tstart, tslot, act, xi, psi, cm, fk, tqi, tqj, srow, disp2):
+            start, nbr, shx, shy, act, xi, psi, cm, sstart, srows, nstripes, srow, disp2):
     """n steps of velocity Verlet (translation, rotation, cell strain rates); rebuilds the
     neighbour list when the largest peculiar displacement since the last build plus the
     affine strain could bring an unlisted pair into contact. Returns the (possibly new)
-    list and history arrays and the number of rebuilds."""
+    list, history and stripe arrays and the number of rebuilds."""
     nreb = 0
     for s in range(nsteps):
-        area = L[0] * L[1]
-        _baro_half(edot, L, stress, baro, dt, area)
+        _baro_half(edot, L, stress, baro, dt, L[0] * L[1])
         sx = math.exp(edot[0] * dt)
         sy = math.exp(edot[1] * dt)
         L[0] *= sx
         L[1] *= sy
         rx = L[0] / L_ref[0]
         ry = L[1] / L_ref[1]
-        kick_drift(pos, vel, omega, theta, force, torque, minv, iinv, dt, drag, sx, sy, pos_ref, rx, ry, disp2)
+        # the closing half kick of the previous step is fused into this pass (it does not
+        # depend on the cell update above)
+        kick_drift(pos, vel, omega, theta, force, torque, minv, iinv, dt, drag, sx, sy, pos_ref, rx, ry, disp2,
+                   s > 0)
         dmax = 0.0
         for i in range(disp2.shape[0]):
             if disp2[i] > dmax:
                 dmax = disp2[i]
         strain = max(abs(rx - 1.0), abs(ry - 1.0))
         if 2.0 * math.sqrt(dmax) + strain * cutmax > skin:
-            start, nbr, shx, shy, tstart, tslot, act, xi, psi, cm = rebuild(
+            start, nbr, shx, shy, act, xi, psi, cm, sstart, srows, nstripes = rebuild(
                 pos, radius, mass, L, extra, cell_size, start, nbr, act, xi, psi)
-            p = nbr.shape[0]
-            fk = np.zeros((p, 2))
-            tqi = np.zeros(p)
-            tqj = np.zeros(p)
             pos_ref[:, :] = pos
             L_ref[:] = L
             nreb += 1
-        contact.pair_pass(pos, vel, omega, radius, L, edot, start, nbr, shx, shy, act, xi, psi, cm, par, dt,
-                          True, fk, tqi, tqj, srow)
-        contact.stress_sum(srow, L[0] * L[1], stress)
-        gather_kick(start, tstart, tslot, fk, tqi, tqj, force, torque, vel, omega, minv, iinv, dt, drag)
+        scatter_forces(pos, vel, omega, radius, L, edot, start, nbr, shx, shy, act, xi, psi, cm, par, dt, True,
+                       sstart, srows, nstripes, force, torque, srow, stress)
+        if s == nsteps - 1:
+            kick(force, torque, vel, omega, minv, iinv, dt, drag)
         _baro_half(edot, L, stress, baro, dt, L[0] * L[1])
-    return start, nbr, shx, shy, tstart, tslot, act, xi, psi, cm, fk, tqi, tqj, nreb
-
-
-@njit(parallel=True, cache=True)  # no prange inside: see the note in advance_serial
-def scatter_forces(pos, vel, omega, radius, L, edot, start, nbr, shx, shy, act, xi, psi, cm, par, dt,
-                   force, torque, srow, stress):
-    """Serial pair loop adding each pair's force to both grains (force, torque hold the sums
-    so far: zero, as set by the drift); the history advances by one step dt; srow and
-    stress as in contact.pair_pass + contact.stress_sum."""
-    n = pos.shape[0]
-    Lx = L[0]
-    Ly = L[1]
-    skn = math.sqrt(par[KN])
-    skt = math.sqrt(par[KT])
-    a0 = 0.0
-    a1 = 0.0
-    a2 = 0.0
-    a3 = 0.0
-    for i in range(n):
-        fxi = force[i, 0]
-        fyi = force[i, 1]
-        tqa = torque[i]
-        sxx = 0.0
-        syy = 0.0
-        sxy = 0.0
-        syx = 0.0
-        pix = pos[i, 0]
-        piy = pos[i, 1]
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
-            dx = pos[j, 0] - pix + shx[k] * Lx
-            dy = pos[j, 1] - piy + shy[k] * Ly
-            c, fx, fy, ti, tj, gx, gy = contact.pair_law(i, j, k, dx, dy, dx * dx + dy * dy, pos, vel, omega,
-                                                         radius, cm, edot, act, xi, psi, par, skn, skt, dt, True)
-            if c:
-                fxi += fx
-                fyi += fy
-                tqa += ti
-                force[j, 0] -= fx
-                force[j, 1] -= fy
-                torque[j] += tj
-                sxx -= gx * dx
-                syy -= gy * dy
-                sxy -= gx * dy
-                syx -= gy * dx
-        force[i, 0] = fxi
-        force[i, 1] = fyi
-        torque[i] = tqa
-        srow[i, 0] = sxx
-        srow[i, 1] = syy
-        srow[i, 2] = sxy
-        srow[i, 3] = syx
-        a0 += sxx
-        a1 += syy
-        a2 += sxy
-        a3 += syx
-    area = L[0] * L[1]
-    stress[0] = a0 / area
-    stress[1] = a1 / area
-    stress[2] = a2 / area
-    stress[3] = a3 / area
-
-
-@njit(parallel=True, cache=True)  # no prange inside: see the note in advance_serial
-def advance_serial(nsteps, dt, drag, pos, vel, omega, theta, force, torque, minv, iinv, radius, mass, L, edot,
-                   stress, baro, par, extra, cell_size, skin, cutmax, pos_ref, L_ref,
-                   start, nbr, shx, shy, tstart, tslot, act, xi, psi, cm, fk, tqi, tqj, srow, disp2):
-    """The step of :func:`advance` fused into one serial loop per stage, for one thread.
-
-    Forces are scattered pair by pair (Newton's third law) instead of written to per-pair
-    slots and gathered; a grain's sum receives its column pairs (as j, in increasing slot)
-    then its row pairs (as i), the order of :func:`gather_kick`, so both paths give bitwise
-    the same trajectory. The per-slot arrays fk, tqi, tqj and disp2 are not written.
-
-    Compiled with ``parallel=True`` although nothing in it runs in parallel (the
-    NumbaPerformanceWarning saying so is expected): with numba 0.6x the same serial code
-    compiled as a plain ``njit`` ran 5x slower (200 vs 38 ns per particle-step, N = 6400,
-    measured while writing it), the inlined contact law apparently not optimised in that
-    pipeline; the parallel pipeline gives the fast code."""
-    n = pos.shape[0]
-    nreb = 0
-    h = 0.5 * dt
-    keep = 1.0 - h * drag
-    for s in range(nsteps):
-        _baro_half(edot, L, stress, baro, dt, L[0] * L[1])
-        sx = math.exp(edot[0] * dt)
-        sy = math.exp(edot[1] * dt)
-        L[0] *= sx
-        L[1] *= sy
-        rx = L[0] / L_ref[0]
-        ry = L[1] / L_ref[1]
-        dmax = 0.0
-        for i in range(n):
-            vx = vel[i, 0] * keep + h * force[i, 0] * minv[i]
-            vy = vel[i, 1] * keep + h * force[i, 1] * minv[i]
-            w = omega[i] * keep + h * torque[i] * iinv[i]
-            vel[i, 0] = vx
-            vel[i, 1] = vy
-            omega[i] = w
-            x = pos[i, 0] * sx + vx * dt
-            y = pos[i, 1] * sy + vy * dt
-            pos[i, 0] = x
-            pos[i, 1] = y
-            theta[i] += w * dt
-            ddx = x - rx * pos_ref[i, 0]
-            ddy = y - ry * pos_ref[i, 1]
-            d2 = ddx * ddx + ddy * ddy
-            if d2 > dmax:
-                dmax = d2
-            force[i, 0] = 0.0
-            force[i, 1] = 0.0
-            torque[i] = 0.0
-        strain = max(abs(rx - 1.0), abs(ry - 1.0))
-        if 2.0 * math.sqrt(dmax) + strain * cutmax > skin:
-            start, nbr, shx, shy, tstart, tslot, act, xi, psi, cm = rebuild(
-                pos, radius, mass, L, extra, cell_size, start, nbr, act, xi, psi)
-            p = nbr.shape[0]
-            fk = np.zeros((p, 2))
-            tqi = np.zeros(p)
-            tqj = np.zeros(p)
-            pos_ref[:, :] = pos
-            L_ref[:] = L
-            nreb += 1
-        scatter_forces(pos, vel, omega, radius, L, edot, start, nbr, shx, shy, act, xi, psi, cm, par, dt,
-                       force, torque, srow, stress)
-        for i in range(n):
-            vel[i, 0] = vel[i, 0] * keep + h * force[i, 0] * minv[i]
-            vel[i, 1] = vel[i, 1] * keep + h * force[i, 1] * minv[i]
-            omega[i] = omega[i] * keep + h * torque[i] * iinv[i]
-        _baro_half(edot, L, stress, baro, dt, L[0] * L[1])
-    return start, nbr, shx, shy, tstart, tslot, act, xi, psi, cm, fk, tqi, tqj, nreb
+    return start, nbr, shx, shy, act, xi, psi, cm, sstart, srows, nstripes, nreb
 
 
 @dataclass

@@ -101,7 +101,7 @@ def fill_contacts(pk: Packing, tol: float = TOUCH_TOL) -> Packing:
     L = np.asarray(pk.lengths, float)
     wrap_positions(pos, L)
     extra = p.D0 + tol
-    start, nbr, shx, shy, _, _ = build(pos, pk.radius, L, extra, 2 * pk.radius.max() + extra)
+    start, nbr, shx, shy = build(pos, pk.radius, L, extra, 2 * pk.radius.max() + extra)
     ci = np.repeat(np.arange(pk.n), np.diff(start))
     cj = nbr
     d = pos[cj] - pos[ci] + np.stack([shx, shy], 1) * L

@@ -4,9 +4,8 @@ Layout (half list, CSR by the smaller index): for grain i, slots k in
 ``start[i]:start[i+1]`` hold neighbours ``nbr[k] = j > i`` sorted by j, with integer image
 shifts ``shx[k], shy[k]`` so that the pair vector is r_ij = x_j − x_i + (shx L_x, shy L_y)
 for the whole life of the list (positions are wrapped into [0, L) only at rebuilds).
-The transposed index ``tstart/tslot`` lists, for each grain j, the slots k with nbr[k] = j,
-in increasing k, so forces are gathered per grain in a fixed order (no scattered writes
-from parallel threads, bitwise identical results for any number of threads).
+Forces are added pair by pair to both grains by dem.integrate.scatter_forces, race-free
+through stripes of rows (dem.integrate.stripes).
 
 A pair is listed when |r_ij| < R_i + R_j + D0 + skin. The cell must satisfy
 L_a > 2 (2 R_max + D0 + skin) so that each pair has a single image; when a cell is smaller
@@ -152,7 +151,7 @@ def _scan(pos, radius, L, extra, ncx, ncy, cell, cstart, cpart, start, nbr, shx,
 def build(pos, radius, L, extra, cell_size):
     """Build the half neighbour list. ``extra`` = D0 + skin, ``cell_size`` >= 2 R_max + extra.
 
-    Positions must already be wrapped into [0, L). Returns start, nbr, shx, shy, tstart, tslot.
+    Positions must already be wrapped into [0, L). Returns start, nbr, shx, shy.
     """
     n = pos.shape[0]
     ncx = max(1, int(L[0] / cell_size))
@@ -170,8 +169,7 @@ def build(pos, radius, L, extra, cell_size):
     shx = np.empty(p, np.int8)
     shy = np.empty(p, np.int8)
     _scan(pos, radius, L, extra, ncx, ncy, cell, cstart, cpart, start, nbr, shx, shy, False, counts)
-    tstart, tslot = _counting_sort(nbr, n)  # transposed index: slots by j
-    return start, nbr, shx, shy, tstart, tslot
+    return start, nbr, shx, shy
 
 
 @njit(parallel=True, cache=True)

@@ -14,12 +14,6 @@ import numpy as np
 from dem import contact, integrate
 from dem.params import DT_SAFETY, ContactParams
 
-# Below this many grains the fused serial step (integrate.advance_serial) is used even when
-# several threads are available: the parallel step pays per-pair slots, a gather pass and
-# three thread launches per step (measured crossover: bench/bench_dem_step.py, BENCHMARKS.md).
-PARALLEL_MIN_GRAINS = 20000
-
-
 def default_dt(mass, safety: float = DT_SAFETY) -> float:
     """Time step [t0]: safety × sqrt(m_min / m) (i.e. safety × sqrt(m_min/K_n) in physical time)."""
     return safety * math.sqrt(float(np.min(mass)))
@@ -55,7 +49,6 @@ class Sim:
         rmax = float(self.radius.max())
         self.skin = 0.1 * 2 * rmax if skin is None else float(skin)
         self.baro = np.zeros(7)
-        self.parallel = None  # None: choose the step kernel by threads and N (see _kernel)
         self._set_cut()
         self.disp2 = np.zeros(n)
         self.srow = np.zeros((n, 4))
@@ -125,13 +118,9 @@ class Sim:
     def rebuild(self):
         """Wrap positions into [0, L), rebuild the list, carry the history (a no-op physically)."""
         self._set_cut()
-        (self.start, self.nbr, self.shx, self.shy, self.tstart, self.tslot, self.act, self.xi,
-         self.psi, self.cm) = integrate.rebuild(self.pos, self.radius, self.mass, self.L, self.extra,
-                                                self.cell_size, self.start, self.nbr, self.act, self.xi, self.psi)
-        p = len(self.nbr)
-        self.fk = np.zeros((p, 2))
-        self.tqi = np.zeros(p)
-        self.tqj = np.zeros(p)
+        (self.start, self.nbr, self.shx, self.shy, self.act, self.xi, self.psi, self.cm, self.sstart, self.srows,
+         self.nstripes) = integrate.rebuild(self.pos, self.radius, self.mass, self.L, self.extra, self.cell_size,
+                                            self.start, self.nbr, self.act, self.xi, self.psi)
         self.pos_ref = self.pos.copy()
         self.L_ref = self.L.copy()
 
@@ -154,13 +143,17 @@ class Sim:
         self.rebuild()
 
     # ---- forces -----------------------------------------------------------------------
+    def _scatter(self, act, xi, psi, par, update, force, torque, srow, stress):
+        force[:] = 0.0
+        torque[:] = 0.0
+        integrate.scatter_forces(self.pos, self.vel, self.omega, self.radius, self.L, self.edot, self.start,
+                                 self.nbr, self.shx, self.shy, act, xi, psi, self.cm, par, self.dt, update,
+                                 self.sstart, self.srows, self.nstripes, force, torque, srow, stress)
+
     def compute_forces(self, update=False):
         """Forces, torques and stress of the current state (history frozen unless update)."""
-        contact.pair_pass(self.pos, self.vel, self.omega, self.radius, self.L, self.edot, self.start,
-                          self.nbr, self.shx, self.shy, self.act, self.xi, self.psi, self.cm, self.par, self.dt, update,
-                          self.fk, self.tqi, self.tqj, self.srow)
-        contact.stress_sum(self.srow, self.L[0] * self.L[1], self.stress)
-        contact.gather(self.start, self.tstart, self.tslot, self.fk, self.tqi, self.tqj, self.force, self.torque)
+        self._scatter(self.act, self.xi, self.psi, self.par, update, self.force, self.torque, self.srow,
+                      self.stress)
 
     def static_forces(self):
         """Net forces and torques [F0, F0 d_max] of the conservative law at the current state
@@ -168,41 +161,25 @@ class Sim:
         par = self.par.copy()
         par[contact.CN] = 0.0
         par[contact.CT] = 0.0
-        fk = np.zeros_like(self.fk)
-        t1 = np.zeros_like(self.tqi)
-        t2 = np.zeros_like(self.tqj)
-        srow = np.zeros_like(self.srow)
-        contact.pair_pass(self.pos, self.vel, self.omega, self.radius, self.L, self.edot, self.start,
-                          self.nbr, self.shx, self.shy, self.act.copy(), self.xi.copy(), self.psi.copy(), self.cm, par,
-                          self.dt, False, fk, t1, t2, srow)
         f = np.zeros_like(self.force)
         tq = np.zeros_like(self.torque)
-        contact.gather(self.start, self.tstart, self.tslot, fk, t1, t2, f, tq)
+        self._scatter(self.act.copy(), self.xi.copy(), self.psi.copy(), par, False, f, tq, np.zeros_like(self.srow),
+                      np.zeros(4))
         return f * self.params.Kn, tq * self.params.Kn
 
-    def _kernel(self):
-        """The fused serial step on one thread or below PARALLEL_MIN_GRAINS grains, else the
-        row-parallel one (``self.parallel`` = True/False forces either; both give bitwise the
-        same trajectory)."""
-        par = self.parallel
-        if par is None:
-            import numba
-
-            par = numba.get_num_threads() > 1 and len(self.radius) >= PARALLEL_MIN_GRAINS
-        return integrate.advance if par else integrate.advance_serial
-
     def step(self, n: int):
-        """Advance n velocity-Verlet steps."""
+        """Advance n velocity-Verlet steps (threads: numba.set_num_threads; the trajectory is
+        bitwise the same for any number)."""
         if n <= 0:
             return
-        out = self._kernel()(
+        out = integrate.advance(
             int(n), self.dt, self.drag, self.pos, self.vel, self.omega, self.theta, self.force, self.torque,
             self.minv, self.iinv, self.radius, self.mass, self.L, self.edot, self.stress, self.baro, self.par,
             self.extra, self.cell_size, self.skin, self.cutmax, self.pos_ref, self.L_ref, self.start, self.nbr,
-            self.shx, self.shy, self.tstart, self.tslot, self.act, self.xi, self.psi, self.cm, self.fk, self.tqi,
-            self.tqj, self.srow, self.disp2)
-        (self.start, self.nbr, self.shx, self.shy, self.tstart, self.tslot, self.act, self.xi, self.psi, self.cm,
-         self.fk, self.tqi, self.tqj, nreb) = out
+            self.shx, self.shy, self.act, self.xi, self.psi, self.cm, self.sstart, self.srows, self.nstripes,
+            self.srow, self.disp2)
+        (self.start, self.nbr, self.shx, self.shy, self.act, self.xi, self.psi, self.cm, self.sstart, self.srows,
+         self.nstripes, nreb) = out
         self.rebuilds += int(nreb)
         self.steps += int(n)
         self.time += n * self.dt

@@ -1,4 +1,5 @@
 """Two-disk contact law by hand, force = −∂U (finite differences), ΣF = 0, Στ + Σ r×f = 0."""
+import copy
 import math
 
 import numpy as np
@@ -151,12 +152,11 @@ def _energy_after(sim, i, dof, eps):
     act = sim.act.copy()
     xi = sim.xi.copy()
     psi = sim.psi.copy()
-    fk = np.zeros_like(sim.fk)
-    t1 = np.zeros_like(sim.tqi)
-    t2 = np.zeros_like(sim.tqj)
-    srow = np.zeros_like(sim.srow)
-    contact.pair_pass(pos, vel, om, sim.radius, sim.L, np.zeros(2), sim.start, sim.nbr, sim.shx, sim.shy,
-                      act, xi, psi, sim.cm, sim.par, sim.dt, True, fk, t1, t2, srow)
+    sim_d = copy.copy(sim)  # same list and stripes, displaced state
+    sim_d.pos, sim_d.vel, sim_d.omega = pos, vel, om
+    sim_d.edot = np.zeros(2)
+    sim_d._scatter(act, xi, psi, sim.par, True, np.zeros_like(sim.force), np.zeros_like(sim.torque),
+                   np.zeros_like(sim.srow), np.zeros(4))
     return contact.elastic_energy(pos, sim.radius, sim.L, sim.start, sim.nbr, sim.shx, sim.shy, act, xi, psi,
                                   contact.param_vector(sim.params))
 

@@ -79,28 +79,27 @@ def test_thread_count_does_not_change_trajectory():
     assert np.array_equal(a.position, b.position) and np.array_equal(a.tangential_spring, b.tangential_spring)
 
 
-@pytest.mark.parametrize("threads", [1, 2])
-def test_serial_and_parallel_steps_agree_bitwise(threads):
-    """The fused serial step (scatter) and the row-parallel step (slots + gather) are two
-    implementations of one trajectory: compared bitwise through a barostat compression of a
-    damped gas with rolling springs, contacts made and broken and list rebuilds."""
+def test_thread_count_does_not_change_compression():
+    """The stripe-coloured scatter adds each grain's pairs in an order fixed by the geometry,
+    not by the threads: 1 and 2 threads compared bitwise through a barostat compression of a
+    damped gas with rolling springs, an attraction range, contacts made and broken and list
+    rebuilds (15 stripes, so both threads work)."""
     import numba
 
     from dem.assemble import AssemblyParams, make_gas
     from dem.params import ContactParams, SizeParams
     from dem.state import Sim
 
-    if threads > numba.config.NUMBA_NUM_THREADS:
+    if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("one thread only")
     cp = ContactParams(Kr=2e3, mu_r=0.05, D0=0.02)
     gas = make_gas(AssemblyParams(n=150, phi_gas=0.45, v0=0.02, seed=3), SizeParams(), cp,
                    np.random.default_rng(3))
     out = []
-    numba.set_num_threads(threads)
     try:
-        for parallel in (False, True):
+        for threads in (1, 2):
+            numba.set_num_threads(threads)
             sim = Sim.from_packing(gas)
-            sim.parallel = parallel
             sim.par[5] = 0.3
             sim.par[6] = 0.2
             sim.drag = 0.01
@@ -110,6 +109,6 @@ def test_serial_and_parallel_steps_agree_bitwise(threads):
     finally:
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     a, b = out
-    assert a.rebuilds > 3 and np.count_nonzero(a.act) > 100 and np.abs(a.psi).max() > 0
+    assert a.nstripes >= 6 and a.rebuilds > 3 and np.count_nonzero(a.act) > 100 and np.abs(a.psi).max() > 0
     for name in ("pos", "vel", "omega", "theta", "force", "torque", "L", "edot", "stress", "act", "xi", "psi"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name

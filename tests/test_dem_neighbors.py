@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from dem import neighbors
+from dem import integrate, neighbors
 
 
 
@@ -14,7 +14,8 @@ def _check(n, L, extra, seed):
     pos = rng.random((n, 2)) * L
     radius = rng.uniform(0.25, 0.5, n)
     neighbors.wrap_positions(pos, L)
-    start, nbr, shx, shy, tstart, tslot = neighbors.build(pos, radius, L, extra, 2 * radius.max() + extra)
+    cell = 2 * radius.max() + extra
+    start, nbr, shx, shy = neighbors.build(pos, radius, L, extra, cell)
     got = set()
     for i in range(n):
         row = nbr[start[i]:start[i + 1]]
@@ -27,10 +28,20 @@ def _check(n, L, extra, seed):
             got.add((i, int(j)))
     ref = set(neighbors.brute_force_pairs(pos, radius, L, extra))
     assert got == ref
-    # the transposed index lists every slot exactly once, under its j
-    assert sorted(tslot.tolist()) == list(range(len(nbr)))
-    for j in range(n):
-        assert np.all(nbr[tslot[tstart[j]:tstart[j + 1]]] == j)
+    # stripes of the race-free scatter: every grain in one stripe, rows in increasing order,
+    # S a multiple of 3 (or 1), and a listed pair never spans more than adjacent stripes, so
+    # stripes of one colour (s mod 3) never write the same grain
+    sstart, srows, ns = integrate.stripes(pos, L, cell)
+    assert sorted(srows.tolist()) == list(range(n)) and (ns == 1 or ns % 3 == 0)
+    stripe = np.empty(n, int)
+    for s in range(ns):
+        rows = srows[sstart[s]:sstart[s + 1]]
+        assert np.all(np.diff(rows) > 0)
+        stripe[rows] = s
+    if ns >= 3:
+        for i in range(n):
+            for j in nbr[start[i]:start[i + 1]]:
+                assert (stripe[j] - stripe[i]) % ns in (0, 1, ns - 1)
     return len(ref)
 
 
