@@ -39,7 +39,9 @@ def tile(pk: Packing, kx: int, ky: int) -> Packing:
     L = pk.lengths
     pos = np.concatenate([pk.position + [i * L[0], j * L[1]] for i in range(kx) for j in range(ky)])
     rad = np.tile(pk.radius, kx * ky)
-    out = Packing(lengths=[kx * L[0], ky * L[1]], position=pos, radius=rad, params=dict(pk.params))
+    # grains numbered by x, as dem.assemble.make_gas numbers them (a relabelling)
+    order = np.argsort(np.mod(pos[:, 0], kx * L[0]), kind="stable")
+    out = Packing(lengths=[kx * L[0], ky * L[1]], position=pos[order], radius=rad[order], params=dict(pk.params))
     return fill_contacts(out)
 
 
@@ -55,7 +57,7 @@ def state(n_target):
     if os.path.exists(BASE):
         base = read_packing(BASE)
         k = max(1, int(round(math.sqrt(n_target / base.n))))
-        return tile(base, k, k) if k > 1 else fill(base)
+        return tile(base, k, k)
     if n_target == 1000:
         return fill(dense_base(1000))
     base = dense_base(1575)

@@ -164,6 +164,14 @@ def make_gas(ap: AssemblyParams, sp: SizeParams, cp: ContactParams, rng):
     pos, ok = _rsa(radius, L, cand, float(2 * radius.max()))
     if not ok:
         raise InputError(f"could not place {ap.n} grains at phi_gas = {ap.phi_gas}")
+    # number the grains by x (a relabelling, physically nothing): the stripes of the force
+    # scatter (dem.integrate.stripes) are then nearly contiguous index ranges and a grain's
+    # neighbours are near it in memory; the cohesive assembly moves grains little relative to
+    # their neighbours, so the order survives into the packing (5 ns of ~40 per
+    # particle-step at N = 6400 against a random numbering, more at large N)
+    order = np.argsort(pos[:, 0], kind="stable")
+    pos = np.ascontiguousarray(pos[order])
+    radius = np.ascontiguousarray(radius[order])
     vel = rng.normal(0.0, ap.v0, size=(ap.n, 2))
     m = 4 * radius**2
     vel -= (m[:, None] * vel).sum(0) / m.sum()
