@@ -38,7 +38,7 @@ def test_pressure_control_reaches_target():
     for _ in range(800):
         sim.step(500)
         s = sim.stress * 1e5
-        f = np.abs(sim.force).max() * 1e5
+        f = np.sqrt((sim.force**2).sum(1)).max() * 1e5  # the norm, as asserted below
         if max(abs(s[0] - 1), abs(s[1] - 1)) < 1e-3 and f < 1e-4:
             break
     s = sim.stress * 1e5
