@@ -80,33 +80,39 @@ def main():
     sim.step(a.steps)
     ours = (time.perf_counter() - t) / a.steps / pk.n * 1e9
     print(f"powderwaves: {ours:.1f} ns/particle-step (1 thread, {a.steps} steps, rebuilds {sim.rebuilds})")
-    # LAMMPS
-    with tempfile.TemporaryDirectory() as d:
-        data = os.path.join(d, "state.data")
-        write_lammps_data(data, pk)
-        # normal damping 0.5 of critical for the mean pair: LAMMPS' hooke damping (default
-        # mass_velocity model) is F = -eta_n0 m_eff v_n, so eta_n0 = 2 zeta sqrt(Kn / m_eff)
-        m = float(np.mean(4 * pk.radius**2))
-        eta = 0.5 * 2 * math.sqrt(Kn / (m / 2))
-        inp = LMP_IN.format(data=data, kn=Kn, kt=Kn, eta=eta, skin=skin, dt=dt_t0 * t0, steps=a.steps, warm=50)
-        with open(os.path.join(d, "in.bench"), "w") as f:
-            f.write(inp)
-        p = subprocess.run([lmp, "-in", "in.bench", "-log", "log.lammps", "-screen", "none"], cwd=d,
-                           capture_output=True, text=True, env=dict(os.environ, OMP_NUM_THREADS="1"))
-        log = open(os.path.join(d, "log.lammps")).read() if os.path.exists(os.path.join(d, "log.lammps")) else ""
-        if p.returncode != 0:
-            print("LAMMPS failed:", (p.stderr or log)[-2000:])
-            return 1
-        loops = re.findall(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", log)
-        sec, procs, steps, atoms = loops[-1]
-        lmp_ns = float(sec) / int(steps) / int(atoms) * 1e9
-        neigh = re.findall(r"Neighbor list builds = (\d+)", log)
-        aven = re.findall(r"Ave neighs/atom = ([0-9.eE+-]+)", log)
-        print(f"LAMMPS: Ave neighs/atom = {aven[-1] if aven else '?'} (powderwaves half list: "
-              f"{len(sim.nbr) / pk.n:.2f} pairs/grain, {2 * int((sim.act != 0).sum()) / pk.n:.2f} contacts/grain)")
-        print(f"LAMMPS ({lmp}, 1 proc): {lmp_ns:.1f} ns/particle-step ({steps} steps, neighbour builds "
-              f"{neigh[-1] if neigh else '?'})")
-    print(f"ratio LAMMPS / powderwaves = {lmp_ns / ours:.2f}")
+    # LAMMPS: the same skin, and LAMMPS' default skin for lj units (0.3), which a researcher
+    # running it without tuning would get
+    m = float(np.mean(4 * pk.radius**2))
+    # normal damping 0.5 of critical for the mean pair: LAMMPS' hooke damping (default
+    # mass_velocity model) is F = -eta_n0 m_eff v_n, so eta_n0 = 2 zeta sqrt(Kn / m_eff)
+    eta = 0.5 * 2 * math.sqrt(Kn / (m / 2))
+    ratios = []
+    for lskin in (skin, 0.3):
+        with tempfile.TemporaryDirectory() as d:
+            data = os.path.join(d, "state.data")
+            write_lammps_data(data, pk)
+            inp = LMP_IN.format(data=data, kn=Kn, kt=Kn, eta=eta, skin=lskin, dt=dt_t0 * t0, steps=a.steps, warm=50)
+            with open(os.path.join(d, "in.bench"), "w") as f:
+                f.write(inp)
+            p = subprocess.run([lmp, "-in", "in.bench", "-log", "log.lammps", "-screen", "none"], cwd=d,
+                               capture_output=True, text=True, env=dict(os.environ, OMP_NUM_THREADS="1"))
+            logf = os.path.join(d, "log.lammps")
+            log = open(logf).read() if os.path.exists(logf) else ""
+            if p.returncode != 0:
+                print("LAMMPS failed:", (p.stderr or log)[-2000:])
+                return 1
+            loops = re.findall(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", log)
+            sec, procs, steps, atoms = loops[-1]
+            lmp_ns = float(sec) / int(steps) / int(atoms) * 1e9
+            neigh = re.findall(r"Neighbor list builds = (\d+)", log)
+            aven = re.findall(r"Ave neighs/atom = ([0-9.eE+-]+)", log)
+            print(f"LAMMPS ({lmp}, 1 proc, skin {lskin}): {lmp_ns:.1f} ns/particle-step ({steps} steps, neighbour "
+                  f"builds {neigh[-1] if neigh else '?'}, Ave neighs/atom {aven[-1] if aven else '?'}; powderwaves "
+                  f"half list {len(sim.nbr) / pk.n:.2f} pairs/grain, {2 * int((sim.act != 0).sum()) / pk.n:.2f} "
+                  f"contacts/grain)", flush=True)
+            ratios.append((lskin, lmp_ns / ours))
+    for lskin, r in ratios:
+        print(f"ratio LAMMPS (skin {lskin}) / powderwaves = {r:.2f}")
     return 0
 
 

@@ -31,51 +31,70 @@ from dem import contact, neighbors
 from dem.contact import KN, KT
 
 
-@njit(parallel=True, cache=True)
-def kick_drift(pos, vel, omega, theta, force, torque, minv, iinv, dt, drag, sx, sy, pos_ref, rx, ry, disp2, closing):
-    """Half kick with the old forces (two half kicks, the closing one of the previous step
-    first, when ``closing``: the same arithmetic as two separate passes), drift (affine cell
-    scaling sx, sy included), squared peculiar displacement since the last list build into
-    disp2; zeroes force and torque for the scatter that follows."""
-    n = pos.shape[0]
-    h = 0.5 * dt
-    keep = 1.0 - h * drag
-    for i in prange(n):
-        vx = vel[i, 0]
-        vy = vel[i, 1]
-        w = omega[i]
-        if closing:
-            vx = vx * keep + h * force[i, 0] * minv[i]
-            vy = vy * keep + h * force[i, 1] * minv[i]
-            w = w * keep + h * torque[i] * iinv[i]
+@njit(cache=True, inline="always")
+def _kick_drift_one(i, pos, vel, omega, theta, force, torque, minv, iinv, dt, h, keep, sx, sy, pos_ref, rx, ry,
+                    disp2, closing):
+    vx = vel[i, 0]
+    vy = vel[i, 1]
+    w = omega[i]
+    if closing:
         vx = vx * keep + h * force[i, 0] * minv[i]
         vy = vy * keep + h * force[i, 1] * minv[i]
         w = w * keep + h * torque[i] * iinv[i]
-        vel[i, 0] = vx
-        vel[i, 1] = vy
-        omega[i] = w
-        x = pos[i, 0] * sx + vx * dt
-        y = pos[i, 1] * sy + vy * dt
-        pos[i, 0] = x
-        pos[i, 1] = y
-        theta[i] += w * dt
-        ddx = x - rx * pos_ref[i, 0]
-        ddy = y - ry * pos_ref[i, 1]
-        disp2[i] = ddx * ddx + ddy * ddy
-        force[i, 0] = 0.0
-        force[i, 1] = 0.0
-        torque[i] = 0.0
+    vx = vx * keep + h * force[i, 0] * minv[i]
+    vy = vy * keep + h * force[i, 1] * minv[i]
+    w = w * keep + h * torque[i] * iinv[i]
+    vel[i, 0] = vx
+    vel[i, 1] = vy
+    omega[i] = w
+    x = pos[i, 0] * sx + vx * dt
+    y = pos[i, 1] * sy + vy * dt
+    pos[i, 0] = x
+    pos[i, 1] = y
+    theta[i] += w * dt
+    ddx = x - rx * pos_ref[i, 0]
+    ddy = y - ry * pos_ref[i, 1]
+    disp2[i] = ddx * ddx + ddy * ddy
+    force[i, 0] = 0.0
+    force[i, 1] = 0.0
+    torque[i] = 0.0
 
 
 @njit(parallel=True, cache=True)
-def kick(force, torque, vel, omega, minv, iinv, dt, drag):
-    """Second half kick with the new forces."""
+def kick_drift(pos, vel, omega, theta, force, torque, minv, iinv, dt, drag, sx, sy, pos_ref, rx, ry, disp2, closing,
+               serial):
+    """Half kick with the old forces (two half kicks, the closing one of the previous step
+    first, when ``closing``: the same arithmetic as two separate passes), drift (affine cell
+    scaling sx, sy included), squared peculiar displacement since the last list build into
+    disp2; zeroes force and torque for the scatter that follows. ``serial``: a plain loop
+    (no thread launch), same results."""
     h = 0.5 * dt
     keep = 1.0 - h * drag
-    for i in prange(vel.shape[0]):
-        vel[i, 0] = vel[i, 0] * keep + h * force[i, 0] * minv[i]
-        vel[i, 1] = vel[i, 1] * keep + h * force[i, 1] * minv[i]
-        omega[i] = omega[i] * keep + h * torque[i] * iinv[i]
+    if serial:
+        for i in range(pos.shape[0]):
+            _kick_drift_one(i, pos, vel, omega, theta, force, torque, minv, iinv, dt, h, keep, sx, sy, pos_ref, rx,
+                            ry, disp2, closing)
+    else:
+        for i in prange(pos.shape[0]):
+            _kick_drift_one(i, pos, vel, omega, theta, force, torque, minv, iinv, dt, h, keep, sx, sy, pos_ref, rx,
+                            ry, disp2, closing)
+
+
+@njit(parallel=True, cache=True)
+def kick(force, torque, vel, omega, minv, iinv, dt, drag, serial):
+    """Second half kick with the new forces (``serial``: plain loop, same results)."""
+    h = 0.5 * dt
+    keep = 1.0 - h * drag
+    if serial:
+        for i in range(vel.shape[0]):
+            vel[i, 0] = vel[i, 0] * keep + h * force[i, 0] * minv[i]
+            vel[i, 1] = vel[i, 1] * keep + h * force[i, 1] * minv[i]
+            omega[i] = omega[i] * keep + h * torque[i] * iinv[i]
+    else:
+        for i in prange(vel.shape[0]):
+            vel[i, 0] = vel[i, 0] * keep + h * force[i, 0] * minv[i]
+            vel[i, 1] = vel[i, 1] * keep + h * force[i, 1] * minv[i]
+            omega[i] = omega[i] * keep + h * torque[i] * iinv[i]
 
 
 @njit(cache=True)
@@ -99,12 +118,13 @@ def stripes(pos, L, width):
 
 @njit(parallel=True, cache=True)
 def scatter_forces(pos, vel, omega, radius, L, edot, start, nbr, shx, shy, act, xi, psi, cm, par, dt, update,
-                   sstart, srows, nstripes, force, torque, srow, stress):
+                   sstart, srows, nstripes, force, torque, srow, stress, serial):
     """Forces, torques and stress of the half list, each pair added to both grains (Newton's
     third law) by the thread that owns the row's stripe; the three colours of stripes run one
     after the other, the stripes of a colour in parallel (no two write the same grain). The
     sum of a grain thus receives its pairs in an order fixed by the geometry at the last list
-    build (colour, then row index): bitwise the same for any number of threads.
+    build (colour, then stripe, then row index): bitwise the same for any number of threads,
+    and for ``serial`` (plain loops in the same order, no thread launch).
     ``force``, ``torque`` must be zero on entry. With ``update`` the history advances by one
     step dt (see contact.pair_law). srow[i] = row sums of f_{i→j} ⊗ r_ij (conservative
     part); stress = Σ_i srow[i] / area, summed in row order."""
@@ -114,44 +134,87 @@ def scatter_forces(pos, vel, omega, radius, L, edot, start, nbr, shx, shy, act, 
     skt = math.sqrt(par[KT])
     ncol = 3 if nstripes >= 3 else 1
     for col in range(ncol):
-        for q in prange((nstripes - col + ncol - 1) // ncol):
-            s = col + ncol * q
-            for r in range(sstart[s], sstart[s + 1]):
-                i = srows[r]
-                fxi = force[i, 0]
-                fyi = force[i, 1]
-                tqa = torque[i]
-                sxx = 0.0
-                syy = 0.0
-                sxy = 0.0
-                syx = 0.0
-                pix = pos[i, 0]
-                piy = pos[i, 1]
-                for k in range(start[i], start[i + 1]):
-                    j = nbr[k]
-                    dx = pos[j, 0] - pix + shx[k] * Lx
-                    dy = pos[j, 1] - piy + shy[k] * Ly
-                    c, fx, fy, ti, tj, gx, gy = contact.pair_law(i, j, k, dx, dy, dx * dx + dy * dy, pos, vel,
-                                                                 omega, radius, cm, edot, act, xi, psi, par, skn,
-                                                                 skt, dt, update)
-                    if c:
-                        fxi += fx
-                        fyi += fy
-                        tqa += ti
-                        force[j, 0] -= fx
-                        force[j, 1] -= fy
-                        torque[j] += tj
-                        sxx -= gx * dx
-                        syy -= gy * dy
-                        sxy -= gx * dy
-                        syx -= gy * dx
-                force[i, 0] = fxi
-                force[i, 1] = fyi
-                torque[i] = tqa
-                srow[i, 0] = sxx
-                srow[i, 1] = syy
-                srow[i, 2] = sxy
-                srow[i, 3] = syx
+        nq = (nstripes - col + ncol - 1) // ncol
+        # the two branches are the same code: prange must appear literally, and a shared
+        # inlined row function measured ~10 % slower than the body written out here
+        if serial:
+            for q in range(nq):
+                s = col + ncol * q
+                for r in range(sstart[s], sstart[s + 1]):
+                    i = srows[r]
+                    fxi = force[i, 0]
+                    fyi = force[i, 1]
+                    tqa = torque[i]
+                    sxx = 0.0
+                    syy = 0.0
+                    sxy = 0.0
+                    syx = 0.0
+                    pix = pos[i, 0]
+                    piy = pos[i, 1]
+                    for k in range(start[i], start[i + 1]):
+                        j = nbr[k]
+                        dx = pos[j, 0] - pix + shx[k] * Lx
+                        dy = pos[j, 1] - piy + shy[k] * Ly
+                        c, fx, fy, ti, tj, gx, gy = contact.pair_law(i, j, k, dx, dy, dx * dx + dy * dy, pos, vel,
+                                                                     omega, radius, cm, edot, act, xi, psi, par,
+                                                                     skn, skt, dt, update)
+                        if c:
+                            fxi += fx
+                            fyi += fy
+                            tqa += ti
+                            force[j, 0] -= fx
+                            force[j, 1] -= fy
+                            torque[j] += tj
+                            sxx -= gx * dx
+                            syy -= gy * dy
+                            sxy -= gx * dy
+                            syx -= gy * dx
+                    force[i, 0] = fxi
+                    force[i, 1] = fyi
+                    torque[i] = tqa
+                    srow[i, 0] = sxx
+                    srow[i, 1] = syy
+                    srow[i, 2] = sxy
+                    srow[i, 3] = syx
+        else:
+            for q in prange(nq):
+                s = col + ncol * q
+                for r in range(sstart[s], sstart[s + 1]):
+                    i = srows[r]
+                    fxi = force[i, 0]
+                    fyi = force[i, 1]
+                    tqa = torque[i]
+                    sxx = 0.0
+                    syy = 0.0
+                    sxy = 0.0
+                    syx = 0.0
+                    pix = pos[i, 0]
+                    piy = pos[i, 1]
+                    for k in range(start[i], start[i + 1]):
+                        j = nbr[k]
+                        dx = pos[j, 0] - pix + shx[k] * Lx
+                        dy = pos[j, 1] - piy + shy[k] * Ly
+                        c, fx, fy, ti, tj, gx, gy = contact.pair_law(i, j, k, dx, dy, dx * dx + dy * dy, pos, vel,
+                                                                     omega, radius, cm, edot, act, xi, psi, par,
+                                                                     skn, skt, dt, update)
+                        if c:
+                            fxi += fx
+                            fyi += fy
+                            tqa += ti
+                            force[j, 0] -= fx
+                            force[j, 1] -= fy
+                            torque[j] += tj
+                            sxx -= gx * dx
+                            syy -= gy * dy
+                            sxy -= gx * dy
+                            syx -= gy * dx
+                    force[i, 0] = fxi
+                    force[i, 1] = fyi
+                    torque[i] = tqa
+                    srow[i, 0] = sxx
+                    srow[i, 1] = syy
+                    srow[i, 2] = sxy
+                    srow[i, 3] = syx
     contact.stress_sum(srow, L[0] * L[1], stress)
 
 
@@ -200,11 +263,12 @@ def _baro_half(edot, L, stress, baro, dt, area):
 @njit(cache=True)
 def advance(nsteps, dt, drag, pos, vel, omega, theta, force, torque, minv, iinv, radius, mass, L, edot, stress,
             baro, par, extra, cell_size, skin, cutmax, pos_ref, L_ref,
-            start, nbr, shx, shy, act, xi, psi, cm, sstart, srows, nstripes, srow, disp2):
+            start, nbr, shx, shy, act, xi, psi, cm, sstart, srows, nstripes, srow, disp2, serial):
     """n steps of velocity Verlet (translation, rotation, cell strain rates); rebuilds the
     neighbour list when the largest peculiar displacement since the last build plus the
     affine strain could bring an unlisted pair into contact. Returns the (possibly new)
-    list, history and stripe arrays and the number of rebuilds."""
+    list, history and stripe arrays and the number of rebuilds. ``serial``: plain loops,
+    no thread launches (for one thread; bitwise the same trajectory)."""
     nreb = 0
     for s in range(nsteps):
         _baro_half(edot, L, stress, baro, dt, L[0] * L[1])
@@ -217,7 +281,7 @@ def advance(nsteps, dt, drag, pos, vel, omega, theta, force, torque, minv, iinv,
         # the closing half kick of the previous step is fused into this pass (it does not
         # depend on the cell update above)
         kick_drift(pos, vel, omega, theta, force, torque, minv, iinv, dt, drag, sx, sy, pos_ref, rx, ry, disp2,
-                   s > 0)
+                   s > 0, serial)
         dmax = 0.0
         for i in range(disp2.shape[0]):
             if disp2[i] > dmax:
@@ -230,9 +294,9 @@ def advance(nsteps, dt, drag, pos, vel, omega, theta, force, torque, minv, iinv,
             L_ref[:] = L
             nreb += 1
         scatter_forces(pos, vel, omega, radius, L, edot, start, nbr, shx, shy, act, xi, psi, cm, par, dt, True,
-                       sstart, srows, nstripes, force, torque, srow, stress)
+                       sstart, srows, nstripes, force, torque, srow, stress, serial)
         if s == nsteps - 1:
-            kick(force, torque, vel, omega, minv, iinv, dt, drag)
+            kick(force, torque, vel, omega, minv, iinv, dt, drag, serial)
         _baro_half(edot, L, stress, baro, dt, L[0] * L[1])
     return start, nbr, shx, shy, act, xi, psi, cm, sstart, srows, nstripes, nreb
 

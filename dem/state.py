@@ -14,6 +14,10 @@ import numpy as np
 from dem import contact, integrate
 from dem.params import DT_SAFETY, ContactParams
 
+# Below this many grains the step runs as plain loops even with several numba threads: the
+# thread launches (four per step) cost more than they save (bench/bench_dem_step.py).
+SERIAL_BELOW = 2000
+
 def default_dt(mass, safety: float = DT_SAFETY) -> float:
     """Time step [t0]: safety × sqrt(m_min / m) (i.e. safety × sqrt(m_min/K_n) in physical time)."""
     return safety * math.sqrt(float(np.min(mass)))
@@ -49,6 +53,7 @@ class Sim:
         rmax = float(self.radius.max())
         self.skin = 0.1 * 2 * rmax if skin is None else float(skin)
         self.baro = np.zeros(7)
+        self.serial = None  # None: plain loops on one thread or small N (see _serial)
         self._set_cut()
         self.disp2 = np.zeros(n)
         self.srow = np.zeros((n, 4))
@@ -148,7 +153,8 @@ class Sim:
         torque[:] = 0.0
         integrate.scatter_forces(self.pos, self.vel, self.omega, self.radius, self.L, self.edot, self.start,
                                  self.nbr, self.shx, self.shy, act, xi, psi, self.cm, par, self.dt, update,
-                                 self.sstart, self.srows, self.nstripes, force, torque, srow, stress)
+                                 self.sstart, self.srows, self.nstripes, force, torque, srow, stress,
+                                 self._serial())
 
     def compute_forces(self, update=False):
         """Forces, torques and stress of the current state (history frozen unless update)."""
@@ -167,6 +173,15 @@ class Sim:
                       np.zeros(4))
         return f * self.params.Kn, tq * self.params.Kn
 
+    def _serial(self) -> bool:
+        """Plain loops (no thread launches) on one numba thread or below SERIAL_BELOW grains,
+        unless ``self.serial`` (True/False) says otherwise."""
+        if self.serial is not None:
+            return bool(self.serial)
+        import numba
+
+        return numba.get_num_threads() == 1 or len(self.radius) < SERIAL_BELOW
+
     def step(self, n: int):
         """Advance n velocity-Verlet steps (threads: numba.set_num_threads; the trajectory is
         bitwise the same for any number)."""
@@ -177,7 +192,7 @@ class Sim:
             self.minv, self.iinv, self.radius, self.mass, self.L, self.edot, self.stress, self.baro, self.par,
             self.extra, self.cell_size, self.skin, self.cutmax, self.pos_ref, self.L_ref, self.start, self.nbr,
             self.shx, self.shy, self.act, self.xi, self.psi, self.cm, self.sstart, self.srows, self.nstripes,
-            self.srow, self.disp2)
+            self.srow, self.disp2, self._serial())
         (self.start, self.nbr, self.shx, self.shy, self.act, self.xi, self.psi, self.cm, self.sstart, self.srows,
          self.nstripes, nreb) = out
         self.rebuilds += int(nreb)

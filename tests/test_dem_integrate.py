@@ -67,23 +67,12 @@ def test_save_load_continues_bitwise(tmp_path):
     assert np.abs(c1.tangential_force).max() > 1e-3  # the springs carry load: history matters
 
 
-def test_thread_count_does_not_change_trajectory():
-    import numba
-
-    if numba.config.NUMBA_NUM_THREADS < 2:
-        pytest.skip("one thread only")
-    pk = lattice(mu=0.05, v=3e-5)
-    a = run(pk, 300, damping=0.1, threads=1).packing
-    b = run(pk, 300, damping=0.1, threads=2).packing
-    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
-    assert np.array_equal(a.position, b.position) and np.array_equal(a.tangential_spring, b.tangential_spring)
-
-
 def test_thread_count_does_not_change_compression():
     """The stripe-coloured scatter adds each grain's pairs in an order fixed by the geometry,
-    not by the threads: 1 and 2 threads compared bitwise through a barostat compression of a
-    damped gas with rolling springs, an attraction range, contacts made and broken and list
-    rebuilds (15 stripes, so both threads work)."""
+    not by the threads: plain loops, the parallel kernel on 1 thread and on 2 threads compared
+    bitwise through a barostat compression of a damped gas with rolling springs, an
+    attraction range, contacts made and broken and list rebuilds (15 stripes, so both
+    threads work)."""
     import numba
 
     from dem.assemble import AssemblyParams, make_gas
@@ -97,9 +86,10 @@ def test_thread_count_does_not_change_compression():
                    np.random.default_rng(3))
     out = []
     try:
-        for threads in (1, 2):
+        for threads, serial in ((1, True), (1, False), (2, False)):
             numba.set_num_threads(threads)
             sim = Sim.from_packing(gas)
+            sim.serial = serial
             sim.par[5] = 0.3
             sim.par[6] = 0.2
             sim.drag = 0.01
@@ -108,7 +98,8 @@ def test_thread_count_does_not_change_compression():
             out.append(sim)
     finally:
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
-    a, b = out
+    a = out[0]
     assert a.nstripes >= 6 and a.rebuilds > 3 and np.count_nonzero(a.act) > 100 and np.abs(a.psi).max() > 0
-    for name in ("pos", "vel", "omega", "theta", "force", "torque", "L", "edot", "stress", "act", "xi", "psi"):
-        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    for b in out[1:]:
+        for name in ("pos", "vel", "omega", "theta", "force", "torque", "L", "edot", "stress", "act", "xi", "psi"):
+            assert np.array_equal(getattr(a, name), getattr(b, name)), name
