@@ -44,15 +44,19 @@ class AssemblyParams:
     phi_gas: float = 0.35
     v0: float = 1e-2  # rms velocity per component [d_max/t0]
     damping_agg: float = 1.0  # normal damping during aggregation (fraction of critical)
-    damping: float = 0.5  # normal damping during compression
+    damping: float = 0.01  # normal damping during compression (see docs/dem-packing.md, Assembly)
     damping_t: float = 0.0
     damping_t_agg: float = 1.0  # tangential damping during aggregation
     drag_agg: float = 0.0  # background drag rate during aggregation [1/t0]
-    drag: float = 0.005  # background drag rate during compression [1/t0]
+    drag_settle: float = 0.005  # drag once all grains are in one cluster (settling) [1/t0]
+    agg_internal_damping: float = 0.01  # damping rate of the motion relative to each cluster's centre of mass [1/t0]
+    agg_static: float = 1.0  # "static": kinetic energy per grain < agg_static x bond energy
+    agg_check_every: int = 5000  # steps between cluster counts during aggregation
+    drag: float = 0.0005  # background drag rate during compression [1/t0]
     barostat: str = "pr"  # "pr": Parrinello-Rahman-like (Sim.set_barostat); "adaptive": first order
-    cell_mass: float = 1.0  # PR cell mass factor (Sim.set_barostat)
+    cell_mass: float = 0.5  # PR cell mass factor (Sim.set_barostat); x4 on a detected Nyquist oscillation
     cell_damping: float = 2.0  # PR cell damping rate [1/t0]
-    final_rung_max_steps: int = 1000000
+    final_rung_max_steps: int = 2000000
     barostat_rate: float = 0.02  # adaptive: target relaxation rate of the stress error [1/t0]
     stiffness_min: float = 1e-4  # bounds of the secant-stiffness estimate [K_n]
     stiffness_max: float = 1.0
@@ -62,8 +66,8 @@ class AssemblyParams:
     ke_tol: float = 1e-10  # kinetic energy per grain [F0 d_max]
     check_every: int = 500  # steps between convergence checks
     checkpoint_steps: int = 50000
-    agg_max_steps: int = 100000
-    rung_max_steps: int = 200000
+    agg_max_steps: int = 500000
+    rung_max_steps: int = 2000000
     dt_safety: float = 0.2
 
     def __post_init__(self):
@@ -81,20 +85,30 @@ class AssemblyParams:
             setattr(self, name, v)
         if self.phi_gas >= 0.6:
             raise InputError(f"phi_gas must be below 0.6 (random addition), got {self.phi_gas}")
-        for name in ("v0", "damping_agg", "damping", "damping_t", "damping_t_agg", "drag", "drag_agg"):
+        for name in ("v0", "damping_agg", "damping", "damping_t", "damping_t_agg", "drag", "drag_agg", "drag_settle",
+                     "agg_static", "agg_internal_damping"):
             v = float(getattr(self, name))
             if not (math.isfinite(v) and v >= 0):
                 raise InputError(f"{name} must be non-negative, got {getattr(self, name)!r}")
             setattr(self, name, v)
         if self.barostat not in ("pr", "adaptive"):
             raise InputError(f"barostat must be 'pr' or 'adaptive', got {self.barostat!r}")
-        for name in ("check_every", "checkpoint_steps", "agg_max_steps", "rung_max_steps", "final_rung_max_steps"):
+        for name in ("check_every", "checkpoint_steps", "agg_max_steps", "rung_max_steps", "final_rung_max_steps",
+                     "agg_check_every"):
             v = int(getattr(self, name))
             if v <= 0:
                 raise InputError(f"{name} must be a positive integer")
             setattr(self, name, v)
         if self.checkpoint_steps % self.check_every:
             self.checkpoint_steps = (self.checkpoint_steps // self.check_every + 1) * self.check_every
+        if self.agg_check_every % self.check_every:
+            self.agg_check_every = (self.agg_check_every // self.check_every + 1) * self.check_every
+
+
+def bond_energy(cp: ContactParams) -> float:
+    """Depth of the adhesive well of one contact [F0 d_max]: F0²/(2 K_n) (from the
+    equilibrium overlap F0/K_n to touching) plus F0 D0/2 (the linear attraction range)."""
+    return cp.F0**2 / (2.0 * cp.Kn) + 0.5 * cp.F0 * cp.D0
 
 
 @njit(cache=True)
@@ -178,21 +192,60 @@ def make_gas(ap: AssemblyParams, sp: SizeParams, cp: ContactParams, rng):
     return Packing(lengths=L, position=pos, radius=radius, params=cp.as_dict(), velocity=vel)
 
 
-def n_clusters(n, ci, cj) -> int:
-    """Number of connected clusters of the contact network (union-find)."""
+@njit(cache=True)
+def _cluster_labels(n, ci, cj):
+    """Union-find (path halving, union by smaller root index) over the contact pairs."""
     parent = np.arange(n)
-
-    def find(a):
+    for k in range(ci.shape[0]):
+        a = ci[k]
         while parent[a] != a:
             parent[a] = parent[parent[a]]
             a = parent[a]
-        return a
+        b = cj[k]
+        while parent[b] != b:
+            parent[b] = parent[parent[b]]
+            b = parent[b]
+        if a != b:
+            if a < b:
+                parent[b] = a
+            else:
+                parent[a] = b
+    for i in range(n):
+        a = i
+        while parent[a] != a:
+            a = parent[a]
+        parent[i] = a
+    return parent
 
-    for a, b in zip(np.asarray(ci).tolist(), np.asarray(cj).tolist()):
-        ra, rb = find(a), find(b)
-        if ra != rb:
-            parent[max(ra, rb)] = min(ra, rb)
-    return int(sum(1 for a in range(n) if find(a) == a))
+
+def cluster_labels(n, ci, cj) -> np.ndarray:
+    """Cluster label (smallest grain index of the cluster) of each grain of the contact network."""
+    return _cluster_labels(int(n), np.ascontiguousarray(ci, np.int64), np.ascontiguousarray(cj, np.int64))
+
+
+def n_clusters(n, ci, cj) -> int:
+    """Number of connected clusters of the contact network (isolated grains count as clusters)."""
+    lab = cluster_labels(n, ci, cj)
+    return int(np.count_nonzero(lab == np.arange(int(n))))
+
+
+def damp_internal(sim, labels, factor):
+    """Scale the velocities relative to the centre-of-mass velocity of each cluster, and the
+    spins, by ``factor``: dissipation of the internal agitation of the clusters that conserves
+    the momentum of every cluster (so the ballistic motion of the clusters is untouched)."""
+    m = sim.mass
+    n_lab = len(labels)
+    M = np.bincount(labels, weights=m, minlength=n_lab)
+    vx = np.bincount(labels, weights=m * sim.vel[:, 0], minlength=n_lab)
+    vy = np.bincount(labels, weights=m * sim.vel[:, 1], minlength=n_lab)
+    nz = M > 0
+    vx[nz] /= M[nz]
+    vy[nz] /= M[nz]
+    cx = vx[labels]
+    cy = vy[labels]
+    sim.vel[:, 0] = cx + factor * (sim.vel[:, 0] - cx)
+    sim.vel[:, 1] = cy + factor * (sim.vel[:, 1] - cy)
+    sim.omega *= factor
 
 
 def _metrics(sim, target=None):
@@ -209,18 +262,18 @@ def _metrics(sim, target=None):
     return out
 
 
-def _install(sim, ap: AssemblyParams, stage: str, rung: int):
+def _install(sim, ap: AssemblyParams, stage: str, rung: int, settling: bool = False, mass_factor: float = 1.0):
     if stage == "aggregate":
         sim.par[5] = ap.damping_agg
         sim.par[6] = ap.damping_t_agg
-        sim.drag = ap.drag_agg
+        sim.drag = ap.drag_settle if settling else ap.drag_agg
         sim.set_barostat(None)
     else:
         sim.par[5] = ap.damping
         sim.par[6] = ap.damping_t
         sim.drag = ap.drag
         e = sim.edot.copy()
-        sim.set_barostat(ap.pressures[rung], cell_mass=ap.cell_mass, damping_rate=ap.cell_damping,
+        sim.set_barostat(ap.pressures[rung], cell_mass=ap.cell_mass * mass_factor, damping_rate=ap.cell_damping,
                          inertial_number=ap.inertial_number)
         sim.edot[:] = e
 
@@ -284,6 +337,10 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
         sim = Sim.from_packing(pk)
         stage, rung, stage_steps = info["stage"], info["rung"], info["stage_steps"]
         seconds_before = info.get("seconds", 0.0)
+        settling = bool(info.get("settling", False))
+        mass_factor = float(info.get("mass_factor", 1.0))
+        history = list(info.get("history", []))
+        agg = dict(info.get("agg", {}))
     else:
         rng = np.random.default_rng(ap.seed)
         gas = make_gas(ap, sp, cp, rng)
@@ -291,9 +348,15 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
         ladder = []
         stage, rung, stage_steps = "aggregate", 0, 0
         seconds_before = 0.0
+        settling = False
+        mass_factor = 1.0
+        history = []
+        agg = {}
     sim.dt = ap.dt_safety * math.sqrt(float(sim.mass.min()))
-    _install(sim, ap, stage, rung)
-    history = []
+    _install(sim, ap, stage, rung, settling, mass_factor)
+    e_bond = bond_energy(cp)
+    if "ke0" not in agg:
+        agg["ke0"] = sim.kinetic_energy() / len(sim.radius)
     # adaptive barostat gain: secant stiffness C_a = |Δσ_aa/Δε_a| over the last check interval
     # (bounded), gain_a = barostat_rate / C_a: ε̇_a = gain_a (σ_aa − P), capped by the inertial
     # number. Stiff (elastic) states get a small gain (stable), collapsing states a large one.
@@ -325,26 +388,64 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
             pk = sim.to_packing(seed=ap.seed, config=config)
             pk.pressure_target = ap.pressures[rung] if stage == "ladder" else float("nan")
             info = {"stage": stage, "rung": rung, "stage_steps": stage_steps, "gain_state": gs, "config": json.loads(
-                json.dumps(config, default=str)), "seconds": seconds_before + _time.perf_counter() - t_start}
+                json.dumps(config, default=str)), "seconds": seconds_before + _time.perf_counter() - t_start,
+                "settling": settling, "history": history, "agg": agg, "mass_factor": mass_factor}
             _save_ckpt(ckpt, pk, ladder, info)
 
     while stage != "done":
-        sim.step(ap.check_every)
+        if stage == "ladder" and ap.barostat == "pr" and ap.check_every > 12:
+            # the last steps one by one: a cell oscillating at the Nyquist frequency (a cell too
+            # light for the stiffness of the packing, ω_c dt ≳ 2) flips the sign of the change of
+            # σ_aa at every step; a physical vibration (period ≥ several steps) does not
+            nq = 6
+            sim.step(ap.check_every - nq)
+            ss = [sim.stress[:2].copy()]
+            for _ in range(nq):
+                sim.step(1)
+                ss.append(sim.stress[:2].copy())
+            d = np.diff(np.array(ss), axis=0)
+            tol = ap.stress_tol * ap.pressures[rung] / cp.Kn
+            flip = np.all(d[1:] * d[:-1] < 0, axis=0) & np.all(np.abs(d) > tol, axis=0)
+            if np.any(flip):
+                mass_factor *= 4.0
+                _install(sim, ap, stage, rung, mass_factor=mass_factor)
+        else:
+            sim.step(ap.check_every)
         stage_steps += ap.check_every
         if stage == "aggregate":
+            if ap.agg_internal_damping > 0 and not settling:
+                c = sim.contact_arrays()
+                damp_internal(sim, cluster_labels(len(sim.radius), c["i"], c["j"]),
+                              math.exp(-ap.agg_internal_damping * ap.check_every * sim.dt))
             m = _metrics(sim)
             finished = False
-            if stage_steps % (10 * ap.check_every) == 0 or stage_steps >= ap.agg_max_steps:
+            capped = stage_steps >= ap.agg_max_steps
+            if stage_steps % ap.agg_check_every == 0 or capped:
                 c = sim.contact_arrays()
-                ncl = n_clusters(len(sim.radius), c["i"], c["j"])
+                lab = cluster_labels(len(sim.radius), c["i"], c["j"])
+                ncl = int(np.count_nonzero(lab == np.arange(len(lab))))
                 m["clusters"] = ncl
-                finished = (ncl == 1 and m["ke"] < ap.ke_tol) or stage_steps >= ap.agg_max_steps
+                m["largest_cluster_fraction"] = float(np.bincount(lab).max() / len(lab))
+                if ncl == 1 and "one_cluster_steps" not in agg:
+                    agg["one_cluster_steps"] = stage_steps
+                    agg["one_cluster_ke"] = m["ke"]
+                if ncl == 1 and not settling:
+                    # one cluster: no more ballistic encounters are needed, so the residual agitation
+                    # (internal floppy motion of the cluster) is dissipated by a background drag
+                    settling = True
+                    sim.drag = ap.drag_settle
+                static = m["ke"] < ap.agg_static * e_bond
+                finished = (ncl == 1 and static) or capped
             if progress is not None:
                 progress.set_postfix_str(f"aggregation phi={m['phi']:.3f} z={m['z']:.2f} ke={m['ke']:.1e}"
                                          + (f" clusters={m['clusters']}" if "clusters" in m else ""))
                 progress.update(ap.check_every)
             if finished:
-                history.append({"stage": "aggregate", "steps": stage_steps, **m})
+                m.update(stage="aggregate", steps=stage_steps, one_cluster=bool(m["clusters"] == 1),
+                         static=bool(m["ke"] < ap.agg_static * e_bond), bond_energy=e_bond, ke0=agg["ke0"],
+                         one_cluster_steps=agg.get("one_cluster_steps"), one_cluster_ke=agg.get("one_cluster_ke"),
+                         capped=bool(capped and not (m["clusters"] == 1 and m["ke"] < ap.agg_static * e_bond)))
+                history.append(m)
                 if log:
                     log(history[-1])
                 stage, rung, stage_steps = "ladder", 0, 0
@@ -369,7 +470,8 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
                 ok = m["max_force"] < ap.force_tol and m["max_torque_R"] < ap.force_tol
             last = rung == len(ap.pressures) - 1
             if ok or stage_steps >= (ap.final_rung_max_steps if last else ap.rung_max_steps):
-                m.update(stage="ladder", rung=rung, pressure_target=P, steps=stage_steps, converged=bool(ok))
+                m.update(stage="ladder", rung=rung, pressure_target=P, steps=stage_steps, converged=bool(ok),
+                         cell_mass_factor=mass_factor)
                 history.append(m)
                 if log:
                     log(m)
@@ -382,6 +484,7 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
                 if rung == len(ap.pressures):
                     stage = "done"
                     break
+                mass_factor = 1.0
                 _install(sim, ap, stage, rung)
                 if ap.barostat == "adaptive":
                     sim.set_gain(ap.barostat_rate / gs["C"][0], ap.barostat_rate / gs["C"][1])

@@ -62,6 +62,64 @@ def test_resume_reproduces_uninterrupted_run(tmp_path):
         assert np.array_equal(x.ci, y.ci) and np.array_equal(x.tangential_spring, y.tangential_spring)
 
 
+def test_cluster_count_matches_graph_components():
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    from dem.assemble import n_clusters
+
+    rng = np.random.default_rng(0)
+    for n in (1, 7, 300):
+        for m in (0, n // 2, n, 3 * n):
+            ci, cj = rng.integers(0, n, m), rng.integers(0, n, m)
+            ref = connected_components(coo_matrix((np.ones(m), (ci, cj)), shape=(n, n)), directed=False)[0]
+            assert n_clusters(n, ci, cj) == ref
+
+
+def test_aggregation_ends_with_one_static_cluster():
+    """Default aggregation protocol at small N: the stage ends because every grain is in one
+    cluster and the kinetic energy per grain is below the bond energy, not at the step cap;
+    the first compressed state is still one cluster."""
+    from dem.assemble import bond_energy, n_clusters
+
+    ap = AssemblyParams(n=60, pressures=[0.01], seed=4, rung_max_steps=2000)
+    final, ladder, info = assemble(ap)
+    agg = info["history"][0]
+    assert agg["stage"] == "aggregate"
+    assert agg["one_cluster"] and agg["static"] and not agg["capped"]
+    assert agg["clusters"] == 1 and agg["steps"] < ap.agg_max_steps
+    assert agg["ke"] < bond_energy(ContactParams())
+    assert n_clusters(final.n, final.ci, final.cj) == 1
+
+
+def test_aggregation_cap_is_reported():
+    ap = AssemblyParams(n=60, pressures=[0.01], seed=4, agg_max_steps=5000, rung_max_steps=1000)
+    _, _, info = assemble(ap)
+    agg = info["history"][0]
+    assert agg["capped"] and not agg["one_cluster"] and agg["clusters"] > 1
+
+
+def test_every_rung_converges_to_the_tolerances():
+    """Default ladder (0.01 ... 1) and tolerances at N = 80: every rung ends converged, and the
+    stored equilibrium states, re-evaluated from the file data with frozen history, meet the
+    tolerances (force and torque/R < 1e-4 F0, both normal stresses within 1e-3 of P*)."""
+    from dem import measure
+
+    ap = AssemblyParams(n=80, seed=3)
+    final, ladder, info = assemble(ap)
+    rungs = [h for h in info["history"] if h["stage"] == "ladder"]
+    assert len(rungs) == len(ladder) == 5
+    assert all(h["converged"] for h in rungs)
+    for st, P in zip(ladder, ap.pressures):
+        eq = measure.equilibrium(st)
+        R = st.radius
+        assert eq["max_force_imbalance"] < ap.force_tol
+        ev_torque = np.abs(__import__("dem.integrate", fromlist=["evaluate"]).evaluate(st).torque) / R
+        assert ev_torque.max() < ap.force_tol
+        s = eq["stress"]
+        assert abs(s[0, 0] - P) < ap.stress_tol * P and abs(s[1, 1] - P) < ap.stress_tol * P
+
+
 def run_cli(*args, check_rc=None):
     p = subprocess.run([sys.executable, "-m", "dem", *args], capture_output=True, text=True, env=ENV)
     if check_rc is not None:

@@ -95,8 +95,17 @@ def run(args):
     summary = measure.summary(final)
     final.config = dict(final.config, history=info["history"], rebuilds=info["rebuilds"])
     write_packing(args.out, final, ladder)
+    rungs = [h for h in info["history"] if h.get("stage") == "ladder"]
+    agg = next((h for h in info["history"] if h.get("stage") == "aggregate"), {})
     summary.update(steps=int(info["steps"]), seconds=float(info["seconds"]), seed=ap.seed,
-                   converged=all(h.get("converged", True) for h in info["history"]))
+                   converged=bool(rungs) and all(h.get("converged", False) for h in rungs),
+                   rungs_converged=[bool(h.get("converged", False)) for h in rungs],
+                   rung_steps=[int(h["steps"]) for h in rungs],
+                   aggregation_one_cluster=bool(agg.get("one_cluster", False)),
+                   aggregation_static=bool(agg.get("static", False)),
+                   aggregation_clusters=agg.get("clusters"),
+                   aggregation_largest_cluster_fraction=agg.get("largest_cluster_fraction"),
+                   aggregation_steps=agg.get("steps"))
     if args.json:
         emit_json(summary)
     else:
