@@ -3,7 +3,9 @@ states at N ≈ 1000, 6300, 100000 (with ``$PW_BENCH_BASE``: 1600, 6400, 102400,
 equilibrated packing; see bench/dem_states.py), assembly kernel (normal damping 0.5, drag,
 history, neighbour-list rebuilds included), cell fixed.
 
-For each N: 1 and 2 threads (the trajectory is bitwise the same). Best of 3 repeats, both
+For each N: 1 thread (plain loops) and 2 threads (the stripe-parallel kernel, forced also
+below dem.state.SERIAL_BELOW, where Sim uses plain loops by default); the trajectory is
+bitwise the same. Best of 3 repeats, both
 thread counts in the same run, so compare them as a ratio. Two threads need a second idle
 core: numba's OpenMP workers spin at the barriers between the three stripe colours, and on
 an oversubscribed core that costs orders of magnitude.
@@ -40,12 +42,13 @@ def main():
         pk.velocity = rng.normal(scale=1e-6, size=(pk.n, 2))  # small agitation (contacts kept)
         steps = a.steps if pk.n < 50000 else max(a.steps // 4, 50)
         res = {}
-        for label, th in (("1 thread", 1), ("2 threads", 2)):
+        for label, th in (("1 thread", 1), ("2 threads", 2)):  # 2 threads: the parallel kernel, forced
             if th > maxth:
                 continue
             numba.set_num_threads(th)
             sim = Sim.from_packing(pk, damping=0.5)
             sim.drag = 0.005
+            sim.serial = th == 1
             sim.step(20)  # compile / warm up
             best = float("inf")
             for _ in range(3):
