@@ -48,7 +48,7 @@ class AssemblyParams:
     damping_t: float = 0.0
     damping_t_agg: float = 1.0  # tangential damping during aggregation
     drag_agg: float = 0.0  # background drag rate during aggregation [1/t0]
-    drag_settle: float = 0.005  # drag once all grains are in one cluster (settling) [1/t0]
+    drag_settle: float = 0.0  # optional extra drag once all grains are in one cluster [1/t0]
     agg_internal_damping: float = 0.01  # damping rate of the motion relative to each cluster's centre of mass [1/t0]
     agg_static: float = 1.0  # "static": kinetic energy per grain < agg_static x bond energy
     agg_check_every: int = 5000  # steps between cluster counts during aggregation
@@ -413,7 +413,7 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
             sim.step(ap.check_every)
         stage_steps += ap.check_every
         if stage == "aggregate":
-            if ap.agg_internal_damping > 0 and not settling:
+            if ap.agg_internal_damping > 0:
                 c = sim.contact_arrays()
                 damp_internal(sim, cluster_labels(len(sim.radius), c["i"], c["j"]),
                               math.exp(-ap.agg_internal_damping * ap.check_every * sim.dt))
@@ -430,8 +430,8 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
                     agg["one_cluster_steps"] = stage_steps
                     agg["one_cluster_ke"] = m["ke"]
                 if ncl == 1 and not settling:
-                    # one cluster: no more ballistic encounters are needed, so the residual agitation
-                    # (internal floppy motion of the cluster) is dissipated by a background drag
+                    # one cluster: its residual agitation keeps being dissipated by the internal damping
+                    # (a grain that breaks off keeps its momentum and can come back); optional drag
                     settling = True
                     sim.drag = ap.drag_settle
                 static = m["ke"] < ap.agg_static * e_bond
