@@ -53,6 +53,9 @@ class AssemblyParams:
     agg_static: float = 1.0  # "static": kinetic energy per grain < agg_static x bond energy
     agg_check_every: int = 5000  # steps between cluster counts during aggregation
     drag: float = 0.0005  # background drag rate during compression [1/t0]
+    relax_switch: float = 1e-3  # relative stress error below which a rung switches to the relaxation damping (3x: back)
+    damping_relax: float = 0.5  # normal damping once the stress is near its target (relaxation)
+    drag_relax: float = 0.005  # drag once the stress is near its target [1/t0]
     barostat: str = "pr"  # "pr": Parrinello-Rahman-like (Sim.set_barostat); "adaptive": first order
     cell_mass: float = 0.5  # PR cell mass factor (Sim.set_barostat); x4 on a detected Nyquist oscillation
     cell_damping: float = 2.0  # PR cell damping rate [1/t0]
@@ -77,7 +80,7 @@ class AssemblyParams:
         self.pressures = [float(p) for p in self.pressures]
         if not self.pressures or any(not (math.isfinite(p) and p > 0) for p in self.pressures):
             raise InputError(f"pressures must be positive, got {self.pressures}")
-        for name in ("aspect", "phi_gas", "cell_mass", "cell_damping", "barostat_rate", "stiffness_min", "stiffness_max", "inertial_number", "force_tol", "stress_tol", "ke_tol",
+        for name in ("aspect", "phi_gas", "cell_mass", "cell_damping", "barostat_rate", "stiffness_min", "stiffness_max", "inertial_number", "force_tol", "stress_tol", "ke_tol", "relax_switch",
                      "dt_safety"):
             v = float(getattr(self, name))
             if not (math.isfinite(v) and v > 0):
@@ -86,7 +89,7 @@ class AssemblyParams:
         if self.phi_gas >= 0.6:
             raise InputError(f"phi_gas must be below 0.6 (random addition), got {self.phi_gas}")
         for name in ("v0", "damping_agg", "damping", "damping_t", "damping_t_agg", "drag", "drag_agg", "drag_settle",
-                     "agg_static", "agg_internal_damping"):
+                     "agg_static", "agg_internal_damping", "damping_relax", "drag_relax"):
             v = float(getattr(self, name))
             if not (math.isfinite(v) and v >= 0):
                 raise InputError(f"{name} must be non-negative, got {getattr(self, name)!r}")
@@ -262,16 +265,17 @@ def _metrics(sim, target=None):
     return out
 
 
-def _install(sim, ap: AssemblyParams, stage: str, rung: int, settling: bool = False, mass_factor: float = 1.0):
+def _install(sim, ap: AssemblyParams, stage: str, rung: int, settling: bool = False, mass_factor: float = 1.0,
+             relaxing: bool = False):
     if stage == "aggregate":
         sim.par[5] = ap.damping_agg
         sim.par[6] = ap.damping_t_agg
         sim.drag = ap.drag_settle if settling else ap.drag_agg
         sim.set_barostat(None)
     else:
-        sim.par[5] = ap.damping
+        sim.par[5] = ap.damping_relax if relaxing else ap.damping
         sim.par[6] = ap.damping_t
-        sim.drag = ap.drag
+        sim.drag = ap.drag_relax if relaxing else ap.drag
         e = sim.edot.copy()
         sim.set_barostat(ap.pressures[rung], cell_mass=ap.cell_mass * mass_factor, damping_rate=ap.cell_damping,
                          inertial_number=ap.inertial_number)
@@ -339,6 +343,8 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
         seconds_before = info.get("seconds", 0.0)
         settling = bool(info.get("settling", False))
         mass_factor = float(info.get("mass_factor", 1.0))
+        relaxing = bool(info.get("relaxing", False))
+        relax_at = info.get("relax_at")
         history = list(info.get("history", []))
         agg = dict(info.get("agg", {}))
     else:
@@ -350,10 +356,12 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
         seconds_before = 0.0
         settling = False
         mass_factor = 1.0
+        relaxing = False
+        relax_at = None
         history = []
         agg = {}
     sim.dt = ap.dt_safety * math.sqrt(float(sim.mass.min()))
-    _install(sim, ap, stage, rung, settling, mass_factor)
+    _install(sim, ap, stage, rung, settling, mass_factor, relaxing)
     e_bond = bond_energy(cp)
     if "ke0" not in agg:
         agg["ke0"] = sim.kinetic_energy() / len(sim.radius)
@@ -389,7 +397,8 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
             pk.pressure_target = ap.pressures[rung] if stage == "ladder" else float("nan")
             info = {"stage": stage, "rung": rung, "stage_steps": stage_steps, "gain_state": gs, "config": json.loads(
                 json.dumps(config, default=str)), "seconds": seconds_before + _time.perf_counter() - t_start,
-                "settling": settling, "history": history, "agg": agg, "mass_factor": mass_factor}
+                "settling": settling, "history": history, "agg": agg, "mass_factor": mass_factor,
+                "relaxing": relaxing, "relax_at": relax_at}
             _save_ckpt(ckpt, pk, ladder, info)
 
     while stage != "done":
@@ -408,7 +417,7 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
             flip = np.all(d[1:] * d[:-1] < 0, axis=0) & np.all(np.abs(d) > tol, axis=0)
             if np.any(flip):
                 mass_factor *= 4.0
-                _install(sim, ap, stage, rung, mass_factor=mass_factor)
+                _install(sim, ap, stage, rung, mass_factor=mass_factor, relaxing=relaxing)
         else:
             sim.step(ap.check_every)
         stage_steps += ap.check_every
@@ -457,6 +466,16 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
             P = ap.pressures[rung]
             update_gain()
             m = _metrics(sim, P)
+            if not relaxing and m["stress_err"] < ap.relax_switch:
+                # the cell has (nearly) stopped: the viscous stress of damping under the affine
+                # scaling no longer throttles it, so the soft modes are now damped strongly
+                relaxing = True
+                relax_at = stage_steps
+                _install(sim, ap, stage, rung, mass_factor=mass_factor, relaxing=True)
+            elif relaxing and m["stress_err"] > 3.0 * ap.relax_switch:
+                # the packing creeps again: back to the low damping that lets it densify
+                relaxing = False
+                _install(sim, ap, stage, rung, mass_factor=mass_factor, relaxing=False)
             if progress is not None:
                 progress.set_postfix_str(f"P*={P:g} phi={m['phi']:.4f} z={m['z']:.2f} "
                                          f"dF={m['max_force']:.1e} dP={m['stress_err']:.1e}")
@@ -471,7 +490,7 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
             last = rung == len(ap.pressures) - 1
             if ok or stage_steps >= (ap.final_rung_max_steps if last else ap.rung_max_steps):
                 m.update(stage="ladder", rung=rung, pressure_target=P, steps=stage_steps, converged=bool(ok),
-                         cell_mass_factor=mass_factor)
+                         cell_mass_factor=mass_factor, relax_at=relax_at)
                 history.append(m)
                 if log:
                     log(m)
@@ -485,6 +504,8 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
                     stage = "done"
                     break
                 mass_factor = 1.0
+                relaxing = False
+                relax_at = None
                 _install(sim, ap, stage, rung)
                 if ap.barostat == "adaptive":
                     sim.set_gain(ap.barostat_rate / gs["C"][0], ap.barostat_rate / gs["C"][1])
