@@ -5,15 +5,23 @@
    ratio ``aspect`` (L_x/L_y); random Gaussian velocities of rms ``v0`` [d_max/t0] per
    component, zero total momentum.
 2. Ballistic aggregation in the fixed cell with dissipative, sticky collisions (normal
-   viscous damping ``damping_agg`` × critical, ≥ 1 makes every normal impact sticky) until
-   all grains are in one connected cluster and the kinetic energy per grain is below
-   ``ke_tol``, or ``agg_max_steps``.
+   viscous damping ``damping_agg`` × critical, tangential ``damping_t_agg``) and a
+   cluster-internal damping ``agg_internal_damping`` (velocities relative to each cluster's
+   centre of mass, and spins, relaxed every ``check_every`` steps: the momentum of every
+   cluster is conserved), until all grains form one cluster (union-find over the contacts,
+   every ``agg_check_every`` steps) and the kinetic energy per grain is below ``agg_static``
+   × the bond energy F0²/(2K_n) + F0 D0/2 ("static"), or ``agg_max_steps`` (reported:
+   ``one_cluster``, ``static``, ``capped`` in the stage's history entry).
 3. Quasistatic isotropic compression through the ladder of P* = ``pressures``: at each rung
-   the barostat (dem.state.Sim.set_barostat) drives the cell, with normal damping
-   ``damping`` × critical, tangential damping ``damping_t`` and background drag ``drag``,
-   until: largest net force < ``force_tol`` F0, largest torque / R < ``force_tol`` F0,
+   the barostat (dem.state.Sim.set_barostat; cell mass ×4 for the rest of the rung when the
+   cell oscillates at the Nyquist frequency) drives the cell, with normal damping
+   ``damping`` × critical, tangential damping ``damping_t`` and background drag ``drag``
+   while the packing densifies, ``damping_relax`` and ``drag_relax`` once the stress is
+   within ``relax_switch`` of its target (back above 3 × ``relax_switch``), until: largest
+   net force < ``force_tol`` F0, largest torque / R < ``force_tol`` F0,
    |σ_aa − P| < ``stress_tol`` P (a = x, y), kinetic energy per grain < ``ke_tol`` F0 d_max,
    or ``rung_max_steps``. Each rung's equilibrium is kept (ladder/k in the packing file).
+   Why these choices: docs/dem-packing.md, "Assembly".
 
 Checkpoints: every ``checkpoint_steps`` steps (and at every stage change) the state is
 written to ``<out>.ckpt.h5``; a checkpoint is always preceded by a neighbour-list rebuild,
