@@ -1,13 +1,16 @@
-"""Side by side, one core: this engine vs LAMMPS (pair_style granular, hooke normal +
-linear_history tangential, atom_style sphere, 2D) on the same dense packing.
+"""Side by side: this engine vs LAMMPS (pair_style granular, hooke normal + linear_history
+tangential, atom_style sphere, 2D) on the same dense packing, on one core and on two.
 
-Same grains, positions, stiffnesses K_n = K_t = 1e5, μ = 0.3, normal damping, time step
-0.1 t0, skin 0.1 d_max, fixed periodic cell. Not representable in LAMMPS' granular styles:
-the constant adhesion −F0 (LAMMPS runs hooke without adhesion), so LAMMPS' forces differ by
-F0 per contact; the cost per step (neighbour search, pair forces with history, integration)
-is what is compared. Skips cleanly if ``lmp`` is not installed.
+Same grains, positions, stiffnesses K_n = K_t = 1e5, μ = 0.3, normal damping 0.5 of
+critical, time step 0.1 t0, fixed periodic cell; skin 0.1 d_max for both, and LAMMPS also
+at its default lj skin 0.3 (what a researcher gets without tuning). Not representable in
+LAMMPS' granular styles: the constant adhesion −F0 (LAMMPS runs hooke without adhesion), so
+LAMMPS' forces differ by F0 per contact; the cost per step (neighbour search, pair forces
+with history, integration) is what is compared, and the neighbour counts are printed to
+show the work is the same. Two cores: powderwaves on 2 numba threads against LAMMPS on 2
+MPI ranks (``mpirun``, if installed). Skips cleanly if ``lmp`` is not installed.
 
-    python bench/bench_dem_lammps.py [--packing FILE.h5] [--steps 2000]
+    python bench/bench_dem_lammps.py [--packing FILE.h5] [--steps 2000] [--repeats 2]
 """
 from __future__ import annotations
 
@@ -43,10 +46,33 @@ run {steps}
 """
 
 
+def run_lammps(lmp, pk, nprocs, skin, steps, eta, Kn, dt):
+    from dem.lammps import write_lammps_data
+
+    with tempfile.TemporaryDirectory() as d:
+        data = os.path.join(d, "state.data")
+        write_lammps_data(data, pk)
+        with open(os.path.join(d, "in.bench"), "w") as f:
+            f.write(LMP_IN.format(data=data, kn=Kn, kt=Kn, eta=eta, skin=skin, dt=dt, steps=steps, warm=50))
+        cmd = [lmp, "-in", "in.bench", "-log", "log.lammps", "-screen", "none"]
+        if nprocs > 1:
+            cmd = [shutil.which("mpirun"), "--allow-run-as-root", "--oversubscribe", "-np", str(nprocs)] + cmd
+        p = subprocess.run(cmd, cwd=d, capture_output=True, text=True, env=dict(os.environ, OMP_NUM_THREADS="1"))
+        logf = os.path.join(d, "log.lammps")
+        log = open(logf).read() if os.path.exists(logf) else ""
+        if p.returncode != 0:
+            raise RuntimeError("LAMMPS failed: " + (p.stderr or log)[-2000:])
+    loops = re.findall(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", log)
+    sec, procs, nsteps, atoms = loops[-1]
+    aven = re.findall(r"Ave neighs/atom = ([0-9.eE+-]+)", log)
+    return float(sec) / int(nsteps) / int(atoms) * 1e9, (aven[-1] if aven else "?")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--packing", default=None, help="dense packing (default: bench/dem_states.py, N = 6300)")
     ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--repeats", type=int, default=2)
     a = ap.parse_args()
     lmp = shutil.which("lmp") or shutil.which("lmp_serial")
     if lmp is None:
@@ -56,10 +82,8 @@ def main():
     import numpy as np
 
     from dem.io import read_packing
-    from dem.lammps import write_lammps_data
     from dem.state import Sim
 
-    numba.set_num_threads(1)
     if a.packing:
         pk = read_packing(a.packing)
     else:
@@ -67,52 +91,34 @@ def main():
 
         pk = state(6300)
     print(f"# {time.strftime('%Y-%m-%d %H:%M:%S')} load {os.getloadavg()} cpus {os.cpu_count()} N={pk.n} "
-          f"z={pk.z:.2f} phi={pk.phi:.3f}")
+          f"z={pk.z:.2f} phi={pk.phi:.3f} LAMMPS {lmp}")
     Kn = 1e5
     t0 = 1.0 / math.sqrt(Kn)  # in LAMMPS lj time units (m = 1, d = 1, F0 = 1)
     dt_t0 = 0.1
     skin = 0.1
-    # ours
-    sim = Sim.from_packing(pk, damping=0.5, skin=skin)
-    sim.dt = dt_t0
-    sim.step(50)
-    t = time.perf_counter()
-    sim.step(a.steps)
-    ours = (time.perf_counter() - t) / a.steps / pk.n * 1e9
-    print(f"powderwaves: {ours:.1f} ns/particle-step (1 thread, {a.steps} steps, rebuilds {sim.rebuilds})")
-    # LAMMPS: the same skin, and LAMMPS' default skin for lj units (0.3), which a researcher
-    # running it without tuning would get
     m = float(np.mean(4 * pk.radius**2))
     # normal damping 0.5 of critical for the mean pair: LAMMPS' hooke damping (default
     # mass_velocity model) is F = -eta_n0 m_eff v_n, so eta_n0 = 2 zeta sqrt(Kn / m_eff)
     eta = 0.5 * 2 * math.sqrt(Kn / (m / 2))
-    ratios = []
-    for lskin in (skin, 0.3):
-        with tempfile.TemporaryDirectory() as d:
-            data = os.path.join(d, "state.data")
-            write_lammps_data(data, pk)
-            inp = LMP_IN.format(data=data, kn=Kn, kt=Kn, eta=eta, skin=lskin, dt=dt_t0 * t0, steps=a.steps, warm=50)
-            with open(os.path.join(d, "in.bench"), "w") as f:
-                f.write(inp)
-            p = subprocess.run([lmp, "-in", "in.bench", "-log", "log.lammps", "-screen", "none"], cwd=d,
-                               capture_output=True, text=True, env=dict(os.environ, OMP_NUM_THREADS="1"))
-            logf = os.path.join(d, "log.lammps")
-            log = open(logf).read() if os.path.exists(logf) else ""
-            if p.returncode != 0:
-                print("LAMMPS failed:", (p.stderr or log)[-2000:])
-                return 1
-            loops = re.findall(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", log)
-            sec, procs, steps, atoms = loops[-1]
-            lmp_ns = float(sec) / int(steps) / int(atoms) * 1e9
-            neigh = re.findall(r"Neighbor list builds = (\d+)", log)
-            aven = re.findall(r"Ave neighs/atom = ([0-9.eE+-]+)", log)
-            print(f"LAMMPS ({lmp}, 1 proc, skin {lskin}): {lmp_ns:.1f} ns/particle-step ({steps} steps, neighbour "
-                  f"builds {neigh[-1] if neigh else '?'}, Ave neighs/atom {aven[-1] if aven else '?'}; powderwaves "
-                  f"half list {len(sim.nbr) / pk.n:.2f} pairs/grain, {2 * int((sim.act != 0).sum()) / pk.n:.2f} "
-                  f"contacts/grain)", flush=True)
-            ratios.append((lskin, lmp_ns / ours))
-    for lskin, r in ratios:
-        print(f"ratio LAMMPS (skin {lskin}) / powderwaves = {r:.2f}")
+    cores = [1, 2] if (numba.config.NUMBA_NUM_THREADS >= 2 and shutil.which("mpirun")) else [1]
+    for rep in range(a.repeats):
+        for nc in cores:
+            numba.set_num_threads(nc)
+            sim = Sim.from_packing(pk, damping=0.5, skin=skin)
+            sim.dt = dt_t0
+            sim.serial = nc == 1
+            sim.step(50)
+            t = time.perf_counter()
+            sim.step(a.steps)
+            ours = (time.perf_counter() - t) / a.steps / pk.n * 1e9
+            print(f"[{rep}] {nc} core(s): powderwaves {ours:.1f} ns/particle-step ({nc} thread(s), {a.steps} steps, "
+                  f"rebuilds {sim.rebuilds}; half list {len(sim.nbr) / pk.n:.2f} pairs/grain, "
+                  f"{2 * int((sim.act != 0).sum()) / pk.n:.2f} contacts/grain)", flush=True)
+            for lskin in (skin, 0.3):
+                ns, aven = run_lammps(lmp, pk, nc, lskin, a.steps, eta, Kn, dt_t0 * t0)
+                print(f"[{rep}] {nc} core(s): LAMMPS skin {lskin}: {ns:.1f} ns/particle-step ({nc} MPI rank(s), "
+                      f"Ave neighs/atom {aven}); LAMMPS / powderwaves = {ns / ours:.2f}", flush=True)
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     return 0
 
 
