@@ -10,7 +10,7 @@ with history, integration) is what is compared, and the neighbour counts are pri
 show the work is the same. Two cores: powderwaves on 2 numba threads against LAMMPS on 2
 MPI ranks (``mpirun``, if installed). Skips cleanly if ``lmp`` is not installed.
 
-    python bench/bench_dem_lammps.py [--packing FILE.h5] [--steps 2000] [--repeats 2]
+    python bench/bench_dem_lammps.py [--packing FILE.h5] [--steps 2000] [--repeats 2] [--cores 1,2]
 """
 from __future__ import annotations
 
@@ -73,6 +73,7 @@ def main():
     ap.add_argument("--packing", default=None, help="dense packing (default: bench/dem_states.py, N = 6300)")
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--cores", default="1,2", help="core counts to compare (default 1,2)")
     a = ap.parse_args()
     lmp = shutil.which("lmp") or shutil.which("lmp_serial")
     if lmp is None:
@@ -100,7 +101,9 @@ def main():
     # normal damping 0.5 of critical for the mean pair: LAMMPS' hooke damping (default
     # mass_velocity model) is F = -eta_n0 m_eff v_n, so eta_n0 = 2 zeta sqrt(Kn / m_eff)
     eta = 0.5 * 2 * math.sqrt(Kn / (m / 2))
-    cores = [1, 2] if (numba.config.NUMBA_NUM_THREADS >= 2 and shutil.which("mpirun")) else [1]
+    cores = [int(c) for c in a.cores.split(",")]
+    if numba.config.NUMBA_NUM_THREADS < 2 or not shutil.which("mpirun"):
+        cores = [1]
     for rep in range(a.repeats):
         for nc in cores:
             numba.set_num_threads(nc)
