@@ -104,6 +104,7 @@ def test_every_rung_converges_to_the_tolerances():
     stored equilibrium states, re-evaluated from the file data with frozen history, meet the
     tolerances (force and torque/R < 1e-4 F0, both normal stresses within 1e-3 of P*)."""
     from dem import measure
+    from dem.integrate import evaluate
 
     ap = AssemblyParams(n=80, seed=3)
     final, ladder, info = assemble(ap)
@@ -112,10 +113,8 @@ def test_every_rung_converges_to_the_tolerances():
     assert all(h["converged"] for h in rungs)
     for st, P in zip(ladder, ap.pressures):
         eq = measure.equilibrium(st)
-        R = st.radius
         assert eq["max_force_imbalance"] < ap.force_tol
-        ev_torque = np.abs(__import__("dem.integrate", fromlist=["evaluate"]).evaluate(st).torque) / R
-        assert ev_torque.max() < ap.force_tol
+        assert (np.abs(evaluate(st).torque) / st.radius).max() < ap.force_tol
         s = eq["stress"]
         assert abs(s[0, 0] - P) < ap.stress_tol * P and abs(s[1, 1] - P) < ap.stress_tol * P
 
