@@ -205,16 +205,28 @@ def compute_moduli(pk, geometric: bool = False, omega0_duration: float = 100.0, 
 def long_wave_modes(pk, n_modes: int = 60, min_weight: float = 0.5) -> dict:
     """The longest waves of the periodic packing, for an independent check of C11 and G.
 
-    The lowest ``n_modes`` eigenpairs of K φ = ω² M φ (shift-invert Lanczos, all grains) are
+    The lowest ``n_modes`` non-zero eigenpairs of K φ = ω² M φ (shift-invert Lanczos) are
     projected on k_x = 2π/L_x: a mode whose mass-weighted u_y (u_x) Fourier amplitude at k_x
     carries more than ``min_weight`` of its norm (a plane wave carries 1/√2 ≈ 0.71) is a shear
-    (compressional) wave along x. Returns the first two of each, their phase velocities ω/k_x
-    [d_max ω*] and k_x [1/d_max].
+    (compressional) wave along x. Rattlers (grains without a contact: rows of K that are
+    exactly zero, decoupled from every wave) are left out, and as many more eigenpairs are
+    asked for as the zero modes of the rest (dangling grains and chains: 2 + 3 n_removed −
+    2 n_removed_contacts − 3 n_rattlers, see dem.linear.backbone), so that the ``n_modes``
+    are above them (a packing with 10 % rattlers has hundreds of zero modes below its longest
+    waves). Returns the first two of each, their phase velocities ω/k_x [d_max ω*] and k_x
+    [1/d_max], ``n_zero`` (zero modes skipped), and for each polarization the centroid
+    Σ W_k ω_k / (k_x Σ W_k) of the weights W_k = (Fourier amplitude)² over the modes found
+    (``*_centroid_velocity`` [d_max ω*], captured weight ``*_weight``, ≈ 1 when the modes
+    found hold the whole wave): the measure for a wave spread by disorder over many modes.
     """
     import scipy.sparse as sp
     import scipy.sparse.linalg as spl
 
     net = linear.network_from_packing(pk)
+    _, info = linear.backbone(net.n, net.ci, net.cj)
+    deg = np.bincount(net.ci, minlength=net.n) + np.bincount(net.cj, minlength=net.n)
+    net = net.subset(deg > 0)
+    n_zero = int(info["expected_zero_modes"]) - 3 * int(info["n_rattlers"])
     K = linear.stiffness(net)
     md = net.mass_diag()
     s = 1.0 / np.sqrt(md)
@@ -222,20 +234,33 @@ def long_wave_modes(pk, n_modes: int = 60, min_weight: float = 0.5) -> dict:
     sig = -1e-6
     lu = spl.splu((A - sig * sp.identity(A.shape[0])).tocsc())
     op = spl.LinearOperator(A.shape, matvec=lu.solve, dtype=float)
-    w, V = spl.eigsh(A, k=min(n_modes, A.shape[0] - 2), sigma=sig, OPinv=op)
+    w, V = spl.eigsh(A, k=min(n_modes + max(n_zero, 0) + 8, A.shape[0] - 2), sigma=sig, OPinv=op)
     kx = 2 * np.pi / net.lengths[0]
     c = np.exp(1j * kx * net.position[:, 0])
     m = net.mass
     shear, comp = [], []
+    spec = {"x": [0.0, 0.0], "y": [0.0, 0.0]}  # Σ weight², Σ weight² ω
     for k in np.argsort(w):
         if w[k] <= 1e-8:
             continue
         phi = V[:, k] * s
         ux, uy = phi[0::3], phi[1::3]
         norm = np.sqrt(np.sum(m * (ux**2 + uy**2)) * m.sum())
-        if abs(np.sum(m * uy * c)) / norm > min_weight:
-            shear.append(float(np.sqrt(w[k])))
-        elif abs(np.sum(m * ux * c)) / norm > min_weight:
-            comp.append(float(np.sqrt(w[k])))
-    return {"kx": kx, "shear_omega": shear[:2], "compression_omega": comp[:2],
-            "shear_velocity": [o / kx for o in shear[:2]], "compression_velocity": [o / kx for o in comp[:2]]}
+        om = float(np.sqrt(w[k]))
+        wx = abs(np.sum(m * ux * c)) / norm
+        wy = abs(np.sum(m * uy * c)) / norm
+        spec["x"][0] += wx**2
+        spec["x"][1] += wx**2 * om
+        spec["y"][0] += wy**2
+        spec["y"][1] += wy**2 * om
+        if wy > min_weight:
+            shear.append(om)
+        elif wx > min_weight:
+            comp.append(om)
+    # centroid of the spectral weight of the k_x wave over the modes found: where disorder
+    # spreads a wave over many modes (none above min_weight), its mean frequency
+    cen = {a: (spec[a][1] / spec[a][0] / kx if spec[a][0] > 0 else float("nan")) for a in "xy"}
+    return {"kx": kx, "shear_omega": shear[:2], "compression_omega": comp[:2], "n_zero": int(np.sum(w <= 1e-8)),
+            "shear_velocity": [o / kx for o in shear[:2]], "compression_velocity": [o / kx for o in comp[:2]],
+            "shear_centroid_velocity": cen["y"], "compression_centroid_velocity": cen["x"],
+            "shear_weight": spec["y"][0], "compression_weight": spec["x"][0]}

@@ -39,11 +39,17 @@ def test_real_packing_waves(tmp_path):
     from dem.moduli import long_wave_modes
 
     lw = long_wave_modes(read_packing(f))
-    assert len(lw["shear_velocity"]) >= 1 and len(lw["compression_velocity"]) >= 1
+    # the shear wave keeps single modes; the compressional wave is spread by disorder over
+    # many modes in the looser packings (z ≈ 3.0, 10 % rattlers: no mode above half its
+    # weight), so its spectral centroid over the modes found is compared (measured on the
+    # N = 1600 seeds 1, 2 and N = 6300 seed 1 packings: +4.6, +2.9, 0.0 % against C_p)
+    assert len(lw["shear_velocity"]) >= 1
     for v in lw["shear_velocity"]:
         assert abs(v / m["Cs"] - 1) < 0.12
     for v in lw["compression_velocity"]:
         assert abs(v / m["Cp"] - 1) < 0.12
+    assert lw["compression_weight"] > 0.9  # the modes found hold the whole k_x wave
+    assert abs(lw["compression_centroid_velocity"] / m["Cp"] - 1) < 0.12
     out = tmp_path / "w.h5"
     w = _dem("waves", f, "--polarization", "P,S", "--omega", "0.1,8", "--out", out, "--json")
     res = {(r["polarization"], r["omega"]): r for r in w["results"]}
