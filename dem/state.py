@@ -15,8 +15,10 @@ from dem import contact, integrate
 from dem.params import DT_SAFETY, ContactParams
 
 # Below this many grains the step runs as plain loops even with several numba threads: the
-# thread launches (four per step) cost more than they save (bench/bench_dem_step.py).
-SERIAL_BELOW = 2000
+# thread launches and colour barriers (four per step) cost more than they save. Measured
+# (2 threads against plain loops, 2026-12-14, quiet): N = 400 0.42x, N = 1600 1.27x,
+# N = 6400 1.74x; the crossover lies in between (1000 is a guess, not measured).
+SERIAL_BELOW = 1000
 
 def default_dt(mass, safety: float = DT_SAFETY) -> float:
     """Time step [t0]: safety × sqrt(m_min / m) (i.e. safety × sqrt(m_min/K_n) in physical time)."""
