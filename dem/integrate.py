@@ -116,6 +116,46 @@ def stripes(pos, L, width):
     return sstart, srows, ns
 
 
+@njit(cache=True, inline="always")
+def _scatter_row(i, pos, vel, omega, radius, Lx, Ly, edot, start, nbr, shx, shy, act, xi, psi, cm, par, skn, skt, dt,
+                 update, force, torque, srow):
+    """Row i of the half list, each pair added to both grains (see scatter_forces)."""
+    fxi = force[i, 0]
+    fyi = force[i, 1]
+    tqa = torque[i]
+    sxx = 0.0
+    syy = 0.0
+    sxy = 0.0
+    syx = 0.0
+    pix = pos[i, 0]
+    piy = pos[i, 1]
+    for k in range(start[i], start[i + 1]):
+        j = nbr[k]
+        dx = pos[j, 0] - pix + shx[k] * Lx
+        dy = pos[j, 1] - piy + shy[k] * Ly
+        c, fx, fy, ti, tj, gx, gy = contact.pair_law(i, j, k, dx, dy, dx * dx + dy * dy, pos, vel,
+                                                     omega, radius, cm, edot, act, xi, psi, par,
+                                                     skn, skt, dt, update)
+        if c:
+            fxi += fx
+            fyi += fy
+            tqa += ti
+            force[j, 0] -= fx
+            force[j, 1] -= fy
+            torque[j] += tj
+            sxx -= gx * dx
+            syy -= gy * dy
+            sxy -= gx * dy
+            syx -= gy * dx
+    force[i, 0] = fxi
+    force[i, 1] = fyi
+    torque[i] = tqa
+    srow[i, 0] = sxx
+    srow[i, 1] = syy
+    srow[i, 2] = sxy
+    srow[i, 3] = syx
+
+
 @njit(parallel=True, cache=True)
 def scatter_forces(pos, vel, omega, radius, L, edot, start, nbr, shx, shy, act, xi, psi, cm, par, dt, update,
                    sstart, srows, nstripes, force, torque, srow, stress, serial):
@@ -135,86 +175,18 @@ def scatter_forces(pos, vel, omega, radius, L, edot, start, nbr, shx, shy, act, 
     ncol = 3 if nstripes >= 3 else 1
     for col in range(ncol):
         nq = (nstripes - col + ncol - 1) // ncol
-        # the two branches are the same code: prange must appear literally, and a shared
-        # inlined row function measured ~10 % slower than the body written out here
         if serial:
             for q in range(nq):
                 s = col + ncol * q
                 for r in range(sstart[s], sstart[s + 1]):
-                    i = srows[r]
-                    fxi = force[i, 0]
-                    fyi = force[i, 1]
-                    tqa = torque[i]
-                    sxx = 0.0
-                    syy = 0.0
-                    sxy = 0.0
-                    syx = 0.0
-                    pix = pos[i, 0]
-                    piy = pos[i, 1]
-                    for k in range(start[i], start[i + 1]):
-                        j = nbr[k]
-                        dx = pos[j, 0] - pix + shx[k] * Lx
-                        dy = pos[j, 1] - piy + shy[k] * Ly
-                        c, fx, fy, ti, tj, gx, gy = contact.pair_law(i, j, k, dx, dy, dx * dx + dy * dy, pos, vel,
-                                                                     omega, radius, cm, edot, act, xi, psi, par,
-                                                                     skn, skt, dt, update)
-                        if c:
-                            fxi += fx
-                            fyi += fy
-                            tqa += ti
-                            force[j, 0] -= fx
-                            force[j, 1] -= fy
-                            torque[j] += tj
-                            sxx -= gx * dx
-                            syy -= gy * dy
-                            sxy -= gx * dy
-                            syx -= gy * dx
-                    force[i, 0] = fxi
-                    force[i, 1] = fyi
-                    torque[i] = tqa
-                    srow[i, 0] = sxx
-                    srow[i, 1] = syy
-                    srow[i, 2] = sxy
-                    srow[i, 3] = syx
+                    _scatter_row(srows[r], pos, vel, omega, radius, Lx, Ly, edot, start, nbr, shx, shy, act, xi, psi,
+                                 cm, par, skn, skt, dt, update, force, torque, srow)
         else:
             for q in prange(nq):
                 s = col + ncol * q
                 for r in range(sstart[s], sstart[s + 1]):
-                    i = srows[r]
-                    fxi = force[i, 0]
-                    fyi = force[i, 1]
-                    tqa = torque[i]
-                    sxx = 0.0
-                    syy = 0.0
-                    sxy = 0.0
-                    syx = 0.0
-                    pix = pos[i, 0]
-                    piy = pos[i, 1]
-                    for k in range(start[i], start[i + 1]):
-                        j = nbr[k]
-                        dx = pos[j, 0] - pix + shx[k] * Lx
-                        dy = pos[j, 1] - piy + shy[k] * Ly
-                        c, fx, fy, ti, tj, gx, gy = contact.pair_law(i, j, k, dx, dy, dx * dx + dy * dy, pos, vel,
-                                                                     omega, radius, cm, edot, act, xi, psi, par,
-                                                                     skn, skt, dt, update)
-                        if c:
-                            fxi += fx
-                            fyi += fy
-                            tqa += ti
-                            force[j, 0] -= fx
-                            force[j, 1] -= fy
-                            torque[j] += tj
-                            sxx -= gx * dx
-                            syy -= gy * dy
-                            sxy -= gx * dy
-                            syx -= gy * dx
-                    force[i, 0] = fxi
-                    force[i, 1] = fyi
-                    torque[i] = tqa
-                    srow[i, 0] = sxx
-                    srow[i, 1] = syy
-                    srow[i, 2] = sxy
-                    srow[i, 3] = syx
+                    _scatter_row(srows[r], pos, vel, omega, radius, Lx, Ly, edot, start, nbr, shx, shy, act, xi, psi,
+                                 cm, par, skn, skt, dt, update, force, torque, srow)
     contact.stress_sum(srow, L[0] * L[1], stress)
 
 
