@@ -15,8 +15,8 @@ def add_arguments(p):
     p.add_argument("--resume", action="store_true", help="continue from <out>.ckpt.h5")
     p.add_argument("--config", default=None, help="TOML scene: [contact], [sizes], [assembly] tables")
     p.add_argument("--threads", type=int, default=None,
-                   help="numba threads (default: 1 below 5000 grains, where a second thread costs more "
-                        "in synchronisation than it gains, else all)")
+                   help="numba threads (default: all; the result is bitwise the same for any number; "
+                        "below 1000 grains the step runs plain loops; extra threads need idle cores)")
     p.add_argument("--Kn", type=float, default=None, help="normal stiffness [F0/d_max] (default 1e5)")
     p.add_argument("--Kt", type=float, default=None, help="tangential stiffness [F0/d_max] (default Kn)")
     p.add_argument("--mu", type=float, default=None, help="friction coefficient (default 0.3)")
@@ -83,7 +83,7 @@ def run(args):
 
     from compare.common import positive
 
-    threads = args.threads if args.threads is not None else (1 if ap.n < 5000 else numba.config.NUMBA_NUM_THREADS)
+    threads = args.threads if args.threads is not None else numba.config.NUMBA_NUM_THREADS
     positive("--threads", threads)
     numba.set_num_threads(min(int(threads), numba.config.NUMBA_NUM_THREADS))
     from dem import measure
