@@ -20,6 +20,7 @@ from dem.params import DT_SAFETY, ContactParams
 # N = 6400 1.74x; the crossover lies in between (1000 is a guess, not measured).
 SERIAL_BELOW = 1000
 
+
 def default_dt(mass, safety: float = DT_SAFETY) -> float:
     """Time step [t0]: safety × sqrt(m_min / m) (i.e. safety × sqrt(m_min/K_n) in physical time)."""
     return safety * math.sqrt(float(np.min(mass)))
