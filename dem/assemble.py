@@ -17,7 +17,9 @@
    cell oscillates at the Nyquist frequency) drives the cell, with normal damping
    ``damping`` × critical, tangential damping ``damping_t`` and background drag ``drag``
    while the packing densifies, ``damping_relax`` and ``drag_relax`` once the stress is
-   within ``relax_switch`` of its target (back above 3 × ``relax_switch``), until: largest
+   within ``relax_switch`` of its target (back above 3 × ``relax_switch``, or when the static
+   force imbalance has not halved in ``relax_patience`` steps: the packing creeps, and stays
+   densifying for at least ``relax_patience`` steps), until: largest
    net force < ``force_tol`` F0, largest torque / R < ``force_tol`` F0,
    |σ_aa − P| < ``stress_tol`` P (a = x, y), kinetic energy per grain < ``ke_tol`` F0 d_max,
    or ``rung_max_steps``. Each rung's equilibrium is kept (ladder/k in the packing file).
@@ -64,6 +66,7 @@ class AssemblyParams:
     relax_switch: float = 1e-3  # relative stress error below which a rung switches to the relaxation damping (3x: back)
     damping_relax: float = 0.5  # normal damping once the stress is near its target (relaxation)
     drag_relax: float = 0.005  # drag once the stress is near its target [1/t0]
+    relax_patience: int = 100000  # steps of relaxation without the static force imbalance halving: creep, back to densifying
     barostat: str = "pr"  # "pr": Parrinello-Rahman-like (Sim.set_barostat); "adaptive": first order
     cell_mass: float = 0.5  # PR cell mass factor (Sim.set_barostat); x4 on a detected Nyquist oscillation
     cell_damping: float = 2.0  # PR cell damping rate [1/t0]
@@ -105,7 +108,7 @@ class AssemblyParams:
         if self.barostat not in ("pr", "adaptive"):
             raise InputError(f"barostat must be 'pr' or 'adaptive', got {self.barostat!r}")
         for name in ("check_every", "checkpoint_steps", "agg_max_steps", "rung_max_steps", "final_rung_max_steps",
-                     "agg_check_every"):
+                     "agg_check_every", "relax_patience"):
             v = int(getattr(self, name))
             if v <= 0:
                 raise InputError(f"{name} must be a positive integer")
@@ -290,6 +293,12 @@ def _install(sim, ap: AssemblyParams, stage: str, rung: int, settling: bool = Fa
         sim.edot[:] = e
 
 
+def _creep_state():
+    """Relaxation bookkeeping of a rung: best static imbalance [F0] since the switch to the
+    relaxation damping and its step, step before which the rung stays densifying, count."""
+    return {"best": float("inf"), "best_at": 0, "until": 0, "switches": 0}
+
+
 def _ckpt_path(out):
     return str(out) + ".ckpt.h5"
 
@@ -353,6 +362,7 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
         mass_factor = float(info.get("mass_factor", 1.0))
         relaxing = bool(info.get("relaxing", False))
         relax_at = info.get("relax_at")
+        creep = dict(info.get("creep", _creep_state()))
         history = list(info.get("history", []))
         agg = dict(info.get("agg", {}))
     else:
@@ -366,6 +376,7 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
         mass_factor = 1.0
         relaxing = False
         relax_at = None
+        creep = _creep_state()
         history = []
         agg = {}
     sim.dt = ap.dt_safety * math.sqrt(float(sim.mass.min()))
@@ -406,7 +417,7 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
             info = {"stage": stage, "rung": rung, "stage_steps": stage_steps, "gain_state": gs, "config": json.loads(
                 json.dumps(config, default=str)), "seconds": seconds_before + _time.perf_counter() - t_start,
                 "settling": settling, "history": history, "agg": agg, "mass_factor": mass_factor,
-                "relaxing": relaxing, "relax_at": relax_at}
+                "relaxing": relaxing, "relax_at": relax_at, "creep": creep}
             _save_ckpt(ckpt, pk, ladder, info)
 
     while stage != "done":
@@ -474,16 +485,31 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
             P = ap.pressures[rung]
             update_gain()
             m = _metrics(sim, P)
-            if not relaxing and m["stress_err"] < ap.relax_switch:
+            if not relaxing and m["stress_err"] < ap.relax_switch and stage_steps >= creep["until"]:
                 # the cell has (nearly) stopped: the viscous stress of damping under the affine
                 # scaling no longer throttles it, so the soft modes are now damped strongly
                 relaxing = True
                 relax_at = stage_steps
+                creep["best"], creep["best_at"] = float("inf"), stage_steps
                 _install(sim, ap, stage, rung, mass_factor=mass_factor, relaxing=True)
             elif relaxing and m["stress_err"] > 3.0 * ap.relax_switch:
                 # the packing creeps again: back to the low damping that lets it densify
                 relaxing = False
                 _install(sim, ap, stage, rung, mass_factor=mass_factor, relaxing=False)
+            elif relaxing:
+                # a packing that yields at this pressure flows slowly with the stress within
+                # relax_switch, held by the viscous forces of the strong relaxation damping (its
+                # static imbalance then stays put): after relax_patience steps without the static
+                # imbalance halving, back to the low damping for at least relax_patience steps
+                fs, ts = sim.static_forces()
+                f_now = max(float(np.sqrt((fs**2).sum(1)).max()), float((np.abs(ts) / sim.radius).max()))
+                if f_now < 0.5 * creep["best"]:
+                    creep["best"], creep["best_at"] = f_now, stage_steps
+                elif stage_steps - creep["best_at"] >= ap.relax_patience:
+                    relaxing = False
+                    creep["until"] = stage_steps + ap.relax_patience
+                    creep["switches"] += 1
+                    _install(sim, ap, stage, rung, mass_factor=mass_factor, relaxing=False)
             if progress is not None:
                 progress.set_postfix_str(f"P*={P:g} phi={m['phi']:.4f} z={m['z']:.2f} "
                                          f"dF={m['max_force']:.1e} dP={m['stress_err']:.1e}")
@@ -498,7 +524,7 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
             last = rung == len(ap.pressures) - 1
             if ok or stage_steps >= (ap.final_rung_max_steps if last else ap.rung_max_steps):
                 m.update(stage="ladder", rung=rung, pressure_target=P, steps=stage_steps, converged=bool(ok),
-                         cell_mass_factor=mass_factor, relax_at=relax_at)
+                         cell_mass_factor=mass_factor, relax_at=relax_at, creep_switches=creep["switches"])
                 history.append(m)
                 if log:
                     log(m)
@@ -514,6 +540,7 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
                 mass_factor = 1.0
                 relaxing = False
                 relax_at = None
+                creep = _creep_state()
                 _install(sim, ap, stage, rung)
                 if ap.barostat == "adaptive":
                     sim.set_gain(ap.barostat_rate / gs["C"][0], ap.barostat_rate / gs["C"][1])

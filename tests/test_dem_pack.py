@@ -62,6 +62,28 @@ def test_resume_reproduces_uninterrupted_run(tmp_path):
         assert np.array_equal(x.ci, y.ci) and np.array_equal(x.tangential_spring, y.tangential_spring)
 
 
+def test_creep_switch_and_resume_through_it(tmp_path):
+    """relax_patience = 500 steps (one check): the relaxation stalls and the rung goes back to
+    the densifying damping several times (creep switches), the rung still converges, and a run
+    interrupted after some switches, in a densifying stretch, resumes bitwise (the creep state
+    is checkpointed)."""
+    ap = AssemblyParams(n=80, seed=3, pressures=[0.01], relax_patience=500, checkpoint_steps=500)
+    final_a, _, info_a = assemble(ap, out=tmp_path / "a.h5")
+    agg, rung = info_a["history"]
+    assert rung["converged"] and rung["creep_switches"] >= 2
+    out_b = tmp_path / "b.h5"
+    stop = agg["steps"] + rung["relax_at"] - 1000  # before the last switch to the relaxation damping
+    assert assemble(ap, out=out_b, stop_after_steps=stop) is None
+    with h5py.File(str(out_b) + ".ckpt.h5") as f:
+        st = json.loads(f.attrs["assembly_state"])
+    assert st["creep"]["switches"] >= 1 and not st["relaxing"]
+    final_b, _, info_b = assemble(ap, out=out_b, resume=True)
+    assert info_b["history"][1]["creep_switches"] == rung["creep_switches"]
+    assert final_a.steps == final_b.steps
+    assert np.array_equal(final_a.position, final_b.position)
+    assert np.array_equal(final_a.tangential_spring, final_b.tangential_spring)
+
+
 def test_cluster_count_matches_graph_components():
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
