@@ -8,8 +8,8 @@ Packings: files given on the command line (``dem pack`` outputs, the seed's prot
 with ``--quick N --seeds S``, packings made here by a FALLBACK protocol that is NOT the seed's
 (no ballistic aggregation stage: an RSA gas at φ = 0.42 compressed directly by the issue-2
 barostat at P* = 1 with normal damping 0.5 × critical and inertial number 0.05, until the
-largest net force is below 1e-3 F0 and the stress within 1 % of P*). It exists because the
-seed's protocol (dem pack) needs hours for N = 6300 on the 2-core machine.
+largest net force is below 1e-3 F0 and the stress within 1 % of P*). It exists for quick
+studies: the seed's protocol (dem pack) takes 8–12 min for N = 6300 on the 2-core machine.
 
     python bench/bench_linear_physics.py PACK.h5 [PACK2.h5 ...] [--sweep] [--out DIR]
     python bench/bench_linear_physics.py --quick 2000 --seeds 1,2,3 --sweep --out runs/lin_phys
