@@ -23,6 +23,9 @@
    net force < ``force_tol`` F0, largest torque / R < ``force_tol`` F0,
    |σ_aa − P| < ``stress_tol`` P (a = x, y), kinetic energy per grain < ``ke_tol`` F0 d_max,
    or ``rung_max_steps``. Each rung's equilibrium is kept (ladder/k in the packing file).
+   ``cell_shape`` = "free" (default): σ_xx and σ_yy are each driven to P, the aspect ratio
+   drifts; "aspect": L_x/L_y is held and the mean stress is driven to P (the stress tolerance
+   then applies to the mean; σ_xx − σ_yy is left free and reported).
    Why these choices: docs/dem-packing.md, "Assembly".
 
 Checkpoints: every ``checkpoint_steps`` steps (and at every stage change) the state is
@@ -68,6 +71,7 @@ class AssemblyParams:
     drag_relax: float = 0.005  # drag once the stress is near its target [1/t0]
     relax_patience: int = 100000  # steps of relaxation without the static force imbalance halving: creep, back to densifying
     barostat: str = "pr"  # "pr": Parrinello-Rahman-like (Sim.set_barostat); "adaptive": first order
+    cell_shape: str = "free"  # "free": sigma_xx, sigma_yy each driven to P; "aspect": L_x/L_y held, mean stress to P
     cell_mass: float = 0.5  # PR cell mass factor (Sim.set_barostat); x4 on a detected Nyquist oscillation
     cell_damping: float = 2.0  # PR cell damping rate [1/t0]
     final_rung_max_steps: int = 2000000
@@ -107,6 +111,8 @@ class AssemblyParams:
             setattr(self, name, v)
         if self.barostat not in ("pr", "adaptive"):
             raise InputError(f"barostat must be 'pr' or 'adaptive', got {self.barostat!r}")
+        if self.cell_shape not in ("free", "aspect"):
+            raise InputError(f"cell_shape must be 'free' or 'aspect', got {self.cell_shape!r}")
         for name in ("check_every", "checkpoint_steps", "agg_max_steps", "rung_max_steps", "final_rung_max_steps",
                      "agg_check_every", "relax_patience"):
             v = int(getattr(self, name))
@@ -262,7 +268,10 @@ def damp_internal(sim, labels, factor):
     sim.omega *= factor
 
 
-def _metrics(sim, target=None):
+def _metrics(sim, target=None, mean_only=False):
+    """Equilibrium figures of the live state; with ``target`` the relative stress error (the
+    larger of the two normal stresses, or of their mean with ``mean_only``, for the
+    aspect-holding cell) and the deviator (σ_xx − σ_yy)/(2 P)."""
     Kn = sim.params.Kn
     f = np.sqrt((sim.force**2).sum(1)) * Kn
     tq = np.abs(sim.torque) / sim.radius * Kn
@@ -271,7 +280,11 @@ def _metrics(sim, target=None):
            "P": sim.pressure(), "phi": float(np.pi * np.sum(sim.radius**2) / (sim.L[0] * sim.L[1]))}
     if target is not None:
         s = sim.stress * Kn
-        out["stress_err"] = float(max(abs(s[0] - target), abs(s[1] - target)) / target)
+        if mean_only:
+            out["stress_err"] = float(abs(0.5 * (s[0] + s[1]) - target) / target)
+        else:
+            out["stress_err"] = float(max(abs(s[0] - target), abs(s[1] - target)) / target)
+        out["deviator"] = float(0.5 * (s[0] - s[1]) / target)
     out["z"] = 2.0 * int(np.count_nonzero(sim.act)) / len(sim.radius)
     return out
 
@@ -289,7 +302,7 @@ def _install(sim, ap: AssemblyParams, stage: str, rung: int, settling: bool = Fa
         sim.drag = ap.drag_relax if relaxing else ap.drag
         e = sim.edot.copy()
         sim.set_barostat(ap.pressures[rung], cell_mass=ap.cell_mass * mass_factor, damping_rate=ap.cell_damping,
-                         inertial_number=ap.inertial_number)
+                         inertial_number=ap.inertial_number, keep_aspect=ap.cell_shape == "aspect")
         sim.edot[:] = e
 
 
@@ -484,7 +497,7 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
         else:
             P = ap.pressures[rung]
             update_gain()
-            m = _metrics(sim, P)
+            m = _metrics(sim, P, mean_only=ap.cell_shape == "aspect")
             if not relaxing and m["stress_err"] < ap.relax_switch and stage_steps >= creep["until"]:
                 # the cell has (nearly) stopped: the viscous stress of damping under the affine
                 # scaling no longer throttles it, so the soft modes are now damped strongly

@@ -214,16 +214,27 @@ def rebuild(pos, radius, mass, L, extra, cell_size, start, nbr, act, xi, psi):
 
 @njit(cache=True)
 def _baro_half(edot, L, stress, baro, dt, area):
-    """Cell strain rates. baro = [mode, P, Mc, gamma, rate_max, gain_x, gain_y].
+    """Cell strain rates. baro = [mode, P, Mc, gamma, rate_max, gain_x, gain_y, keep_aspect].
 
     mode 1 (Parrinello–Rahman-like, second order): ε̈_a = (L_b/L_a)(σ_aa − P)/M_c − γ ε̇_a.
     mode 2 (overdamped limit, first order): ε̇_a = gain_a (σ_aa − P).
-    In both |ε̇_a| ≤ rate_max."""
+    In both |ε̇_a| ≤ rate_max. keep_aspect = 1: one rate for both axes, driven by the mean
+    stress (σ_xx + σ_yy)/2 − P (mode 1 without the L_b/L_a factor, mode 2 with gain_x)."""
     mode = baro[0]
     if mode == 0.0:
         return
     P = baro[1]
     rmax = baro[4]
+    if baro[7] == 1.0:
+        sm = 0.5 * (stress[0] + stress[1])
+        if mode == 1.0:
+            e = edot[0] + 0.5 * dt * ((sm - P) / baro[2] - baro[3] * edot[0])
+        else:
+            e = baro[5] * (sm - P)
+        e = min(max(e, -rmax), rmax)
+        edot[0] = e
+        edot[1] = e
+        return
     for a in range(2):
         b = 1 - a
         if mode == 1.0:

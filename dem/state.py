@@ -55,7 +55,7 @@ class Sim:
         self.rebuilds = 0
         rmax = float(self.radius.max())
         self.skin = 0.1 * 2 * rmax if skin is None else float(skin)
-        self.baro = np.zeros(7)
+        self.baro = np.zeros(8)
         self.serial = None  # None: plain loops on one thread or small N (see _serial)
         self._set_cut()
         self.disp2 = np.zeros(n)
@@ -95,7 +95,7 @@ class Sim:
         self.cutmax = 2 * rmax + self.extra
 
     # ---- barostat ---------------------------------------------------------------------
-    def set_barostat(self, pressure, cell_mass=1.0, damping_rate=2.0, inertial_number=1e-2):
+    def set_barostat(self, pressure, cell_mass=1.0, damping_rate=2.0, inertial_number=1e-2, keep_aspect=False):
         """Drive L_x, L_y to the isotropic stress ``pressure`` [P*] (None: fixed cell).
 
         Parrinello–Rahman-like: the strain rates ε̇_a = L̇_a/L_a [1/t0] are dynamic variables,
@@ -104,6 +104,9 @@ class Sim:
         I = ``inertial_number``, and M_c = ``cell_mass`` × P/(γ r_max). σ is the conservative
         contact stress. For the assembly, :meth:`set_gain` switches to the overdamped limit
         (first order) with a stiffness-adapted gain.
+        ``keep_aspect``: one strain rate for both axes, driven by the mean stress,
+            M_c ε̈ = (σ_xx + σ_yy)/2 − P − M_c γ ε̇, so that L_x/L_y stays fixed and
+            σ_xx − σ_yy is free (not controlled).
         """
         if pressure is None:
             self.baro[:] = 0.0
@@ -114,6 +117,7 @@ class Sim:
         gam = float(damping_rate)
         mc = float(cell_mass) * Ps / (gam * rmax)
         self.baro[:5] = [1.0, Ps, mc, gam, rmax]
+        self.baro[7] = 1.0 if keep_aspect else 0.0
         self.p_target = float(pressure)
 
     def set_gain(self, gx, gy):

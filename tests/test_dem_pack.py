@@ -46,6 +46,32 @@ def test_pressure_control_reaches_target():
     assert np.sqrt((sim.force**2).sum(1)).max() * 1e5 < 1e-4
 
 
+def test_aspect_holding_cell_reaches_mean_pressure():
+    """keep_aspect: L_x/L_y stays what it was (one strain rate for both axes) while the mean
+    stress is driven to P* = 1; the free cell on the same gas changes its aspect."""
+    ap = AssemblyParams(n=80, phi_gas=0.45, v0=0.0, seed=2)
+    gas = make_gas(ap, SizeParams(), ContactParams(), np.random.default_rng(2))
+    aspects = {}
+    for keep in (True, False):
+        sim = Sim.from_packing(gas)
+        sim.par[5] = 0.5
+        sim.drag = 0.005
+        a0 = sim.L[0] / sim.L[1]
+        sim.set_barostat(1.0, inertial_number=0.03, keep_aspect=keep)
+        for _ in range(800):
+            sim.step(500)
+            s = sim.stress * 1e5
+            f = np.sqrt((sim.force**2).sum(1)).max() * 1e5
+            err = abs(0.5 * (s[0] + s[1]) - 1) if keep else max(abs(s[0] - 1), abs(s[1] - 1))
+            if err < 1e-3 and f < 1e-4:
+                break
+        assert err < 1e-3 and f < 1e-4
+        aspects[keep] = sim.L[0] / sim.L[1] / a0 - 1.0
+        assert sim.L[0] < 0.95 * gas.lengths[0]  # it was compressed
+    assert abs(aspects[True]) < 1e-12
+    assert abs(aspects[False]) > 1e-4
+
+
 def test_resume_reproduces_uninterrupted_run(tmp_path):
     ap = small()
     out_a = tmp_path / "a.h5"

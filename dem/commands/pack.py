@@ -10,6 +10,9 @@ def add_arguments(p):
                    help=f"P* ladder, comma separated, last = final state (default {DEFAULT_LADDER})")
     p.add_argument("--seed", type=int, default=None, help="random seed (default 1)")
     p.add_argument("--aspect", type=float, default=None, help="cell aspect ratio L_x/L_y (default 2)")
+    p.add_argument("--cell-shape", dest="cell_shape", choices=("free", "aspect"), default=None,
+                   help="free: each normal stress driven to P, the aspect drifts (default); "
+                        "aspect: L_x/L_y held, the mean stress driven to P")
     p.add_argument("--out", required=True, help="output packing file (HDF5)")
     p.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
     p.add_argument("--resume", action="store_true", help="continue from <out>.ckpt.h5")
@@ -55,6 +58,8 @@ def build_params(args):
         a["aspect"] = args.aspect
     if args.phi_gas is not None:
         a["phi_gas"] = args.phi_gas
+    if args.cell_shape is not None:
+        a["cell_shape"] = args.cell_shape
     if args.v0 is not None:
         a["v0"] = args.v0
     if args.pressure is not None:
