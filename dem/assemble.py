@@ -498,6 +498,7 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
             P = ap.pressures[rung]
             update_gain()
             m = _metrics(sim, P, mean_only=ap.cell_shape == "aspect")
+            cons = None  # conservative forces and torques of this check, when computed
             if not relaxing and m["stress_err"] < ap.relax_switch and stage_steps >= creep["until"]:
                 # the cell has (nearly) stopped: the viscous stress of damping under the affine
                 # scaling no longer throttles it, so the soft modes are now damped strongly
@@ -514,7 +515,7 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
                 # relax_switch, held by the viscous forces of the strong relaxation damping (its
                 # static imbalance then stays put): after relax_patience steps without the static
                 # imbalance halving, back to the low damping for at least relax_patience steps
-                fs, ts = sim.static_forces()
+                fs, ts = cons = sim.static_forces()
                 f_now = max(float(np.sqrt((fs**2).sum(1)).max()), float((np.abs(ts) / sim.radius).max()))
                 if f_now < 0.5 * creep["best"]:
                     creep["best"], creep["best_at"] = f_now, stage_steps
@@ -530,7 +531,7 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
             ok = (m["max_force"] < ap.force_tol and m["max_torque_R"] < ap.force_tol
                   and m["stress_err"] < ap.stress_tol and m["ke"] < ap.ke_tol)
             if ok:  # confirm on the conservative forces (no damping), as measure.summary reports
-                fs, ts = sim.static_forces()
+                fs, ts = cons if cons is not None else sim.static_forces()
                 m["max_force"] = float(np.sqrt((fs**2).sum(1)).max())
                 m["max_torque_R"] = float((np.abs(ts) / sim.radius).max())
                 ok = m["max_force"] < ap.force_tol and m["max_torque_R"] < ap.force_tol
