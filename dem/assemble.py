@@ -65,6 +65,9 @@ class AssemblyParams:
     agg_internal_damping: float = 0.01  # damping rate of the motion relative to each cluster's centre of mass [1/t0]
     agg_static: float = 1.0  # "static": kinetic energy per grain < agg_static x bond energy
     agg_check_every: int = 5000  # steps between cluster counts during aggregation
+    agg_free_flight: bool = True  # static aggregate, several clusters: jump their free flight to the next contact
+    agg_flight_margin: float = 0.01  # gap left at the first contact of a free-flight jump [d_max]
+    agg_flight_max: float = 2.0  # largest relative displacement of two clusters in one jump [d_max]
     drag: float = 0.0005  # background drag rate during compression [1/t0]
     relax_switch: float = 1e-3  # relative stress error below which a rung switches to the relaxation damping (3x: back)
     damping_relax: float = 0.5  # normal damping once the stress is near its target (relaxation)
@@ -95,7 +98,8 @@ class AssemblyParams:
         self.pressures = [float(p) for p in self.pressures]
         if not self.pressures or any(not (math.isfinite(p) and p > 0) for p in self.pressures):
             raise InputError(f"pressures must be positive, got {self.pressures}")
-        for name in ("aspect", "phi_gas", "cell_mass", "cell_damping", "barostat_rate", "stiffness_min", "stiffness_max", "inertial_number", "force_tol", "stress_tol", "ke_tol", "relax_switch",
+        self.agg_free_flight = bool(self.agg_free_flight)
+        for name in ("agg_flight_margin", "agg_flight_max", "aspect", "phi_gas", "cell_mass", "cell_damping", "barostat_rate", "stiffness_min", "stiffness_max", "inertial_number", "force_tol", "stress_tol", "ke_tol", "relax_switch",
                      "dt_safety"):
             v = float(getattr(self, name))
             if not (math.isfinite(v) and v > 0):
@@ -266,6 +270,87 @@ def damp_internal(sim, labels, factor):
     sim.vel[:, 0] = cx + factor * (sim.vel[:, 0] - cx)
     sim.vel[:, 1] = cy + factor * (sim.vel[:, 1] - cy)
     sim.omega *= factor
+
+
+def flight_to_contact(pos, radius, L, u, labels, max_shift):
+    """Free flight of rigid clusters: the earliest time [engine time] at which two grains of
+    different clusters, moving with the constant velocities ``u`` (N,2), touch
+    (|r_ij + u_ij t| = R_i + R_j), among the pairs that can meet while no two clusters move
+    by more than ``max_shift`` [d_max] relative to each other; with the pair (i, j) and its
+    closing speed |u_j − u_i|, and the window ``t_cap`` = max_shift / (2 max |u|): returns
+    (t, i, j, speed, t_cap), with t = inf, i = j = -1 when no pair meets within the window.
+    Pairs already overlapping (c <= 0) give t = 0."""
+    from scipy.spatial import cKDTree
+
+    umax = float(np.sqrt((u**2).sum(1)).max())
+    t_cap = max_shift / (2.0 * umax) if umax > 0 else float("inf")
+    p = np.mod(pos, L)
+    p = np.where(p >= L, p - L, p)
+    tree = cKDTree(p, boxsize=L)
+    pairs = tree.query_pairs(2.0 * float(radius.max()) + max_shift, output_type="ndarray")
+    if len(pairs) == 0:
+        return float("inf"), -1, -1, 0.0, t_cap
+    i, j = pairs[:, 0], pairs[:, 1]
+    keep = labels[i] != labels[j]
+    i, j = i[keep], j[keep]
+    if len(i) == 0:
+        return float("inf"), -1, -1, 0.0, t_cap
+    r = p[j] - p[i]
+    r -= L * np.round(r / L)
+    w = u[j] - u[i]
+    sig = radius[i] + radius[j]
+    a = (w**2).sum(1)
+    b = (r * w).sum(1)
+    c = (r**2).sum(1) - sig**2
+    disc = b * b - a * c
+    t = np.full(len(i), np.inf)
+    hit = (b < 0) & (disc >= 0) & (a > 0)
+    t[hit] = c[hit] / (-b[hit] + np.sqrt(disc[hit]))  # the smaller root, without cancellation
+    t[c <= 0] = 0.0
+    k = int(np.argmin(t))
+    if not np.isfinite(t[k]) or t[k] > t_cap:
+        return float("inf"), -1, -1, 0.0, t_cap
+    return float(t[k]), int(i[k]), int(j[k]), float(np.sqrt(a[k])), t_cap
+
+
+def cluster_velocities(sim, labels):
+    """Centre-of-mass velocity of each grain's cluster (N,2) [d_max/t0]."""
+    m = sim.mass
+    n_lab = len(labels)
+    M = np.bincount(labels, weights=m, minlength=n_lab)
+    nz = M > 0
+    V = np.zeros((n_lab, 2))
+    for a in range(2):
+        V[nz, a] = np.bincount(labels, weights=m * sim.vel[:, a], minlength=n_lab)[nz] / M[nz]
+    return V[labels]
+
+
+def internal_kinetic_energy(sim, labels) -> float:
+    """Kinetic energy of the motion relative to each cluster's centre of mass, spins included,
+    per grain [F0 d_max] (the ballistic motion of the clusters taken out)."""
+    dv = sim.vel - cluster_velocities(sim, labels)
+    ke = 0.5 * float(np.sum(sim.mass * (dv**2).sum(1))) + 0.5 * float(np.sum(sim.inertia * sim.omega**2))
+    return ke * sim.params.Kn / len(sim.radius)
+
+
+def free_flight(sim, labels, margin, max_shift):
+    """Jump the ballistic drift of the clusters of a static aggregate: every grain is moved by
+    its cluster's centre-of-mass velocity × Δt, with Δt the time at which the first two
+    clusters would touch less the time to close the last ``margin`` [d_max] (or the window of
+    ``max_shift``, if no two clusters meet in it); the clock advances by Δt. Exact for rigid
+    clusters in free flight (no contact between clusters, the momentum of each conserved);
+    the residual internal motion (called only when its kinetic energy is below agg_static
+    bond energies per grain) is frozen during the jump. Returns Δt [t0] (0: no jump)."""
+    u = cluster_velocities(sim, labels)
+    t, i, j, speed, t_cap = flight_to_contact(sim.pos, sim.radius, sim.L, u, labels, max_shift)
+    dt = t - margin / speed if np.isfinite(t) else t_cap
+    if not (np.isfinite(dt) and dt > 0):
+        return 0.0
+    sim.pos += u * dt
+    sim.time += dt
+    sim.rebuild()
+    sim.compute_forces()
+    return float(dt)
 
 
 def _metrics(sim, target=None, mean_only=False):
@@ -477,6 +562,12 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
                     sim.drag = ap.drag_settle
                 static = m["ke"] < ap.agg_static * e_bond
                 finished = (ncl == 1 and static) or capped
+                if (ncl > 1 and not finished and ap.agg_free_flight
+                        and internal_kinetic_energy(sim, lab) < ap.agg_static * e_bond):
+                    jump = free_flight(sim, lab, ap.agg_flight_margin, ap.agg_flight_max)
+                    if jump > 0:
+                        agg["flights"] = agg.get("flights", 0) + 1
+                        agg["flight_time"] = agg.get("flight_time", 0.0) + jump
             if progress is not None:
                 progress.set_postfix_str(f"aggregation phi={m['phi']:.3f} z={m['z']:.2f} ke={m['ke']:.1e}"
                                          + (f" clusters={m['clusters']}" if "clusters" in m else ""))
@@ -485,6 +576,8 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
                 m.update(stage="aggregate", steps=stage_steps, one_cluster=bool(m["clusters"] == 1),
                          static=bool(m["ke"] < ap.agg_static * e_bond), bond_energy=e_bond, ke0=agg["ke0"],
                          one_cluster_steps=agg.get("one_cluster_steps"), one_cluster_ke=agg.get("one_cluster_ke"),
+                         flights=agg.get("flights", 0), flight_time=agg.get("flight_time", 0.0),
+                         integrated_time=stage_steps * sim.dt,
                          capped=bool(capped and not (m["clusters"] == 1 and m["ke"] < ap.agg_static * e_bond)))
                 history.append(m)
                 if log:

@@ -98,7 +98,8 @@ def test_creep_switch_and_resume_through_it(tmp_path):
     agg, rung = info_a["history"]
     assert rung["converged"] and rung["creep_switches"] >= 2
     out_b = tmp_path / "b.h5"
-    stop = agg["steps"] + rung["relax_at"] - 1000  # before the last switch to the relaxation damping
+    # the checkpoint one check before the last switch to the relaxation damping: densifying
+    stop = agg["steps"] + rung["relax_at"] - ap.check_every
     assert assemble(ap, out=out_b, stop_after_steps=stop) is None
     with h5py.File(str(out_b) + ".ckpt.h5") as f:
         st = json.loads(f.attrs["assembly_state"])

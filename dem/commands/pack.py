@@ -110,7 +110,7 @@ def run(args):
                    aggregation_static=bool(agg.get("static", False)),
                    aggregation_clusters=agg.get("clusters"),
                    aggregation_largest_cluster_fraction=agg.get("largest_cluster_fraction"),
-                   aggregation_steps=agg.get("steps"))
+                   aggregation_steps=agg.get("steps"), aggregation_flights=agg.get("flights", 0))
     if args.json:
         emit_json(summary)
     else:
