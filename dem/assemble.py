@@ -89,7 +89,8 @@ class AssemblyParams:
     checkpoint_steps: int = 50000
     agg_max_steps: int = 500000
     rung_max_steps: int = 2000000
-    dt_safety: float = 0.2
+    dt_safety: float = 0.2  # time step of the aggregation: dt_safety sqrt(m_min/K_n) (critical damping: limit ~0.3)
+    dt_safety_compress: float = 0.3  # time step of the compression ladder (ζ <= 0.5: limit ~0.5), bench_dem_timestep.py
 
     def __post_init__(self):
         if int(self.n) < 2:
@@ -100,7 +101,7 @@ class AssemblyParams:
             raise InputError(f"pressures must be positive, got {self.pressures}")
         self.agg_free_flight = bool(self.agg_free_flight)
         for name in ("agg_flight_margin", "agg_flight_max", "aspect", "phi_gas", "cell_mass", "cell_damping", "barostat_rate", "stiffness_min", "stiffness_max", "inertial_number", "force_tol", "stress_tol", "ke_tol", "relax_switch",
-                     "dt_safety"):
+                     "dt_safety", "dt_safety_compress"):
             v = float(getattr(self, name))
             if not (math.isfinite(v) and v > 0):
                 raise InputError(f"{name} must be positive, got {getattr(self, name)!r}")
@@ -376,6 +377,7 @@ def _metrics(sim, target=None, mean_only=False):
 
 def _install(sim, ap: AssemblyParams, stage: str, rung: int, settling: bool = False, mass_factor: float = 1.0,
              relaxing: bool = False):
+    sim.dt = (ap.dt_safety if stage == "aggregate" else ap.dt_safety_compress) * math.sqrt(float(sim.mass.min()))
     if stage == "aggregate":
         sim.par[5] = ap.damping_agg
         sim.par[6] = ap.damping_t_agg
@@ -477,8 +479,7 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
         creep = _creep_state()
         history = []
         agg = {}
-    sim.dt = ap.dt_safety * math.sqrt(float(sim.mass.min()))
-    _install(sim, ap, stage, rung, settling, mass_factor, relaxing)
+    _install(sim, ap, stage, rung, settling, mass_factor, relaxing)  # sets the stage's time step
     e_bond = bond_energy(cp)
     if "ke0" not in agg:
         agg["ke0"] = sim.kinetic_energy() / len(sim.radius)

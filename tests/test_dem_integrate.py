@@ -103,3 +103,27 @@ def test_thread_count_does_not_change_compression():
     for b in out[1:]:
         for name in ("pos", "vel", "omega", "theta", "force", "torque", "L", "edot", "stress", "act", "xi", "psi"):
             assert np.array_equal(getattr(a, name), getattr(b, name)), name
+
+
+def test_compression_time_step_is_stable_on_a_dense_lattice():
+    """The time step of the compression ladder (AssemblyParams.dt_safety_compress, with the
+    largest normal damping the ladder uses, ζ = 0.5 of critical, no tangential damping) keeps
+    a dense triangular lattice stable (6 contacts per grain: stiffer than any packing here,
+    z ≈ 3): the kinetic energy only decays. At 1.5× that step the explicit scheme is past its
+    damped limit on this lattice and the perturbation grows (measured 2026-12-15: stable at
+    s = 0.3, Kmax/K0 = 65 at s = 0.4; bench/bench_dem_timestep.py gives the limits of a real
+    packing, s ≈ 0.55)."""
+    from dem.assemble import AssemblyParams
+
+    s = AssemblyParams().dt_safety_compress
+    pk = lattice(v=2e-6)
+    m_min = float(np.min(pk.mass)) if pk.mass is not None else 1.0
+    grow = []
+    for f in (1.0, 1.5):
+        dt = f * s * np.sqrt(m_min)
+        n = int(200 / dt)
+        with np.errstate(all="ignore"):
+            k = run(pk, n, dt=dt, damping=0.5, record_every=max(1, n // 100)).record["kinetic"]
+        grow.append(np.max(k) / k[0] if np.all(np.isfinite(k)) else np.inf)
+    assert grow[0] <= 1.0 + 1e-9
+    assert grow[1] > 10.0
