@@ -11,8 +11,13 @@
    cluster is conserved), until all grains form one cluster (union-find over the contacts,
    every ``agg_check_every`` steps) and the kinetic energy per grain is below ``agg_static``
    × the bond energy F0²/(2K_n) + F0 D0/2 ("static"), or ``agg_max_steps`` (reported:
-   ``one_cluster``, ``static``, ``capped`` in the stage's history entry).
-3. Quasistatic isotropic compression through the ladder of P* = ``pressures``: at each rung
+   ``one_cluster``, ``static``, ``capped`` in the stage's history entry). With
+   ``agg_free_flight``, at a cluster count with several clusters whose internal motion is
+   static, the clusters' free flight is jumped to just before their next contact
+   (:func:`free_flight`; ``flights``, ``flight_time`` in the history). Time step
+   ``dt_safety`` × sqrt(m_min/K_n).
+3. Quasistatic isotropic compression through the ladder of P* = ``pressures``, time step
+   ``dt_safety_compress`` × sqrt(m_min/K_n): at each rung
    the barostat (dem.state.Sim.set_barostat; cell mass ×4 for the rest of the rung when the
    cell oscillates at the Nyquist frequency) drives the cell, with normal damping
    ``damping`` × critical, tangential damping ``damping_t`` and background drag ``drag``
