@@ -162,7 +162,7 @@ def _scatter_row(i, pos, vel, omega, radius, Lx, Ly, edot, start, nbr, shx, shy,
     srow[i, 3] = syx
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath={"contract"})
 def scatter_forces(pos, vel, omega, radius, L, edot, start, nbr, shx, shy, act, xi, psi, cm, par, dt, update,
                    sstart, srows, nstripes, force, torque, srow, stress, serial):
     """Forces, torques and stress of the half list, each pair added to both grains (Newton's
