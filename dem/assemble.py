@@ -339,17 +339,19 @@ def internal_kinetic_energy(sim, labels) -> float:
     return ke * sim.params.Kn / len(sim.radius)
 
 
-def free_flight(sim, labels, margin, max_shift):
+def free_flight(sim, labels, margin, max_shift, min_left=float("inf")):
     """Jump the ballistic drift of the clusters of a static aggregate: every grain is moved by
     its cluster's centre-of-mass velocity × Δt, with Δt the time at which the first two
-    clusters would touch less the time to close the last ``margin`` [d_max] (or the window of
-    ``max_shift``, if no two clusters meet in it); the clock advances by Δt. Exact for rigid
+    clusters would touch less the time to close the last ``margin`` [d_max] at their closing
+    speed, or less ``min_left`` [t0] if that is shorter (two clusters already within
+    ``margin`` of each other and closing slowly), or the window of ``max_shift`` if no two
+    clusters meet in it; the clock advances by Δt. Exact for rigid
     clusters in free flight (no contact between clusters, the momentum of each conserved);
     the residual internal motion (called only when its kinetic energy is below agg_static
     bond energies per grain) is frozen during the jump. Returns Δt [t0] (0: no jump)."""
     u = cluster_velocities(sim, labels)
     t, i, j, speed, t_cap = flight_to_contact(sim.pos, sim.radius, sim.L, u, labels, max_shift)
-    dt = t - margin / speed if np.isfinite(t) else t_cap
+    dt = t - min(margin / speed, min_left) if np.isfinite(t) else t_cap
     if not (np.isfinite(dt) and dt > 0):
         return 0.0
     sim.pos += u * dt
@@ -570,7 +572,9 @@ def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams
                 finished = (ncl == 1 and static) or capped
                 if (ncl > 1 and not finished and ap.agg_free_flight
                         and internal_kinetic_energy(sim, lab) < ap.agg_static * e_bond):
-                    jump = free_flight(sim, lab, ap.agg_flight_margin, ap.agg_flight_max)
+                    # at most agg_check_every steps of approach left to the dynamics
+                    jump = free_flight(sim, lab, ap.agg_flight_margin, ap.agg_flight_max,
+                                       min_left=ap.agg_check_every * sim.dt)
                     if jump > 0:
                         agg["flights"] = agg.get("flights", 0) + 1
                         agg["flight_time"] = agg.get("flight_time", 0.0) + jump

@@ -134,3 +134,27 @@ def test_resume_through_free_flights(tmp_path):
     assert final_a.steps == final_b.steps and final_a.time == final_b.time
     assert np.array_equal(final_a.position, final_b.position)
     assert np.array_equal(final_a.tangential_spring, final_b.tangential_spring)
+
+
+def test_free_flight_of_a_slow_approach_within_the_margin():
+    """Two clusters already closer than ``margin`` and closing at 1e-7 d_max/t0 (two large
+    clusters meeting at the end of an aggregation, measured at N = 6300 seed 3: 2e-8 d_max/t0
+    at a gap of 0.01 d_max): the jump leaves ``min_left`` of the approach to the dynamics
+    instead of not jumping at all."""
+    sim = two_dimers()
+    lab = labels_of(sim)
+    speed = 1e-7
+    sim.vel[:] = 0.0
+    sim.vel[2:, 0] = -speed  # the second dimer closes along x
+    t0, *_ = flight_to_contact(sim.pos, sim.radius, sim.L, sim.vel.copy(), lab, max_shift=20.0)
+    # place it 0.005 d_max short of the contact
+    sim.pos[2:, 0] -= (t0 * speed - 0.005)
+    sim.rebuild()
+    t1, *_ = flight_to_contact(sim.pos, sim.radius, sim.L, sim.vel.copy(), lab, max_shift=20.0)
+    assert t1 == pytest.approx(0.005 / speed, rel=1e-6)
+    assert free_flight(sim, lab, margin=0.01, max_shift=20.0) == 0.0  # within the margin: no jump
+    jump = free_flight(sim, lab, margin=0.01, max_shift=20.0, min_left=50.0)
+    assert jump == pytest.approx(t1 - 50.0, rel=1e-9)
+    t2, *_ = flight_to_contact(sim.pos, sim.radius, sim.L, sim.vel.copy(), lab, max_shift=20.0)
+    assert t2 == pytest.approx(50.0, rel=1e-6)
+    assert cross_gaps(sim, lab) > 0
