@@ -263,18 +263,8 @@ def damp_internal(sim, labels, factor):
     """Scale the velocities relative to the centre-of-mass velocity of each cluster, and the
     spins, by ``factor``: dissipation of the internal agitation of the clusters that conserves
     the momentum of every cluster (so the ballistic motion of the clusters is untouched)."""
-    m = sim.mass
-    n_lab = len(labels)
-    M = np.bincount(labels, weights=m, minlength=n_lab)
-    vx = np.bincount(labels, weights=m * sim.vel[:, 0], minlength=n_lab)
-    vy = np.bincount(labels, weights=m * sim.vel[:, 1], minlength=n_lab)
-    nz = M > 0
-    vx[nz] /= M[nz]
-    vy[nz] /= M[nz]
-    cx = vx[labels]
-    cy = vy[labels]
-    sim.vel[:, 0] = cx + factor * (sim.vel[:, 0] - cx)
-    sim.vel[:, 1] = cy + factor * (sim.vel[:, 1] - cy)
+    c = cluster_velocities(sim, labels)
+    sim.vel[:, :] = c + factor * (sim.vel - c)
     sim.omega *= factor
 
 
