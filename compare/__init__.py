@@ -1,7 +1,5 @@
-"""powderwaves.compare: observables shared by the DEM and the continuum, fits, studies, reports.
+"""compare: the DEM and the reduced Cosserat continuum side by side.
 
-`compare.common` (CLI plumbing, atomic writes, progress bars) and `compare.wavefile`
-(the waves HDF5 layout) and `compare.observables` (time of flight, energy front,
-energy fraction near the wall) are leaves: numpy/h5py only, importable by the
-`dem` and `cosserat` command-line layers. No numerical kernel imports `compare`.
+The top floor of the house: it imports :mod:`dem`, :mod:`cosserat` and the shared base
+:mod:`powderwaves`; nothing imports it. ``python -m compare`` is its command line.
 """

@@ -1,7 +1,7 @@
 """Entry point: ``python -m cosserat`` (see :mod:`cosserat.cli`)."""
 import sys
 
-from compare.common import run_cli
+from powderwaves.cli import run_cli
 
 from .cli import main
 

@@ -5,7 +5,7 @@ Subcommands (heavy imports happen inside each ``run_*`` so ``--help`` is instant
 * ``dispersion``: analytic or finite-element (Bloch) branches ω(k), cut-off, band gap,
   complex k in the gap;
 * ``waves``: the seed's wall-driven experiment (1D or 2D), written in the shared waves
-  HDF5 layout, JSON measured with :func:`compare.observables.summarize`;
+  HDF5 layout, JSON measured with :func:`powderwaves.observables.summarize`;
 * ``plot``: dispersion curves with the band gap shaded (PNG).
 """
 from __future__ import annotations
@@ -29,7 +29,7 @@ def _material_args(p: argparse.ArgumentParser) -> None:
 
 
 def material_from_args(args):
-    from compare.common import InputError
+    from powderwaves.errors import InputError
 
     from .material import make_material, material_from_moduli
 
@@ -64,7 +64,7 @@ def add_dispersion(p):
 def _k_grid(args, mat):
     import numpy as np
 
-    from compare.common import InputError, float_list
+    from powderwaves.errors import InputError, float_list
 
     if args.k:
         k = np.array(float_list(args.k, "--k"))
@@ -84,7 +84,9 @@ def run_dispersion(args) -> int:
 
     import numpy as np
 
-    from compare.common import InputError, emit_json, float_list
+    from powderwaves.cli import emit_json
+
+    from powderwaves.errors import InputError, float_list
 
     from . import dispersion as an
 
@@ -183,9 +185,11 @@ def run_waves(args) -> int:
     import math
     import time
 
-    from compare.common import InputError, emit_json, float_list, positive
-    from compare.observables import summarize
-    from compare.wavefile import write_waves
+    from powderwaves.cli import emit_json
+
+    from powderwaves.errors import InputError, float_list, positive
+    from powderwaves.observables import summarize
+    from powderwaves.wavefile import write_waves
 
     from .material import seed_sample_size
 
@@ -277,7 +281,8 @@ def add_plot(p):
 
 
 def run_plot(args) -> int:
-    from compare.common import InputError, emit_json
+    from powderwaves.cli import emit_json
+    from powderwaves.errors import InputError
 
     from .plot import plot_dispersion
 

@@ -42,7 +42,7 @@ import math
 import os
 from dataclasses import asdict, dataclass, replace
 
-from compare.common import InputError
+from powderwaves.errors import InputError
 
 UNITS = {
     "C11": "K_N",

@@ -17,7 +17,7 @@ def plot_dispersion(mat, out: str, kmax: float | None = None, fem: bool = False,
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from compare.common import atomic_path
+    from powderwaves.cli import atomic_path
 
     from . import dispersion as an
 

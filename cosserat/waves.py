@@ -3,8 +3,8 @@
 Drive (as the DEM's): the wall at x = 0 is displaced by u(t) = A sin(ωt) for
 0 ≤ t ≤ 2π/ω and held at 0 afterwards, along x (P) or y (S); the other wall
 component is 0, and the wall at x = L is fixed. Recorded: slice means of u_x, u_y, θ and
-slice kinetic and elastic energies, in :mod:`compare.wavefile`'s layout (one
-:class:`~compare.wavefile.WaveRun` per frequency), so that :mod:`compare.observables`
+slice kinetic and elastic energies, in :mod:`powderwaves.wavefile`'s layout (one
+:class:`~powderwaves.wavefile.WaveRun` per frequency), so that :mod:`powderwaves.observables`
 measures DEM and continuum identically.
 
 Defaults (documented choices, each overridable):
@@ -71,13 +71,13 @@ def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, s
     (default for Newmark). ``info`` holds dt, dt_crit, steps, wall time, blow-up report (a forced unstable
     explicit run stops and has ``blew_up`` True). ``frames`` (optional callable
     ``(t, u_full)``) receives every recorded full state (for XDMF export)."""
-    from compare.wavefile import WaveRun
+    from powderwaves.wavefile import WaveRun
 
     from .slices import FrameBuffer
 
     pol = polarization.upper()
     if pol not in ("P", "S"):
-        from compare.common import InputError
+        from powderwaves.errors import InputError
 
         raise InputError(f"polarization must be P or S, got {polarization!r}")
     mat = model.mat
@@ -106,7 +106,7 @@ def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, s
     dt_req = dt
     if scheme == "explicit" and dt_crit is not None and dt_req > dt_crit:
         if not force:
-            from compare.common import InputError
+            from powderwaves.errors import InputError
 
             raise InputError(f"explicit step dt = {dt_req:.6g} t0 exceeds the CFL limit dt_crit = {dt_crit:.6g} t0 "
                              "(use the newmark scheme, a smaller step, or --force)")
@@ -118,7 +118,7 @@ def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, s
     if mass is None:
         mass = "lumped" if scheme == "explicit" else "consistent"
     if scheme == "explicit" and mass != "lumped":
-        from compare.common import InputError
+        from powderwaves.errors import InputError
 
         raise InputError("the explicit scheme needs the lumped mass")
     info["mass"] = mass
@@ -131,7 +131,8 @@ def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, s
             frames(t, u)
 
     info["setup_s"] = time.perf_counter() - t_setup
-    from compare.common import InputError, progress
+    from powderwaves.cli import progress
+    from powderwaves.errors import InputError
 
     if scheme not in ("explicit", "newmark"):
         raise InputError(f"scheme must be explicit or newmark, got {scheme!r}")

@@ -49,7 +49,7 @@ from dataclasses import asdict, dataclass, field, fields
 import numpy as np
 from numba import njit
 
-from compare.common import InputError
+from powderwaves.errors import InputError
 from dem.params import ContactParams, SizeParams
 
 
@@ -403,7 +403,7 @@ def _ckpt_path(out):
 def _save_ckpt(path, pk, ladder, info):
     import h5py
 
-    from compare.common import atomic_path
+    from powderwaves.cli import atomic_path
     from dem.io import write_group
 
     with atomic_path(path, suffix=".h5") as tmp:
@@ -417,7 +417,7 @@ def _save_ckpt(path, pk, ladder, info):
 
 
 def _load_ckpt(path):
-    from compare.common import open_h5_read
+    from powderwaves.cli import open_h5_read
     from dem.io import read_group
 
     with open_h5_read(path) as f:

@@ -15,7 +15,6 @@ COMMANDS = {
     "plot": ("plot", "draw the force network of a packing (seed Fig. 1)"),
     "moduli": ("moduli", "linearized moduli C11, G, alpha, omega0 of a packing"),
     "waves": ("waves", "wall-driven linear elastic waves in a packing"),
-    "plot-waves": ("plot_waves", "figures of a waves file (seed Figs. 3-15)"),
 }
 
 
@@ -37,7 +36,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     if args._module is None:
-        from compare.common import InputError
+        from powderwaves.errors import InputError
 
         raise InputError(f"command {args.command!r} is not implemented yet")
     return args._module.run(args) or 0

@@ -39,7 +39,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from compare.common import InputError, atomic_path, open_h5_read
+from powderwaves.cli import atomic_path, open_h5_read
+
+from powderwaves.errors import InputError
 
 FORMAT = "powderwaves-packing"
 FORMAT_VERSION = 1

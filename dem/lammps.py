@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from compare.common import InputError
+from powderwaves.errors import InputError
 from dem.io import Packing
 from dem.params import ContactParams
 
@@ -120,7 +120,7 @@ def fill_contacts(pk: Packing, tol: float = TOUCH_TOL) -> Packing:
 
 def write_lammps_data(path, pk: Packing, title: str = "powderwaves packing") -> None:
     """Write ``pk`` as a LAMMPS atom_style sphere data file (2D: z = 0, box z in [-0.5, 0.5])."""
-    from compare.common import atomic_path
+    from powderwaves.cli import atomic_path
 
     dens = 4.0 / np.pi
     with atomic_path(path, suffix=".data") as tmp:

@@ -60,7 +60,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from compare.common import InputError
+from powderwaves.errors import InputError
 
 ZERO_TOL = 1e-9  # eigenvalue counted as zero if |λ| < ZERO_TOL · λ_max (generalized, M-weighted)
 

@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from compare.common import InputError
+from powderwaves.errors import InputError
 
 from . import linear
 

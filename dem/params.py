@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, fields
 
-from compare.common import InputError
+from powderwaves.errors import InputError
 
 
 @dataclass

@@ -85,7 +85,7 @@ class Sim:
         # each pair must have a single periodic image inside the list cutoff
         smax = 0.5 * lmin - 2 * rmax - D0
         if smax <= 0:
-            from compare.common import InputError
+            from powderwaves.errors import InputError
 
             raise InputError(f"periodic cell {self.L.tolist()} too small for grains of diameter {2 * rmax} "
                              f"(need L > 2 (d_max + D0))")

@@ -46,7 +46,7 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit, prange
 
-from compare.common import InputError
+from powderwaves.errors import InputError
 
 from . import linear
 
@@ -354,7 +354,7 @@ class WaveSetup:
 def run_wave(setup: WaveSetup, polarization: str, omega: float, amplitude: float = 1e-6,
              t_end: float | None = None, cp: float | None = None, dt: float | None = None,
              safety: float = SAFETY, force: bool = False, n_records: int = 200):
-    """One wall-driven run; returns a :class:`compare.wavefile.WaveRun` (extra: dt, steps, ...).
+    """One wall-driven run; returns a :class:`powderwaves.wavefile.WaveRun` (extra: dt, steps, ...).
 
     The BLAS thread pool is limited to one thread for the run: OpenBLAS workers left spinning
     by the Lanczos estimate and the recording's dot products otherwise hold the cores that the
@@ -371,7 +371,7 @@ def run_wave(setup: WaveSetup, polarization: str, omega: float, amplitude: float
 def _run_wave(setup: WaveSetup, polarization: str, omega: float, amplitude: float = 1e-6,
               t_end: float | None = None, cp: float | None = None, dt: float | None = None,
               safety: float = SAFETY, force: bool = False, n_records: int = 200):
-    from compare.wavefile import WaveRun
+    from powderwaves.wavefile import WaveRun
 
     pol = str(polarization).upper()
     if pol not in ("P", "S"):

@@ -5,7 +5,7 @@
 Runs P and S drives (one-period sine at the wall x = 0, fixed wall at x = L = 85 d_max,
 the seed's sample length from cosserat.material.seed_sample_size) at omega = 0.05 ... 4,
 writes cosserat_waves_{P,S}.h5 in the shared waves layout and prints, for each
-frequency, the shared observables (compare.observables.summarize): time-of-flight and
+frequency, the shared observables (powderwaves.observables.summarize): time-of-flight and
 energy velocity, the energy fraction within 10 d_max of the wall at the end, the energy
 drift after the drive — the continuum counterpart of the seed's Figs. 13-15. Compare
 with ``python -m compare observables`` on the DEM's waves file.
@@ -13,8 +13,8 @@ with ``python -m compare observables`` on the DEM's waves file.
 import os
 import sys
 
-from compare.observables import summarize
-from compare.wavefile import write_waves
+from powderwaves.observables import summarize
+from powderwaves.wavefile import write_waves
 from cosserat.fem1d import Model1D
 from cosserat.material import material_from_moduli, seed_material, seed_sample_size
 from cosserat.waves import default_resolution, run_waves

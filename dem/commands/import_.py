@@ -16,7 +16,9 @@ def add_arguments(p):
 def run(args):
     import os
 
-    from compare.common import InputError, emit_json
+    from powderwaves.cli import emit_json
+
+    from powderwaves.errors import InputError
     from dem.io import write_packing
     from dem.lammps import read_lammps_data
     from dem import measure

@@ -17,7 +17,8 @@ def add_arguments(p):
 
 
 def run(args):
-    from compare.common import dumps, emit_json, positive, write_text_atomic
+    from powderwaves.cli import dumps, emit_json, write_text_atomic
+    from powderwaves.errors import positive
     from dem.io import read_packing
     from dem.moduli import compute_moduli
 

@@ -31,7 +31,8 @@ def add_arguments(p):
 
 
 def build_params(args):
-    from compare.common import InputError, float_list, load_toml
+    from powderwaves.cli import load_toml
+    from powderwaves.errors import InputError, float_list
     from dem.assemble import AssemblyParams
     from dem.params import ContactParams, SizeParams
 
@@ -80,13 +81,13 @@ def build_params(args):
 def run(args):
     import sys
 
-    from compare.common import emit_json, progress
+    from powderwaves.cli import emit_json, progress
     from dem.params import ContactParams  # noqa: F401
 
     cp, sp, ap = build_params(args)
     import numba
 
-    from compare.common import positive
+    from powderwaves.errors import positive
 
     threads = args.threads if args.threads is not None else numba.config.NUMBA_NUM_THREADS
     positive("--threads", threads)

@@ -15,7 +15,7 @@ def run(args):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from compare.common import atomic_path
+    from powderwaves.cli import atomic_path
     from dem.io import read_packing
     from dem.plot import force_network
 

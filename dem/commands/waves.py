@@ -7,7 +7,7 @@ def add_arguments(p):
     p.add_argument("--polarization", required=True,
                    help="P (left wall driven along x) or S (along y); 'P,S' runs both")
     p.add_argument("--omega", required=True, help="drive frequencies [omega*], comma separated")
-    p.add_argument("--out", required=True, help="output waves file (HDF5, compare.wavefile layout)")
+    p.add_argument("--out", required=True, help="output waves file (HDF5, powderwaves.wavefile layout)")
     p.add_argument("--amplitude", type=float, default=1e-6, help="drive amplitude A [d_max] (default 1e-6)")
     p.add_argument("--t-end", type=float, default=None,
                    help="run time [t0] (default: max(L_free/C_p, 1.2 x 2pi/omega))")
@@ -29,9 +29,11 @@ def run(args):
 
     import numpy as np
 
-    from compare.common import InputError, emit_json, float_list, positive, progress
-    from compare.observables import first_signal_velocity, rotation_parts, summarize
-    from compare.wavefile import write_waves
+    from powderwaves.cli import emit_json, progress
+
+    from powderwaves.errors import InputError, float_list, positive
+    from powderwaves.observables import first_signal_velocity, rotation_parts, summarize
+    from powderwaves.wavefile import write_waves
     from dem import waves
     from dem.io import read_packing
     from dem.moduli import compute_moduli
@@ -59,7 +61,7 @@ def run(args):
     t0 = time.perf_counter()
     import os
 
-    from compare.wavefile import read_waves
+    from powderwaves.wavefile import read_waves
 
     partial = str(args.out) + ".partial.h5"
     settings = {"packing": os.path.abspath(str(args.packing)), "amplitude": args.amplitude, "t_end": args.t_end,

@@ -6,7 +6,7 @@ import pytest
 
 from dem.commands import pack
 
-SCENES = sorted((pathlib.Path(__file__).parent.parent / "scenes").glob("*.toml"))
+SCENES = sorted((pathlib.Path(__file__).parents[2] / "scenes").glob("*.toml"))
 
 
 @pytest.mark.parametrize("scene", SCENES, ids=[s.name for s in SCENES])

@@ -3,8 +3,8 @@ band-gap evanescence, 2D = 1D, space-varying moduli, output layout."""
 import numpy as np
 import pytest
 
-from compare.observables import energy_drift, summarize, tof_velocity
-from compare.wavefile import read_waves, write_waves
+from powderwaves.observables import energy_drift, summarize, tof_velocity
+from powderwaves.wavefile import read_waves, write_waves
 from cosserat.dispersion import decay_rate, semi_infinite_response
 from cosserat.fem1d import Model1D
 from cosserat.fem2d import Model2D
@@ -37,7 +37,7 @@ def test_time_of_flight_S_equals_Cs_at_low_omega():
 def test_fe_matches_exact_half_space_solution(omega):
     """Independent check of the whole time-domain chain: the FE slice fields equal the
     Fourier synthesis of the exact plane-wave response (same drive), and both give the
-    same time of flight with compare.observables."""
+    same time of flight with powderwaves.observables."""
     mod = Model1D(MAT, 60.0, order=2, n_per_slice=8, height=1.0)
     t_end = 60 / MAT.front_speed
     run, info = run_waves(mod, "S", omega, scheme="newmark", dt=0.02, t_end=t_end, dt_out=0.1)
@@ -121,7 +121,7 @@ def test_2d_space_varying_moduli():
     assert tof_velocity(r1) > 1.05 * tof_velocity(r0)
     assert energy_drift(r1) < 5e-3
     bad = dict(grid, C11=np.where(X > 10, 0.1, MAT.C11))
-    from compare.common import InputError
+    from powderwaves.errors import InputError
     from cosserat.fem2d import validate_grid
 
     with pytest.raises(InputError, match="not positive definite"):

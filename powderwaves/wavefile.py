@@ -1,5 +1,5 @@
 """The waves HDF5 layout, written identically by the DEM (``dem waves``) and the continuum
-(``cosserat waves``) so that one observables code (:mod:`compare.observables`) measures both.
+(``cosserat waves``) so that one observables code (:mod:`powderwaves.observables`) measures both.
 
 Layout (units in each dataset's ``unit`` attribute: lengths in d_max, time in
 t0 = 1/ω*, energies in K_N d_max²)::
@@ -31,7 +31,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .common import InputError, atomic_path, open_h5_read
+from .cli import atomic_path, open_h5_read
+
+from .errors import InputError
 
 FORMAT = "powderwaves-waves"
 FORMAT_VERSION = 1

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from compare.common import InputError
+from powderwaves.errors import InputError
 from cosserat.material import (Material, make_material, material_from_moduli, seed_density, seed_material,
                                seed_sample_size)
 

@@ -36,7 +36,7 @@ def figure_style():
 
 def savefig(fig, path) -> None:
     """Save a figure atomically (PNG or PDF by extension)."""
-    from .common import atomic_path
+    from .cli import atomic_path
 
     ext = os.path.splitext(str(path))[1] or ".png"
     with atomic_path(path, suffix=ext) as tmp:

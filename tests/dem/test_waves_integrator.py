@@ -8,8 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from compare import observables as obs
-from compare.common import InputError
+from powderwaves import observables as obs
+from powderwaves.errors import InputError
 from dem import linear, moduli, waves
 from dem.io import write_packing
 
@@ -108,13 +108,14 @@ def test_cli_waves_json_and_bad_input(tmp_path, setup):
     assert [x["polarization"] for x in js["results"]] == ["P", "P", "S", "S"]
     for x in js["results"]:
         assert {"omega", "tof_velocity", "energy_velocity", "energy_fraction_near_wall", "energy_drift"} <= set(x)
-    from compare.wavefile import read_waves
+    from powderwaves.wavefile import read_waves
 
     attrs, runs = read_waves(out)
     assert attrs["model"] == "dem-linear" and len(runs) == 4 and runs[0].theta_rms is not None
     assert attrs["config"]["amplitude"] == 1e-6
     figs = tmp_path / "figs"
-    r = _dem("plot-waves", out, "--out", figs, "--json")
+    r = subprocess.run([sys.executable, "-m", "compare", "plot-waves", str(out), "--out", str(figs), "--json"],
+                       capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert len(json.loads(r.stdout.strip().splitlines()[-1])["figures"]) >= 4 + 4 + 1
     for bad, msg in ((["--omega", "0"], "positive"), (["--omega", "-1"], "positive"),
@@ -131,7 +132,7 @@ def test_cli_waves_resume(tmp_path, setup):
     """Runs already in OUT.partial.h5 with the same settings are reused, not recomputed."""
     import shutil
 
-    from compare.wavefile import read_waves
+    from powderwaves.wavefile import read_waves
 
     pk, s = setup
     f = tmp_path / "pk.h5"

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from compare.common import InputError
+from powderwaves.errors import InputError
 from dem import linear
 from dem.io import Packing, write_packing
 

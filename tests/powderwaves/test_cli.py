@@ -6,7 +6,9 @@ import sys
 import numpy as np
 import pytest
 
-from compare.common import InputError, atomic_path, dumps
+from powderwaves.cli import atomic_path, dumps
+
+from powderwaves.errors import InputError
 
 
 def test_atomic_path_keeps_old_file_on_failure(tmp_path):

@@ -53,7 +53,7 @@ def test_waves_json_and_file(tmp_path):
     for x in d["results"]:
         assert {"tof_velocity", "energy_velocity", "energy_fraction_near_wall", "energy_drift"} <= set(x)
         assert x["tof_velocity"] == pytest.approx((0.46 / 1.0186) ** 0.5, rel=0.02)
-    from compare.wavefile import read_waves
+    from powderwaves.wavefile import read_waves
 
     attrs, runs = read_waves(out)
     assert attrs["model"] == "cosserat-1d" and len(runs) == 2 and attrs["config"]["length"] == 30

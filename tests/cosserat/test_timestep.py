@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from compare.common import InputError
-from compare.observables import energy_drift
+from powderwaves.errors import InputError
+from powderwaves.observables import energy_drift
 from cosserat.fem1d import Model1D
 from cosserat.material import seed_material
 from cosserat.timestep import Drive, cfl_limit, newmark

@@ -1,4 +1,4 @@
-"""Figures of a waves file (seed Figs. 3-15), drawn from any file in the compare.wavefile layout.
+"""Figures of a waves file (seed Figs. 3-15), drawn from any file in the powderwaves.wavefile layout.
 
 Per run (polarization, ω): ``<pol>_w<ω>_fields.png`` — displacement along the drive and the
 slice-mean rotation θ (with the incoherent spread theta_rms dashed) against x at several times
@@ -16,8 +16,8 @@ import os
 
 import numpy as np
 
-from compare import observables as obs
-from compare.style import figure_style, savefig
+from powderwaves import observables as obs
+from powderwaves.style import figure_style, savefig
 
 
 def _times_idx(run, k=5):
@@ -118,7 +118,7 @@ def plot_velocities(runs, outdir, config):
 
 
 def plot_file(path, outdir) -> list[str]:
-    from compare.wavefile import read_waves
+    from powderwaves.wavefile import read_waves
 
     attrs, runs = read_waves(path)
     os.makedirs(outdir, exist_ok=True)

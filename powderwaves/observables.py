@@ -1,7 +1,7 @@
 """Wave observables shared by the DEM and the continuum (seed Figs. 3-15).
 
 A leaf module: numpy only. Each function takes the slice-averaged arrays of a
-:class:`compare.wavefile.WaveRun` (or the run itself) and returns plain numbers/arrays.
+:class:`powderwaves.wavefile.WaveRun` (or the run itself) and returns plain numbers/arrays.
 
 Definitions (all documented so DEM and continuum are measured identically):
 

@@ -10,8 +10,8 @@ import sys
 import numpy as np
 import pytest
 
-from compare import observables as obs
-from compare.wavefile import read_waves
+from powderwaves import observables as obs
+from powderwaves.wavefile import read_waves
 
 
 def _dem(*args):
