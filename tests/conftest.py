@@ -1,12 +1,75 @@
-"""Shared fixtures."""
+"""Shared fixtures and factories of the test suite.
+
+- ``run_cli(package, *args)``: one command of ``python -m dem|cosserat|compare`` in a subprocess;
+- ``cli_json(package, *args)``: the same, asserting exit 0 and returning the last stdout line as JSON;
+- ``small_packing``: a 160-grain cohesive packing at P* = 1 (seed 3, default protocol), made once
+  per test session and shared (read-only) by every test that needs a real disordered packing;
+- ``lattice``: a factory for the perfect triangular lattice of equal disks (exact moduli and
+  Bloch dispersion are known for it);
+- ``one_thread``: kernels on one thread for a module.
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
 import pytest
+
+CLI_TIMEOUT = 600
+
+
+def _run_cli(package: str, *args, env: dict | None = None, timeout: float = CLI_TIMEOUT) -> subprocess.CompletedProcess:
+    """Run ``python -m <package> args...``; return the completed process (text mode)."""
+    e = dict(os.environ)
+    e.setdefault("MPLBACKEND", "Agg")
+    if env:
+        e.update(env)
+    return subprocess.run([sys.executable, "-m", package, *map(str, args)], capture_output=True, text=True,
+                          env=e, timeout=timeout)
+
+
+def _cli_json(package: str, *args, **kw) -> dict:
+    """Run a ``--json`` command, assert it succeeded, return its last stdout line parsed."""
+    r = _run_cli(package, *args, **kw)
+    assert r.returncode == 0, r.stderr[-2000:]
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+@pytest.fixture(scope="session")
+def run_cli():
+    """Factory: ``run_cli("dem", "pack", ...)`` → subprocess.CompletedProcess."""
+    return _run_cli
+
+
+@pytest.fixture(scope="session")
+def cli_json():
+    """Factory: ``cli_json("dem", "moduli", f, "--json")`` → the last stdout line as JSON (exit 0 asserted)."""
+    return _cli_json
+
+
+@pytest.fixture(scope="session")
+def small_packing(tmp_path_factory):
+    """Path of a 160-grain packing at P* = 1 (``dem pack --n 160 --seed 3``), made once per session."""
+    f = tmp_path_factory.mktemp("small_packing") / "n160_s3.h5"
+    _cli_json("dem", "pack", "--n", "160", "--seed", "3", "--out", f, "--json")
+    return f
+
+
+@pytest.fixture(scope="session")
+def lattice():
+    """Factory: ``lattice(nx, ny, d=1.0, Kn=1e5, Kt=1e5)`` → a perfect triangular lattice packing."""
+    from dem.linear import triangular_lattice
+
+    return triangular_lattice
 
 
 @pytest.fixture(scope="module")
 def one_thread():
     """Kernels on one thread (the DEM results do not depend on the thread count, see
-    test_dem_integrate); on a loaded 2-core machine a second thread waiting at barriers
-    makes the suite crawl."""
+    tests/dem/test_integrate.py); on a loaded 2-core machine a second thread waiting at
+    barriers makes the suite crawl."""
     import numba
 
     n = numba.get_num_threads()
