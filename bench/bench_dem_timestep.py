@@ -42,14 +42,15 @@ def main(argv=None):
 
     import numba
 
-    from dem.integrate import run
+    from dem.simulate import run
     from dem.io import read_packing
 
     numba.set_num_threads(1)
     if a.pack:
         pk = read_packing(a.pack)
     else:
-        from dem.assemble import AssemblyParams, assemble
+        from dem.assemble import assemble
+        from dem.params import AssemblyParams
 
         pk = assemble(AssemblyParams(n=400, seed=1))[0]
     pk.params = dict(pk.params, mu=10.0)

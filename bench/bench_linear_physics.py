@@ -30,9 +30,10 @@ OMEGAS = "0.05,0.1,0.25,0.5,1,2,4,4.7,6,8"
 
 
 def quick_pack(n, seed, out, pressure=1.0, inertial_number=0.05, force_tol=1e-3, max_steps=400_000):
-    from dem.assemble import AssemblyParams, _metrics, make_gas
+    from dem.gas import make_gas
+    from dem.measure import live_metrics
     from dem.io import write_packing
-    from dem.params import ContactParams, SizeParams
+    from dem.params import AssemblyParams, ContactParams, SizeParams
     from dem.state import Sim
 
     rng = np.random.default_rng(seed)
@@ -46,7 +47,7 @@ def quick_pack(n, seed, out, pressure=1.0, inertial_number=0.05, force_tol=1e-3,
     while steps < max_steps:
         sim.step(2000)
         steps += 2000
-        m = _metrics(sim, target=pressure)
+        m = live_metrics(sim, target=pressure)
         if m["max_force"] < force_tol and m["max_torque_R"] < force_tol and m["stress_err"] < 1e-2:
             break
     pk = sim.to_packing()

@@ -7,9 +7,10 @@ import os
 
 import numpy as np
 
-from dem.assemble import AssemblyParams, make_gas
+from dem import contact
+from dem.gas import make_gas
 from dem.io import Packing, read_packing, write_packing
-from dem.params import ContactParams, SizeParams
+from dem.params import AssemblyParams, ContactParams, SizeParams
 from dem.state import Sim
 
 CACHE = os.environ.get("PW_BENCH_CACHE", os.path.join("runs", "pw-bench"))
@@ -23,7 +24,7 @@ def dense_base(n, seed=0, steps=40000):
     ap = AssemblyParams(n=n, phi_gas=0.45, v0=0.0, seed=seed)
     gas = make_gas(ap, SizeParams(), ContactParams(), np.random.default_rng(seed))
     sim = Sim.from_packing(gas)
-    sim.par[5] = 0.5
+    sim.par[contact.CN] = 0.5
     sim.drag = 0.005
     sim.set_barostat(1.0, inertial_number=0.03)
     sim.step(steps)
@@ -39,7 +40,7 @@ def tile(pk: Packing, kx: int, ky: int) -> Packing:
     L = pk.lengths
     pos = np.concatenate([pk.position + [i * L[0], j * L[1]] for i in range(kx) for j in range(ky)])
     rad = np.tile(pk.radius, kx * ky)
-    # grains numbered by x, as dem.assemble.make_gas numbers them (a relabelling)
+    # grains numbered by x, as dem.gas.make_gas numbers them (a relabelling)
     order = np.argsort(np.mod(pos[:, 0], kx * L[0]), kind="stable")
     out = Packing(lengths=[kx * L[0], ky * L[1]], position=pos[order], radius=rad[order], params=dict(pk.params))
     return fill_contacts(out)

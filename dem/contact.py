@@ -1,7 +1,9 @@
-"""The contact law of one listed pair (inlined into dem.integrate.scatter_forces), with
-contact history, and per-contact tables and energies over the half neighbour list.
+"""The contact law: the kernel of one listed pair (inlined into
+dem.integrate.scatter_forces), with contact history; per-contact tables and energies over the
+half neighbour list; and the numpy reference of the law (:func:`normal_force`,
+:func:`contact_energy`) that dem.lammps, dem.linear and the tests use.
 
-Conventions (DESIGN.md): n = unit vector from i to j, t = ẑ × n, overlap
+Conventions (docs, "The model"): n = unit vector from i to j, t = ẑ × n, overlap
 h = R_i + R_j − |r_ij|. Normal force N (positive repulsive): N = K_n h − F0 for h ≥ 0,
 N = −F0 (1 + h/D0) for −D0 ≤ h < 0 (attraction range), plus the viscous term
 c_n ḣ_p with c_n = damping · 2 sqrt(m_ij K_n), ḣ_p the rate of approach from the peculiar
@@ -17,7 +19,10 @@ on j: R_j T. Optional rolling spring: ψ grows by (ω_i − ω_j) dt, moment M =
 History per listed pair: ``act`` (1 while in contact: set at touching, cleared when
 h < −D0), ``xi`` [d_max], ``psi`` [rad]; zero for pairs not in contact.
 
-Time here is the engine's unit tau = sqrt(m d_max / F0) (see dem.params).
+Units: the kernels take the parameter vector (:func:`param_vector`) in the force unit the
+caller picks. The engine (dem.state) passes it scaled to K_n = 1: forces in K_n d_max, time
+t0 = sqrt(m/K_n). Tables and energies are asked with the physical vector: forces in F0,
+energies in F0 d_max.
 """
 from __future__ import annotations
 
@@ -28,16 +33,43 @@ from numba import njit
 
 # indices into the parameter vector
 KN, KT, MU, F0, D0, CN, CT, KR, MUR = range(9)
+_VECTOR = ("Kn", "Kt", "mu", "F0", "D0", "damping", "damping_t", "Kr", "mu_r")  # in index order
 
 
 def param_vector(p) -> np.ndarray:
-    """Pack a ContactParams (or dict) into the float64 vector the kernels take."""
-    g = p.get if isinstance(p, dict) else (lambda k, d=0.0: getattr(p, k, d))
-    return np.array(
-        [g("Kn", 1e5), g("Kt", 1e5), g("mu", 0.3), g("F0", 1.0), g("D0", 0.0), g("damping", 0.0),
-         g("damping_t", 0.0), g("Kr", 0.0), g("mu_r", 0.0)],
-        dtype=np.float64,
-    )
+    """Pack a ContactParams (or the parameter dict of a packing) into the float64 vector the
+    kernels take."""
+    from dem.params import ContactParams
+
+    if isinstance(p, dict):
+        p = ContactParams.from_dict(p)
+    return np.array([getattr(p, k) for k in _VECTOR], dtype=np.float64)
+
+
+def normal_force(h, Kn: float, F0: float, D0: float) -> np.ndarray:
+    """N [F0] of a contact with overlap h [d_max] (the conservative part, positive repulsive):
+    K_n h − F0 for h ≥ 0; −F0 (1 + h/D0) for −D0 ≤ h < 0 (−F0 at h < 0 when D0 = 0), h
+    clipped at −D0 (the contact breaks beyond). The numpy reference of pair_law."""
+    h = np.asarray(h, float)
+    if D0 > 0:
+        return np.where(h >= 0, Kn * h - F0, -F0 * (1 + np.maximum(h, -D0) / D0))
+    return np.where(h >= 0, Kn * h - F0, -F0)
+
+
+def contact_energy(h, xi, psi, Kn: float, Kt: float, Kr: float, F0: float, D0: float) -> np.ndarray:
+    """Potential energy [F0 d_max] of each contact in contact (overlap h ≥ −D0 [d_max],
+    tangential spring xi [d_max], rolling spring psi [rad]):
+    U = [K_n h²/2 − F0 h (h ≥ 0) | −F0 (h + h²/(2 D0)) (−D0 ≤ h < 0)] − F0 D0/2
+        + K_t ξ²/2 + K_r ψ²/2,
+    so that ∂U/∂h = N (:func:`normal_force`) and U = 0 when the contact breaks
+    (h = −D0). (Creating a contact at touching when D0 > 0 lowers U by F0 D0/2: the law is
+    hysteretic.)"""
+    h = np.asarray(h, float)
+    if D0 > 0:
+        un = np.where(h >= 0, 0.5 * Kn * h * h - F0 * h, -F0 * (h + 0.5 * h * h / D0))
+    else:
+        un = np.where(h >= 0, 0.5 * Kn * h * h - F0 * h, 0.0)
+    return un + 0.5 * Kt * np.asarray(xi) ** 2 + 0.5 * Kr * np.asarray(psi) ** 2 - 0.5 * F0 * D0
 
 
 @njit(cache=True, inline="always")
@@ -216,27 +248,8 @@ def contact_table(pos, radius, L, start, nbr, shx, shy, act, xi, psi, par):
     return ci, cj, nrm, h, N, T, M, X, P
 
 
-@njit(cache=True)
-def elastic_energy(pos, radius, L, start, nbr, shx, shy, act, xi, psi, par):
-    """Potential energy [F0 d_max] of the active contacts:
-    U = Σ [K_n h²/2 − F0 h (h ≥ 0) | −F0 (h + h²/(2 D0)) (−D0 ≤ h < 0)] − F0 D0/2
-        + K_t ξ²/2 + K_r ψ²/2,
-    so that ∂U/∂h = N (conservative part) and U = 0 when the contact breaks (h = −D0).
-    (Creating a contact at touching when D0 > 0 lowers U by F0 D0/2: the law is hysteretic.)"""
-    n = pos.shape[0]
-    Kn = par[KN]
-    f0 = par[F0]
-    d0 = par[D0]
-    u = 0.0
-    for i in range(n):
-        for k in range(start[i], start[i + 1]):
-            if act[k] == 0:
-                continue
-            j = nbr[k]
-            dx, dy, d, hh = _pair_geometry(pos, radius, L, i, j, shx[k], shy[k])
-            if hh >= 0.0:
-                u += 0.5 * Kn * hh * hh - f0 * hh
-            elif d0 > 0:
-                u += -f0 * (hh + 0.5 * hh * hh / d0)
-            u += 0.5 * par[KT] * xi[k] * xi[k] + 0.5 * par[KR] * psi[k] * psi[k] - 0.5 * f0 * d0
-    return u
+def elastic_energy(pos, radius, L, start, nbr, shx, shy, act, xi, psi, par) -> float:
+    """Potential energy [F0 d_max, with the physical vector ``par``] of the active contacts:
+    :func:`contact_energy` summed over :func:`contact_table`."""
+    _, _, _, h, _, _, _, X, P = contact_table(pos, radius, L, start, nbr, shx, shy, act, xi, psi, par)
+    return float(np.sum(contact_energy(h, X, P, par[KN], par[KT], par[KR], par[F0], par[D0])))

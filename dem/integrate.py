@@ -1,34 +1,36 @@
-"""Velocity Verlet for translations and rotations, with a pressure-controlled periodic cell.
+"""Numba kernels of the engine: velocity Verlet for translations and rotations, the race-free
+force scatter, the list rebuild and the pressure-controlled periodic cell (barostat).
 
-Public API (stable, used by issue 3; units of the packing file: d_max, m, F0, t0 = sqrt(m/K_n)):
+Engine units (dem.state): lengths d_max, masses m, time t0 = sqrt(m/K_n), forces K_n d_max,
+stresses K_n. The Python API over these kernels is dem.simulate (``run``, ``evaluate``) and
+the live state dem.state.Sim.
 
-``run(pk, n_steps, dt=None, damping=0.0, fixed_cell=True, pressure=None, record_every=0,
-callback=None, threads=None, drag=0.0) -> RunResult``
-    Integrate the full nonlinear contact law (history included) from the state of the
-    Packing ``pk`` (not modified) for ``n_steps`` steps of ``dt`` [t0] (default
-    ``dem.params.default_dt``: 0.2 sqrt(m_min/m) t0 = 0.1 t0 for d_min = 0.5). ``damping``
-    is the normal viscous damping as a fraction of the critical damping of each pair (0: the
-    undamped dynamics, energy conserved). ``fixed_cell`` keeps L_x, L_y fixed; otherwise
-    the barostat drives them to the isotropic pressure ``pressure`` [P* = P d_max/F0].
-    Every ``record_every`` steps (0: never) the time [t0], kinetic and elastic energies
-    [F0 d_max] and the pressure [F0/d_max] are recorded, and ``callback(sim)`` is called with
-    the live :class:`dem.state.Sim` (``sim.displacement()``, ``sim.velocity_t0()``, ...).
-    Returns ``RunResult(packing, record)`` where ``packing`` is the final state (resumable).
-
-``evaluate(pk) -> Forces``: net forces [F0] (N, 2), torques [F0 d_max] (N,), the stress
-tensor [F0/d_max] (2, 2), pressure P* and the per-contact table, for the state of ``pk``
-with its history frozen (no damping).
+The barostat's state is one float64 vector (kernels take arrays); its slots are named by the
+``BARO_*`` constants below, and the modes by ``MODE_*``: nothing reads it by a bare index.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit, prange
 
 from dem import contact, neighbors
 from dem.contact import KN, KT
+
+# slots of the barostat vector ``baro``
+BARO_MODE = 0  # MODE_FIXED, MODE_PR or MODE_GAIN
+BARO_P = 1  # target pressure [K_n]
+BARO_MASS = 2  # cell mass M_c (mode PR)
+BARO_DAMPING = 3  # cell damping rate γ [1/t0] (mode PR)
+BARO_RATE_MAX = 4  # cap on |ε̇_a| [1/t0]
+BARO_GAIN_X = 5  # gain of the x axis [1/(t0 K_n)] (mode GAIN; also the aspect-holding gain)
+BARO_GAIN_Y = 6  # gain of the y axis (must stay BARO_GAIN_X + 1: indexed by axis)
+BARO_KEEP_ASPECT = 7  # 1.0: one strain rate for both axes, driven by the mean stress
+BARO_SLOTS = 8
+MODE_FIXED = 0.0  # fixed cell
+MODE_PR = 1.0  # Parrinello-Rahman-like, second order
+MODE_GAIN = 2.0  # overdamped limit, first order
 
 
 @njit(cache=True, inline="always")
@@ -90,9 +92,9 @@ def _half_kick(i, vel, omega, force, torque, minv, iinv, h, keep):
 @njit(parallel=True, cache=True)
 def kick(force, torque, vel, omega, minv, iinv, dt, drag, serial):
     """Second half kick with the new forces (``serial``: plain loop, same results). The same
-    arithmetic is written out in _kick_drift_one, which keeps the velocities in registers
-    between its two half kicks and the drift (through _half_kick: 42 instead of 39 ns per
-    particle-step, N = 6400, one thread, alternating runs)."""
+    arithmetic is written out in _kick_drift_one rather than calling _half_kick there: it
+    keeps the velocities in registers between its two half kicks and the drift, measurably
+    faster per particle-step."""
     h = 0.5 * dt
     keep = 1.0 - h * drag
     if serial:
@@ -214,34 +216,34 @@ def rebuild(pos, radius, mass, L, extra, cell_size, start, nbr, act, xi, psi):
 
 @njit(cache=True)
 def _baro_half(edot, L, stress, baro, dt, area):
-    """Cell strain rates. baro = [mode, P, Mc, gamma, rate_max, gain_x, gain_y, keep_aspect].
+    """Cell strain rates, half a step (slots of ``baro``: the BARO_* constants).
 
-    mode 1 (Parrinello–Rahman-like, second order): ε̈_a = (L_b/L_a)(σ_aa − P)/M_c − γ ε̇_a.
-    mode 2 (overdamped limit, first order): ε̇_a = gain_a (σ_aa − P).
+    MODE_PR (Parrinello–Rahman-like, second order): ε̈_a = (L_b/L_a)(σ_aa − P)/M_c − γ ε̇_a.
+    MODE_GAIN (overdamped limit, first order): ε̇_a = gain_a (σ_aa − P).
     In both |ε̇_a| ≤ rate_max. keep_aspect = 1: one rate for both axes, driven by the mean
-    stress (σ_xx + σ_yy)/2 − P (mode 1 without the L_b/L_a factor, mode 2 with gain_x)."""
-    mode = baro[0]
-    if mode == 0.0:
+    stress (σ_xx + σ_yy)/2 − P (MODE_PR without the L_b/L_a factor, MODE_GAIN with gain_x)."""
+    mode = baro[BARO_MODE]
+    if mode == MODE_FIXED:
         return
-    P = baro[1]
-    rmax = baro[4]
-    if baro[7] == 1.0:
+    P = baro[BARO_P]
+    rmax = baro[BARO_RATE_MAX]
+    if baro[BARO_KEEP_ASPECT] == 1.0:
         sm = 0.5 * (stress[0] + stress[1])
-        if mode == 1.0:
-            e = edot[0] + 0.5 * dt * ((sm - P) / baro[2] - baro[3] * edot[0])
+        if mode == MODE_PR:
+            e = edot[0] + 0.5 * dt * ((sm - P) / baro[BARO_MASS] - baro[BARO_DAMPING] * edot[0])
         else:
-            e = baro[5] * (sm - P)
+            e = baro[BARO_GAIN_X] * (sm - P)
         e = min(max(e, -rmax), rmax)
         edot[0] = e
         edot[1] = e
         return
     for a in range(2):
         b = 1 - a
-        if mode == 1.0:
-            acc = (L[b] / L[a]) * (stress[a] - P) / baro[2] - baro[3] * edot[a]
+        if mode == MODE_PR:
+            acc = (L[b] / L[a]) * (stress[a] - P) / baro[BARO_MASS] - baro[BARO_DAMPING] * edot[a]
             e = edot[a] + 0.5 * dt * acc
         else:
-            e = baro[5 + a] * (stress[a] - P)
+            e = baro[BARO_GAIN_X + a] * (stress[a] - P)
         if e > rmax:
             e = rmax
         elif e < -rmax:
@@ -290,69 +292,12 @@ def advance(nsteps, dt, drag, pos, vel, omega, theta, force, torque, minv, iinv,
     return start, nbr, shx, shy, act, xi, psi, cm, sstart, srows, nstripes, nreb
 
 
-@dataclass
-class RunResult:
-    packing: object
-    record: dict = field(default_factory=dict)
+def __getattr__(name):
+    """``run``, ``evaluate``, ``RunResult``, ``Forces`` live in dem.simulate (the Python API,
+    above the kernels); this alias keeps callers that still name them here working without
+    a static import of dem.simulate (which imports these kernels)."""
+    if name in ("run", "evaluate", "RunResult", "Forces"):
+        import importlib
 
-
-def run(pk, n_steps, dt=None, damping=0.0, fixed_cell=True, pressure=None, record_every=0, callback=None,
-        threads=None, drag=0.0):
-    """See the module docstring. Returns RunResult(packing, record)."""
-    from dem.state import Sim
-
-    if threads is not None:
-        import numba
-
-        numba.set_num_threads(int(threads))
-    sim = Sim.from_packing(pk, damping=damping)
-    if dt is not None:
-        sim.dt = float(dt)
-    sim.drag = float(drag)
-    if fixed_cell:
-        sim.set_barostat(None)
-    else:
-        sim.set_barostat(pk.pressure_target if pressure is None else pressure)
-    rec = {"time": [], "kinetic": [], "elastic": [], "pressure": [], "steps": []}
-
-    def _record():
-        rec["time"].append(sim.time)
-        rec["steps"].append(sim.steps)
-        rec["kinetic"].append(sim.kinetic_energy())
-        rec["elastic"].append(sim.elastic_energy())
-        rec["pressure"].append(sim.pressure())
-        if callback is not None:
-            callback(sim)
-
-    if record_every and record_every > 0:
-        _record()
-        done = 0
-        while done < n_steps:
-            m = min(record_every, n_steps - done)
-            sim.step(m)
-            done += m
-            _record()
-    else:
-        sim.step(int(n_steps))
-    return RunResult(sim.to_packing(), {k: np.asarray(v) for k, v in rec.items()})
-
-
-@dataclass
-class Forces:
-    force: np.ndarray  # (N, 2) [F0]
-    torque: np.ndarray  # (N,) [F0 d_max]
-    stress: np.ndarray  # (2, 2) [F0/d_max], compression positive
-    pressure: float  # P* = tr(σ)/2 [F0/d_max]
-    contacts: dict  # i, j, normal, overlap, normal_force, tangential_force
-
-
-def evaluate(pk) -> Forces:
-    """Forces, torques and stress of the state of ``pk`` (history frozen, no damping)."""
-    from dem.state import Sim
-
-    sim = Sim.from_packing(pk, damping=0.0)
-    sim.compute_forces(update=False)
-    Kn = sim.params.Kn
-    s = sim.stress * Kn
-    st = np.array([[s[0], s[2]], [s[3], s[1]]])
-    return Forces(sim.force * Kn, sim.torque * Kn, st, 0.5 * (s[0] + s[1]), sim.contact_arrays())
+        return getattr(importlib.import_module("dem.simulate"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -59,8 +59,25 @@ UNITS = {
 PARAM_ATTRS = ("Kn", "Kt", "mu", "F0", "D0")
 
 
+class GrainsInCell:
+    """Counts and cell area of a set of grains with contacts (``radius``, ``ci``, ``lengths``),
+    shared by the packing and the linear network (dem.linear.Network)."""
+
+    @property
+    def n(self) -> int:
+        return len(self.radius)
+
+    @property
+    def n_contacts(self) -> int:
+        return len(self.ci)
+
+    @property
+    def area(self) -> float:
+        return float(self.lengths[0] * self.lengths[1])
+
+
 @dataclass
-class Packing:
+class Packing(GrainsInCell):
     """A packing state (see module docstring for units)."""
 
     lengths: np.ndarray
@@ -119,18 +136,6 @@ class Packing:
                 setattr(self, name, np.zeros(0))
 
     @property
-    def n(self) -> int:
-        return len(self.radius)
-
-    @property
-    def n_contacts(self) -> int:
-        return len(self.ci)
-
-    @property
-    def area(self) -> float:
-        return float(self.lengths[0] * self.lengths[1])
-
-    @property
     def phi(self) -> float:
         """Solid fraction Σ π R² / (L_x L_y)."""
         return float(np.pi * np.sum(self.radius**2) / self.area)
@@ -152,7 +157,9 @@ def write_group(g, pk: Packing) -> None:
     g.attrs["format"] = FORMAT
     g.attrs["format_version"] = FORMAT_VERSION
     for k in PARAM_ATTRS:
-        g.attrs[k] = float(pk.params.get(k, 0.0))
+        if k not in pk.params:
+            raise InputError(f"packing to write lacks the contact parameter {k}")
+        g.attrs[k] = float(pk.params[k])
     g.attrs["pressure"] = float(pk.pressure)
     g.attrs["pressure_target"] = float(pk.pressure_target)
     g.attrs["seed"] = int(pk.seed)
@@ -190,27 +197,37 @@ def write_group(g, pk: Packing) -> None:
         g["engine"].attrs["dt"] = float(pk.engine_dt or 0.0)
 
 
-def write_packing(path, pk: Packing, ladder: list[Packing] | None = None) -> None:
-    """Write ``pk`` at the root of ``path`` (atomically), with the ladder states under ``ladder/k``."""
+def write_states(path, pk: Packing, ladder: list[Packing] | None = None, attrs: dict | None = None) -> None:
+    """Write ``pk`` at the root of ``path`` (atomically), the ladder states under ``ladder/k``
+    and the extra root attributes ``attrs``."""
     import h5py
 
     with atomic_path(path, suffix=".h5") as tmp:
         with h5py.File(tmp, "w") as f:
             write_group(f, pk)
+            for k, v in (attrs or {}).items():
+                f.attrs[k] = v
             if ladder:
                 lg = f.create_group("ladder")
                 for k, st in enumerate(ladder):
                     write_group(lg.create_group(str(k)), st)
 
 
+def write_packing(path, pk: Packing, ladder: list[Packing] | None = None) -> None:
+    """Write ``pk`` at the root of ``path`` (atomically), with the ladder states under ``ladder/k``."""
+    write_states(path, pk, ladder)
+
+
 def read_group(g, where: str = "") -> Packing:
     """Read one packing state from an open HDF5 group; InputError on a wrong schema."""
     if g.attrs.get("format") != FORMAT:
         raise InputError(f"{where}: not a powderwaves packing file (format attribute missing)")
+    params = json.loads(g.attrs["params"]) if "params" in g.attrs else {}
+    for k in PARAM_ATTRS:
+        if k not in g.attrs:
+            raise InputError(f"{where}: wrong packing schema (missing attribute {k})")
+        params[k] = float(g.attrs[k])
     try:
-        params = json.loads(g.attrs["params"]) if "params" in g.attrs else {}
-        for k in PARAM_ATTRS:
-            params[k] = float(g.attrs[k])
 
         def opt(name):
             return g[name][()] if name in g else None
@@ -250,7 +267,7 @@ def read_group(g, where: str = "") -> Packing:
         pk.engine_strain_rate = g["engine/strain_rate"][()]
         pk.engine_dt = float(g["engine"].attrs.get("dt", 0.0)) or None
     if pk.tangential_spring is None:
-        pk.tangential_spring = pk.tangential_force / max(params.get("Kt", 1.0), 1e-300)
+        pk.tangential_spring = pk.tangential_force / params["Kt"]
     n = pk.n
     if pk.position.shape != (n, 2) or pk.mass.shape != (n,) or n < 1:
         raise InputError(f"{where}: inconsistent grain arrays")
@@ -273,6 +290,31 @@ def read_packing(path, rung: int | None = None) -> Packing:
 def read_ladder(path) -> list[Packing]:
     """All ladder states of a packing file, in order."""
     with open_h5_read(path) as f:
-        if "ladder" not in f:
-            return []
-        return [read_group(f["ladder"][k], f"{path}:ladder/{k}") for k in sorted(f["ladder"].keys(), key=int)]
+        return _ladder(f, path)
+
+
+def _ladder(f, path) -> list[Packing]:
+    if "ladder" not in f:
+        return []
+    return [read_group(f["ladder"][k], f"{path}:ladder/{k}") for k in sorted(f["ladder"].keys(), key=int)]
+
+
+# ---- checkpoints of the assembly (dem.assemble): a packing file with the stage's bookkeeping
+
+def checkpoint_path(out) -> str:
+    """The checkpoint of the assembly writing the packing ``out``."""
+    return str(out) + ".ckpt.h5"
+
+
+def write_checkpoint(path, pk: Packing, ladder: list[Packing], info: dict) -> None:
+    """The live state ``pk``, the ladder so far and the assembly's bookkeeping ``info`` (JSON)."""
+    write_states(path, pk, ladder, {"assembly_state": json.dumps(info)})
+
+
+def read_checkpoint(path) -> tuple[Packing, list[Packing], dict]:
+    """(state, ladder, info) of a checkpoint written by :func:`write_checkpoint`."""
+    with open_h5_read(path) as f:
+        if "assembly_state" not in f.attrs:
+            raise InputError(f"{path}: not a pack checkpoint")
+        info = json.loads(f.attrs["assembly_state"])
+        return read_group(f, str(path)), _ladder(f, path), info

@@ -6,9 +6,8 @@ sorted by atom id; positions are wrapped into the periodic box [lo, hi) and shif
 cell starts at 0. Contacts are found from the geometry with the contact law: every pair
 with overlap h ≥ −D0 − tol (tol = 1e-9 d_max, so that a pair exactly at touching or at the
 end of the attraction range, as written with finite precision, counts as in contact) gets
-normal n (i → j, minimum image), overlap h, N = K_n h − F0 (or the attraction-range value
-for h < 0, −F0 when D0 = 0) and tangential force and spring 0 (a data file has no
-history).
+normal n (i → j, minimum image), overlap h, N from the contact law
+(dem.contact.normal_force) and tangential force and spring 0 (a data file has no history).
 
 Writing: a data file for ``atom_style sphere`` with ``dimension 2`` (z = 0, thin z box);
 density = 4/π per unit area (use ``set group all density/disc 1.2732395447351628`` in
@@ -19,15 +18,17 @@ from __future__ import annotations
 import numpy as np
 
 from powderwaves.errors import InputError
+from dem.contact import normal_force
 from dem.io import Packing
-from dem.params import ContactParams
+from dem.params import ContactParams, from_table
 
 TOUCH_TOL = 1e-9
 
 
 def read_lammps_data(path, params: dict | None = None) -> Packing:
-    """Read a LAMMPS ``atom_style sphere`` data file into a Packing (see module docstring)."""
-    p = ContactParams.from_dict(params)
+    """Read a LAMMPS ``atom_style sphere`` data file into a Packing (see module docstring);
+    ``params``: contact-law parameters (dem.params.ContactParams fields; the rest default)."""
+    p = from_table(ContactParams, dict(params or {}), str(path))
     try:
         with open(path) as f:
             lines = f.read().splitlines()
@@ -96,7 +97,7 @@ def fill_contacts(pk: Packing, tol: float = TOUCH_TOL) -> Packing:
     """Contacts of ``pk`` from the geometry: pairs with h ≥ −D0 − tol (zero tangential history)."""
     from dem.neighbors import build, wrap_positions
 
-    p = ContactParams.from_dict(pk.params)
+    p = ContactParams.from_dict(pk.params, "packing")
     pos = np.ascontiguousarray(pk.position, float).copy()
     L = np.asarray(pk.lengths, float)
     wrap_positions(pos, L)
@@ -108,9 +109,7 @@ def fill_contacts(pk: Packing, tol: float = TOUCH_TOL) -> Packing:
     r = np.sqrt((d**2).sum(1))
     h = pk.radius[ci] + pk.radius[cj] - r
     nrm = d / r[:, None]
-    N = np.where(h >= 0, p.Kn * h - p.F0, -p.F0 * (1 + h / p.D0) if p.D0 > 0 else -p.F0)
-    if p.D0 > 0:
-        N = np.where(h >= 0, p.Kn * h - p.F0, -p.F0 * (1 + np.maximum(h, -p.D0) / p.D0))
+    N = normal_force(h, p.Kn, p.F0, p.D0)
     pk.position = pos
     pk.ci, pk.cj, pk.normal, pk.overlap, pk.normal_force = ci.astype(np.int64), cj.astype(np.int64), nrm, h, N
     pk.tangential_force = np.zeros(len(ci))

@@ -7,7 +7,7 @@ K_t/K_N), time t0 = 1/ω* = sqrt(m/K_N), frequencies ω*, energies K_N d_max².
 Degrees of freedom: 3 per grain, ordered ``q[3i] = u_x, q[3i+1] = u_y, q[3i+2] = θ`` (u in
 d_max, θ in rad). The mass matrix is diagonal, ``M = diag(m_i, m_i, I_i)``.
 
-Contact kinematics (seed Eq. 1, DESIGN.md conventions): contact c = (i, j), n = unit vector
+Contact kinematics (seed Eq. 1, the conventions of dem.contact): contact c = (i, j), n = unit vector
 from i to j (minimum image), t = ẑ × n, Δ = u_j − u_i,
 
     e1 = n·Δ                   (normal relative displacement δ_n)
@@ -28,7 +28,7 @@ i.e. ½ k_n δ_n² + ½ k_t δ_t², plus, when the geometric (prestress) term is
     G = −(N/ℓ) t⊗t − (T/(2ℓ)) (n⊗t + t⊗n).
 
 Derivation and sign convention: N > 0 is repulsive (force on j = N n − T t, on i = −N n + T t,
-DESIGN.md). When Δ changes by dΔ the branch direction turns by dφ = t·dΔ/ℓ, so n → n + dφ t,
+dem.contact). When Δ changes by dΔ the branch direction turns by dφ = t·dΔ/ℓ, so n → n + dφ t,
 t → t − dφ n, and a force that keeps its magnitudes N, T but turns with the branch changes
 the force on j by N dφ t + T dφ n. Writing df_j = −G dΔ gives G = −(N/ℓ) t⊗t − (T/ℓ) n⊗t.
 The central part −(N/ℓ)(I − n⊗n) = −(N/ℓ) t⊗t is the exact second variation of a central
@@ -61,12 +61,15 @@ import numpy as np
 import scipy.sparse as sp
 
 from powderwaves.errors import InputError
+from dem.contact import normal_force as contact_normal_force
+from dem.io import GrainsInCell, Packing
+from dem.params import KN_DEFAULT, ContactParams
 
 ZERO_TOL = 1e-9  # eigenvalue counted as zero if |λ| < ZERO_TOL · λ_max (generalized, M-weighted)
 
 
 @dataclass
-class Network:
+class Network(GrainsInCell):
     """A fixed contact network with everything needed for the linear problem (units above)."""
 
     lengths: np.ndarray  # (2,) periodic cell [d_max]
@@ -92,18 +95,6 @@ class Network:
             self.lever_i = self.radius[self.ci].copy()
         if self.lever_j is None:
             self.lever_j = self.radius[self.cj].copy()
-
-    @property
-    def n(self) -> int:
-        return len(self.radius)
-
-    @property
-    def n_contacts(self) -> int:
-        return len(self.ci)
-
-    @property
-    def area(self) -> float:
-        return float(self.lengths[0] * self.lengths[1])
 
     @property
     def kt(self) -> float:
@@ -154,10 +145,8 @@ def network_from_packing(pk, cut_x_seam: bool = False, lever: str = "radius") ->
     """
     if pk.n_contacts == 0:
         raise InputError("packing has no contacts: the linearized network is empty")
-    Kn = float(pk.params.get("Kn", 0.0))
-    Kt = float(pk.params.get("Kt", 0.0))
-    if not (Kn > 0):
-        raise InputError(f"packing has no positive normal stiffness Kn (got {Kn})")
+    cp = ContactParams.from_dict(pk.params, "packing")  # refuses a missing Kn; Kt defaults to Kn
+    Kn, Kt = cp.Kn, cp.Kt
     L = np.asarray(pk.lengths, float)
     pos = np.asarray(pk.position, float)
     ci = np.asarray(pk.ci, np.int64)
@@ -191,7 +180,7 @@ def network_from_packing(pk, cut_x_seam: bool = False, lever: str = "radius") ->
         ci=ci[keep], cj=cj[keep], normal=nrm[keep], branch=br[keep],
         normal_force=np.asarray(pk.normal_force, float)[keep],
         tangential_force=np.asarray(pk.tangential_force, float)[keep],
-        Kn=Kn, Kt=Kt, F0=float(pk.params.get("F0", 1.0)),
+        Kn=Kn, Kt=Kt, F0=cp.F0,
         info={"n_cut_seam": int((~keep).sum()), "lever": lever},
         lever_i=li[keep], lever_j=lj[keep],
     )
@@ -469,10 +458,10 @@ def contacts_geometric(position, radius, lengths, gap: float = 0.0):
     return np.minimum(i, j)[o], np.maximum(i, j)[o]
 
 
-def packing_from_contacts(position, radius, lengths, ci, cj, Kn=1e5, Kt=1e5, F0=1.0, mu=0.3, **kw):
-    """A :class:`dem.io.Packing` with the given geometric contacts; N = K_n h − F0, T = 0."""
-    from dem.io import Packing
-
+def packing_from_contacts(position, radius, lengths, ci, cj, Kn=KN_DEFAULT, Kt=None, F0=1.0, mu=0.3, **kw):
+    """A :class:`dem.io.Packing` with the given geometric contacts; N from the contact law
+    (dem.contact.normal_force, D0 = 0), T = 0. ``Kt`` None: K_t = K_n."""
+    Kt = Kn if Kt is None else Kt
     L = np.asarray(lengths, float)
     pos = np.mod(np.asarray(position, float), L)
     d = pos[cj] - pos[ci]
@@ -482,11 +471,11 @@ def packing_from_contacts(position, radius, lengths, ci, cj, Kn=1e5, Kt=1e5, F0=
     return Packing(lengths=L, position=pos, radius=np.asarray(radius, float),
                    params={"Kn": Kn, "Kt": Kt, "mu": mu, "F0": F0, "D0": 0.0},
                    ci=np.asarray(ci, np.int64), cj=np.asarray(cj, np.int64), normal=d / r[:, None],
-                   overlap=h, normal_force=Kn * h - F0, tangential_force=np.zeros(len(ci)),
+                   overlap=h, normal_force=contact_normal_force(h, Kn, F0, 0.0), tangential_force=np.zeros(len(ci)),
                    tangential_spring=np.zeros(len(ci)), **kw)
 
 
-def triangular_lattice(nx: int, ny: int, d: float = 1.0, Kn=1e5, Kt=1e5, F0=1.0):
+def triangular_lattice(nx: int, ny: int, d: float = 1.0, Kn=KN_DEFAULT, Kt=None, F0=1.0):
     """Perfect cohesive triangular lattice of equal disks (diameter d) at its zero-load spacing
     a = d − F0/K_n (every contact force N = K_n h − F0 = 0), periodic nx × ny (ny even)."""
     if ny % 2:
@@ -503,7 +492,7 @@ def triangular_lattice(nx: int, ny: int, d: float = 1.0, Kn=1e5, Kt=1e5, F0=1.0)
 
 
 def disordered_test_packing(nx: int, ny: int, rng: np.random.Generator, jitter: float = 0.06,
-                            spacing: float = 0.86, Kn=1e5, Kt=1e5, F0=1.0):
+                            spacing: float = 0.86, Kn=KN_DEFAULT, Kt=None, F0=1.0):
     """A small disordered test network: a triangular arrangement of polydisperse disks
     (d uniform in [0.5·?, 1]: radii uniform in [0.4, 0.5]) with jittered centres and the
     geometric contacts (overlapping pairs). Not an equilibrium state (its forces do not

@@ -51,7 +51,7 @@ def coordination(n: int, ci, cj) -> dict:
 
 def equilibrium(pk) -> dict:
     """Force/torque imbalance [F0, F0 d_max] and stress [F0/d_max] of the state, history frozen."""
-    from dem.integrate import evaluate
+    from dem.simulate import evaluate
 
     ev = evaluate(pk)
     f = np.sqrt((ev.force**2).sum(1))
@@ -90,4 +90,25 @@ def summary(pk, eq: dict | None = None) -> dict:
         "steps": int(pk.steps),
         "time_t0": float(pk.time),
     }
+    return out
+
+
+def live_metrics(sim, target=None, mean_only=False):
+    """Equilibrium figures of the live state; with ``target`` the relative stress error (the
+    larger of the two normal stresses, or of their mean with ``mean_only``, for the
+    aspect-holding cell) and the deviator (σ_xx − σ_yy)/(2 P)."""
+    Kn = sim.params.Kn
+    f = np.sqrt((sim.force**2).sum(1)) * Kn
+    tq = np.abs(sim.torque) / sim.radius * Kn
+    ke = sim.kinetic_energy() / len(sim.radius)
+    out = {"max_force": float(f.max()), "max_torque_R": float(tq.max()), "ke": ke,
+           "P": sim.pressure(), "phi": float(np.pi * np.sum(sim.radius**2) / (sim.L[0] * sim.L[1]))}
+    if target is not None:
+        s = sim.stress * Kn
+        if mean_only:
+            out["stress_err"] = float(abs(0.5 * (s[0] + s[1]) - target) / target)
+        else:
+            out["stress_err"] = float(max(abs(s[0] - target), abs(s[1] - target)) / target)
+        out["deviator"] = float(0.5 * (s[0] - s[1]) / target)
+    out["z"] = 2.0 * int(np.count_nonzero(sim.act)) / len(sim.radius)
     return out

@@ -12,17 +12,23 @@ import math
 import numpy as np
 
 from dem import contact, integrate
+from dem.integrate import (BARO_DAMPING, BARO_GAIN_X, BARO_GAIN_Y, BARO_KEEP_ASPECT, BARO_MASS, BARO_MODE,
+                           BARO_P, BARO_RATE_MAX, BARO_SLOTS, MODE_GAIN, MODE_PR)
 from dem.params import DT_SAFETY, ContactParams
 
 # Below this many grains the step runs as plain loops even with several numba threads: the
-# thread launches and colour barriers (four per step) cost more than they save. Measured
-# (2 threads against plain loops, 2026-12-14, quiet): N = 400 0.42x, N = 1600 1.27x,
-# N = 6400 1.74x; the crossover lies in between (1000 is a guess, not measured).
+# thread launches and colour barriers (four per step) cost more than they save (two threads
+# are slower than plain loops at N = 400, faster at N = 1600; the crossover lies in between,
+# 1000 is not measured). The serial and parallel loops give bitwise the same trajectory.
 SERIAL_BELOW = 1000
 
 
 def default_dt(mass, safety: float = DT_SAFETY) -> float:
-    """Time step [t0]: safety × sqrt(m_min / m) (i.e. safety × sqrt(m_min/K_n) in physical time)."""
+    """Time step [t0]: safety × sqrt(m_min/m) (safety × sqrt(m_min/K_n) in physical time).
+
+    With safety 0.2 the fastest pair oscillation of the smallest grain (a rotational mode,
+    ω² ≈ 2 z K/m for z ≈ 4 contacts) is sampled with ω dt ≲ 0.8 < 2 (Verlet stability);
+    energy is conserved to ~1e-5 relative over 1e4 steps (tests/dem/test_integrate.py)."""
     return safety * math.sqrt(float(np.min(mass)))
 
 
@@ -55,7 +61,7 @@ class Sim:
         self.rebuilds = 0
         rmax = float(self.radius.max())
         self.skin = 0.1 * 2 * rmax if skin is None else float(skin)
-        self.baro = np.zeros(8)
+        self.baro = np.zeros(BARO_SLOTS)  # the barostat's state, slots dem.integrate.BARO_*
         self.serial = None  # None: plain loops on one thread or small N (see _serial)
         self._set_cut()
         self.disp2 = np.zeros(n)
@@ -116,15 +122,19 @@ class Sim:
         rmax = float(inertial_number) * math.sqrt(Ps / 1.0)
         gam = float(damping_rate)
         mc = float(cell_mass) * Ps / (gam * rmax)
-        self.baro[:5] = [1.0, Ps, mc, gam, rmax]
-        self.baro[7] = 1.0 if keep_aspect else 0.0
+        self.baro[BARO_MODE] = MODE_PR
+        self.baro[BARO_P] = Ps
+        self.baro[BARO_MASS] = mc
+        self.baro[BARO_DAMPING] = gam
+        self.baro[BARO_RATE_MAX] = rmax
+        self.baro[BARO_KEEP_ASPECT] = 1.0 if keep_aspect else 0.0
         self.p_target = float(pressure)
 
     def set_gain(self, gx, gy):
         """Overdamped (first-order) barostat: ε̇_a = g_a (σ_aa − P) [1/(t0 K_n)], still capped."""
-        self.baro[0] = 2.0
-        self.baro[5] = float(gx)
-        self.baro[6] = float(gy)
+        self.baro[BARO_MODE] = MODE_GAIN
+        self.baro[BARO_GAIN_X] = float(gx)
+        self.baro[BARO_GAIN_Y] = float(gy)
 
     # ---- neighbour list ---------------------------------------------------------------
     def rebuild(self):

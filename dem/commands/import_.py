@@ -3,13 +3,12 @@ from __future__ import annotations
 
 
 def add_arguments(p):
+    from dem.params import add_arguments as add_param_options
+
     p.add_argument("file", help="LAMMPS data file (atom_style sphere)")
     p.add_argument("--format", default="lammps-data", choices=["lammps-data"], help="input format")
     p.add_argument("--out", required=True, help="output packing file (HDF5)")
-    p.add_argument("--Kn", type=float, default=1e5, help="normal stiffness [F0/d_max]")
-    p.add_argument("--Kt", type=float, default=None, help="tangential stiffness [F0/d_max] (default Kn)")
-    p.add_argument("--mu", type=float, default=0.3, help="friction coefficient")
-    p.add_argument("--D0", type=float, default=0.0, help="attraction range [d_max]")
+    add_param_options(p, ("contact",))  # the contact law (dem.params.ContactParams)
     p.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
 
 
@@ -22,10 +21,11 @@ def run(args):
     from dem.io import write_packing
     from dem.lammps import read_lammps_data
     from dem import measure
+    from dem.params import given_options
 
     if not os.path.exists(args.file):
         raise InputError(f"file not found: {args.file}")
-    params = {"Kn": args.Kn, "Kt": args.Kt if args.Kt is not None else args.Kn, "mu": args.mu, "D0": args.D0}
+    params = given_options(args, ("contact",))["contact"]
     pk = read_lammps_data(args.file, params)
     summary = measure.summary(pk)
     pk.pressure = summary["pressure"]

@@ -1,18 +1,13 @@
-"""``python -m dem pack``: a cohesive packing by ballistic aggregation and a pressure ladder."""
-from __future__ import annotations
+"""``python -m dem pack``: a cohesive packing by ballistic aggregation and a pressure ladder.
 
-DEFAULT_LADDER = "0.01,0.03,0.1,0.3,1"
+The parameter options (``--n``, ``--Kn``, ...) and their help come from the fields of
+dem.params (ContactParams, SizeParams, AssemblyParams): a field with a ``cli`` flag."""
+from __future__ import annotations
 
 
 def add_arguments(p):
-    p.add_argument("--n", type=int, default=None, help="number of grains (default 400)")
-    p.add_argument("--pressure", default=None,
-                   help=f"P* ladder, comma separated, last = final state (default {DEFAULT_LADDER})")
-    p.add_argument("--seed", type=int, default=None, help="random seed (default 1)")
-    p.add_argument("--aspect", type=float, default=None, help="cell aspect ratio L_x/L_y (default 2)")
-    p.add_argument("--cell-shape", dest="cell_shape", choices=("free", "aspect"), default=None,
-                   help="free: each normal stress driven to P, the aspect drifts (default); "
-                        "aspect: L_x/L_y held, the mean stress driven to P")
+    from dem.params import add_arguments as add_param_options
+
     p.add_argument("--out", required=True, help="output packing file (HDF5)")
     p.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
     p.add_argument("--resume", action="store_true", help="continue from <out>.ckpt.h5")
@@ -20,59 +15,24 @@ def add_arguments(p):
     p.add_argument("--threads", type=int, default=None,
                    help="numba threads (default: all; the result is bitwise the same for any number; "
                         "below 1000 grains the step runs plain loops; extra threads need idle cores)")
-    p.add_argument("--Kn", type=float, default=None, help="normal stiffness [F0/d_max] (default 1e5)")
-    p.add_argument("--Kt", type=float, default=None, help="tangential stiffness [F0/d_max] (default Kn)")
-    p.add_argument("--mu", type=float, default=None, help="friction coefficient (default 0.3)")
-    p.add_argument("--D0", type=float, default=None, help="attraction range [d_max] (default 0)")
-    p.add_argument("--d-min", dest="d_min", type=float, default=None, help="smallest diameter [d_max] (0.5)")
-    p.add_argument("--d-max", dest="d_max", type=float, default=None, help="largest diameter (1, the unit)")
-    p.add_argument("--phi-gas", dest="phi_gas", type=float, default=None, help="gas solid fraction")
-    p.add_argument("--v0", type=float, default=None, help="rms initial velocity [d_max/t0]")
+    add_param_options(p)
 
 
 def build_params(args):
+    """(ContactParams, SizeParams, AssemblyParams) from the scene ``--config`` (if any) with the
+    command-line options on top; InputError naming an unknown table or key."""
     from powderwaves.cli import load_toml
-    from powderwaves.errors import InputError, float_list
-    from dem.assemble import AssemblyParams
-    from dem.params import ContactParams, SizeParams
+    from powderwaves.errors import InputError
+    from dem.params import SECTIONS, from_table, given_options
 
     scene = load_toml(args.config) if args.config else {}
     for k in scene:
-        if k not in ("contact", "sizes", "assembly"):
-            raise InputError(f"{args.config}: unknown table [{k}] (expected contact, sizes, assembly)")
-    c = dict(scene.get("contact", {}))
-    s = dict(scene.get("sizes", {}))
-    a = dict(scene.get("assembly", {}))
-    for name in ("Kn", "Kt", "mu", "D0"):
-        if getattr(args, name) is not None:
-            c[name] = getattr(args, name)
-    if "Kt" not in c and "Kn" in c:
-        c["Kt"] = c["Kn"]
-    for name in ("d_min", "d_max"):
-        if getattr(args, name) is not None:
-            s[name] = getattr(args, name)
-    if args.n is not None:
-        a["n"] = args.n
-    if args.seed is not None:
-        a["seed"] = args.seed
-    if args.aspect is not None:
-        a["aspect"] = args.aspect
-    if args.phi_gas is not None:
-        a["phi_gas"] = args.phi_gas
-    if args.cell_shape is not None:
-        a["cell_shape"] = args.cell_shape
-    if args.v0 is not None:
-        a["v0"] = args.v0
-    if args.pressure is not None:
-        a["pressures"] = float_list(args.pressure, "--pressure")
-    elif "pressures" not in a:
-        a["pressures"] = float_list(DEFAULT_LADDER)
-    try:
-        cp = ContactParams(**c)
-        sp = SizeParams(**s)
-        ap = AssemblyParams(**a)
-    except TypeError as e:
-        raise InputError(f"unknown parameter: {e}")
+        if k not in SECTIONS:
+            raise InputError(f"{args.config}: unknown table [{k}] (expected {', '.join(SECTIONS)})")
+    tables = {s: dict(scene.get(s, {})) for s in SECTIONS}
+    for s, given in given_options(args).items():
+        tables[s].update(given)
+    cp, sp, ap = (from_table(cls, tables[s], args.config or "", s) for s, cls in SECTIONS.items())
     if sp.d_max != 1.0:
         raise InputError("d_max is the length unit and must be 1")
     return cp, sp, ap
@@ -81,14 +41,12 @@ def build_params(args):
 def run(args):
     import sys
 
-    from powderwaves.cli import emit_json, progress
-    from dem.params import ContactParams  # noqa: F401
-
-    cp, sp, ap = build_params(args)
     import numba
 
+    from powderwaves.cli import emit_json, progress
     from powderwaves.errors import positive
 
+    cp, sp, ap = build_params(args)
     threads = args.threads if args.threads is not None else numba.config.NUMBA_NUM_THREADS
     positive("--threads", threads)
     numba.set_num_threads(min(int(threads), numba.config.NUMBA_NUM_THREADS))
@@ -101,17 +59,8 @@ def run(args):
     summary = measure.summary(final)
     final.config = dict(final.config, history=info["history"], rebuilds=info["rebuilds"])
     write_packing(args.out, final, ladder)
-    rungs = [h for h in info["history"] if h.get("stage") == "ladder"]
-    agg = next((h for h in info["history"] if h.get("stage") == "aggregate"), {})
     summary.update(steps=int(info["steps"]), seconds=float(info["seconds"]), seed=ap.seed,
-                   converged=bool(rungs) and all(h.get("converged", False) for h in rungs),
-                   rungs_converged=[bool(h.get("converged", False)) for h in rungs],
-                   rung_steps=[int(h["steps"]) for h in rungs],
-                   aggregation_one_cluster=bool(agg.get("one_cluster", False)),
-                   aggregation_static=bool(agg.get("static", False)),
-                   aggregation_clusters=agg.get("clusters"),
-                   aggregation_largest_cluster_fraction=agg.get("largest_cluster_fraction"),
-                   aggregation_steps=agg.get("steps"), aggregation_flights=agg.get("flights", 0))
+                   **_history_summary(info["history"]))
     if args.json:
         emit_json(summary)
     else:
@@ -119,3 +68,17 @@ def run(args):
               f"P*={summary['pressure']:.4g} max|F|={summary['max_force_imbalance']:.2e} "
               f"steps={summary['steps']} {summary['seconds']:.1f}s", file=sys.stdout)
     return 0
+
+
+def _history_summary(history) -> dict:
+    """The figures of the stages' history entries that the JSON summary reports."""
+    rungs = [h for h in history if h.get("stage") == "ladder"]
+    agg = next((h for h in history if h.get("stage") == "aggregate"), {})
+    return dict(converged=bool(rungs) and all(h.get("converged", False) for h in rungs),
+                rungs_converged=[bool(h.get("converged", False)) for h in rungs],
+                rung_steps=[int(h["steps"]) for h in rungs],
+                aggregation_one_cluster=bool(agg.get("one_cluster", False)),
+                aggregation_static=bool(agg.get("static", False)),
+                aggregation_clusters=agg.get("clusters"),
+                aggregation_largest_cluster_fraction=agg.get("largest_cluster_fraction"),
+                aggregation_steps=agg.get("steps"), aggregation_flights=agg.get("flights", 0))

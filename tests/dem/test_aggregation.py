@@ -1,4 +1,4 @@
-"""The free-flight jump of the aggregation stage (dem.assemble.free_flight): the predicted
+"""The free-flight jump of the aggregation stage (dem.clusters.free_flight): the predicted
 first contact between clusters against step-by-step dynamics, the jump itself (rigid
 translation, momentum, clock), and its effect on a small assembly (one cluster instead of the
 step cap) with a bitwise resume through jumps."""
@@ -8,9 +8,9 @@ import h5py
 import numpy as np
 import pytest
 
-from dem.assemble import (AssemblyParams, assemble, cluster_labels, flight_to_contact, free_flight,
-                          internal_kinetic_energy)
-from dem.params import ContactParams
+from dem.assemble import assemble
+from dem.clusters import cluster_labels, flight_to_contact, free_flight, internal_kinetic_energy
+from dem.params import AssemblyParams, ContactParams
 from dem.state import Sim
 
 pytestmark = pytest.mark.usefixtures("one_thread")

@@ -7,7 +7,7 @@ import pytest
 
 from dem import contact
 from dem.io import Packing
-from dem.integrate import evaluate, run
+from dem.simulate import evaluate, run
 from dem.state import Sim
 
 
@@ -27,7 +27,7 @@ def two_disks(h, r=(0.5, 0.4), v_rel=(0.0, 0.0), params=None, history=True):
         pk.cj = np.array([1])
         pk.normal = np.array([[1.0, 0]])
         pk.overlap = np.array([h])
-        pk.normal_force = np.array([KN * h - 1])
+        pk.normal_force = contact.normal_force([h], KN, 1.0, 0.0)
         pk.tangential_force = np.zeros(1)
         pk.tangential_spring = np.zeros(1)
     return pk

@@ -2,7 +2,8 @@
 import numpy as np
 import pytest
 
-from dem.integrate import run
+from dem import contact
+from dem.simulate import run
 from dem.io import Packing, read_packing, write_packing
 from dem.lammps import fill_contacts
 
@@ -75,8 +76,8 @@ def test_thread_count_does_not_change_compression():
     threads work)."""
     import numba
 
-    from dem.assemble import AssemblyParams, make_gas
-    from dem.params import ContactParams, SizeParams
+    from dem.gas import make_gas
+    from dem.params import AssemblyParams, ContactParams, SizeParams
     from dem.state import Sim
 
     if numba.config.NUMBA_NUM_THREADS < 2:
@@ -90,8 +91,8 @@ def test_thread_count_does_not_change_compression():
             numba.set_num_threads(threads)
             sim = Sim.from_packing(gas)
             sim.serial = serial
-            sim.par[5] = 0.3
-            sim.par[6] = 0.2
+            sim.par[contact.CN] = 0.3
+            sim.par[contact.CT] = 0.2
             sim.drag = 0.01
             sim.set_barostat(0.5, inertial_number=0.05)
             sim.step(3000)
@@ -113,7 +114,7 @@ def test_compression_time_step_is_stable_on_a_dense_lattice():
     damped limit on this lattice and the perturbation grows (measured 2026-12-15: stable at
     s = 0.3, Kmax/K0 = 65 at s = 0.4; bench/bench_dem_timestep.py gives the limits of a real
     packing, s ≈ 0.55)."""
-    from dem.assemble import AssemblyParams
+    from dem.params import AssemblyParams
 
     s = AssemblyParams().dt_safety_compress
     pk = lattice(v=2e-6)

@@ -9,9 +9,11 @@ import h5py
 import numpy as np
 import pytest
 
-from dem.assemble import AssemblyParams, assemble, make_gas
+from dem import contact
+from dem.assemble import assemble
+from dem.gas import make_gas
 from dem.io import read_ladder, read_packing, write_packing
-from dem.params import ContactParams, SizeParams
+from dem.params import AssemblyParams, ContactParams, SizeParams
 from dem.state import Sim
 
 
@@ -32,7 +34,7 @@ def test_pressure_control_reaches_target():
     ap = AssemblyParams(n=80, phi_gas=0.45, v0=0.0, seed=2)
     gas = make_gas(ap, SizeParams(), ContactParams(), np.random.default_rng(2))
     sim = Sim.from_packing(gas)
-    sim.par[5] = 0.5
+    sim.par[contact.CN] = 0.5
     sim.drag = 0.005
     sim.set_barostat(1.0, inertial_number=0.03)
     for _ in range(800):
@@ -54,7 +56,7 @@ def test_aspect_holding_cell_reaches_mean_pressure():
     aspects = {}
     for keep in (True, False):
         sim = Sim.from_packing(gas)
-        sim.par[5] = 0.5
+        sim.par[contact.CN] = 0.5
         sim.drag = 0.005
         a0 = sim.L[0] / sim.L[1]
         sim.set_barostat(1.0, inertial_number=0.03, keep_aspect=keep)
@@ -115,7 +117,7 @@ def test_cluster_count_matches_graph_components():
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
-    from dem.assemble import n_clusters
+    from dem.clusters import n_clusters
 
     rng = np.random.default_rng(0)
     for n in (1, 7, 300):
@@ -129,7 +131,8 @@ def test_aggregation_ends_with_one_static_cluster():
     """Default aggregation protocol at small N: the stage ends because every grain is in one
     cluster and the kinetic energy per grain is below the bond energy, not at the step cap;
     the first compressed state is still one cluster."""
-    from dem.assemble import bond_energy, n_clusters
+    from dem.clusters import n_clusters
+    from dem.params import bond_energy
 
     ap = AssemblyParams(n=60, pressures=[0.01], seed=4, rung_max_steps=2000)
     final, ladder, info = assemble(ap)
@@ -153,7 +156,7 @@ def test_every_rung_converges_to_the_tolerances():
     stored equilibrium states, re-evaluated from the file data with frozen history, meet the
     tolerances (force and torque/R < 1e-4 F0, both normal stresses within 1e-3 of P*)."""
     from dem import measure
-    from dem.integrate import evaluate
+    from dem.simulate import evaluate
 
     ap = AssemblyParams(n=80, seed=3)
     final, ladder, info = assemble(ap)
@@ -195,7 +198,7 @@ def test_cli_pack_import_plot(tmp_path):
     # the stored contact forces are those of the geometry and history
     nrm = np.linalg.norm(pk.normal, axis=1)
     assert np.allclose(nrm, 1)
-    assert np.allclose(pk.normal_force[pk.overlap >= 0], 1e5 * pk.overlap[pk.overlap >= 0] - 1)
+    assert np.allclose(pk.normal_force, contact.normal_force(pk.overlap, 1e5, 1.0, 0.0))
     # LAMMPS round trip: same contacts from the geometry
     from dem.lammps import write_lammps_data
 
