@@ -1,4 +1,4 @@
-"""Physics study of the linear layer (issue 3) over several packings, against the seed.
+"""Physics study of the linear layer over several packings, against the seed.
 
 For each packing file: the moduli (``dem moduli``: C11, G, B, α, α_affine, ω0, ρ, J, C_p,
 C_s) and, with ``--sweep``, the two-polarization frequency sweep (``dem waves``), timed. Prints
@@ -6,7 +6,7 @@ a table with mean ± standard deviation over the samples and the seed's values.
 
 Packings: files given on the command line (``dem pack`` outputs, the seed's protocol), or,
 with ``--quick N --seeds S``, packings made here by a FALLBACK protocol that is NOT the seed's
-(no ballistic aggregation stage: an RSA gas at φ = 0.42 compressed directly by the issue-2
+(no ballistic aggregation stage: an RSA gas at φ = 0.42 compressed directly by the
 barostat at P* = 1 with normal damping 0.5 × critical and inertial number 0.05, until the
 largest net force is below 1e-3 F0 and the stress within 1 % of P*). It exists for quick
 studies: the seed's protocol (dem pack) takes 8–12 min for N = 6300 on the 2-core machine.

@@ -84,7 +84,12 @@ def pair_law(i, j, k, dx, dy, d2, pos, vel, omega, radius, cm, edot, act, xi, ps
     without it the forces of the current history are evaluated (history frozen, newly
     touching pairs counted as in contact). ``cm[k]`` =
     2 sqrt(m_i m_j/(m_i + m_j)) (:func:`pair_mass_factor`), ``skn``, ``skt`` = sqrt(K_n),
-    sqrt(K_t): the critical damping of the pair is cm[k] skn (normal), cm[k] skt (tangential)."""
+    sqrt(K_t): the critical damping of the pair is cm[k] skn (normal), cm[k] skt (tangential).
+
+    One function, longer than the others: it is inlined into the innermost loop of the force
+    scatter, where its branches (normal, tangential with the Coulomb cap, rolling) share the
+    geometry (h, n, t) and the elastic normal force N_e; kept whole, they stay in registers and
+    the law's arithmetic in one place (any reordering changes the trajectories bitwise)."""
     Kn = par[KN]
     ri = radius[i]
     rj = radius[j]

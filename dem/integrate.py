@@ -72,6 +72,9 @@ def kick_drift(pos, vel, omega, theta, force, torque, minv, iinv, dt, drag, sx, 
     (no thread launch), same results."""
     h = 0.5 * dt
     keep = 1.0 - h * drag
+    # serial twin of the prange loop below: a prange loop always launches the thread pool,
+    # which costs more than the loop itself on one thread or at small N (dem.state.SERIAL_BELOW);
+    # both visit the same grains with the same arithmetic, so the results are bitwise the same
     if serial:
         for i in range(pos.shape[0]):
             _kick_drift_one(i, pos, vel, omega, theta, force, torque, minv, iinv, dt, h, keep, sx, sy, pos_ref, rx,
@@ -97,7 +100,7 @@ def kick(force, torque, vel, omega, minv, iinv, dt, drag, serial):
     faster per particle-step."""
     h = 0.5 * dt
     keep = 1.0 - h * drag
-    if serial:
+    if serial:  # serial twin of the prange loop (see kick_drift)
         for i in range(vel.shape[0]):
             _half_kick(i, vel, omega, force, torque, minv, iinv, h, keep)
     else:
@@ -183,7 +186,7 @@ def scatter_forces(pos, vel, omega, radius, L, edot, start, nbr, shx, shy, act, 
     ncol = 3 if nstripes >= 3 else 1
     for col in range(ncol):
         nq = (nstripes - col + ncol - 1) // ncol
-        if serial:
+        if serial:  # serial twin of the prange loop (see kick_drift); same order within each stripe
             for q in range(nq):
                 s = col + ncol * q
                 for r in range(sstart[s], sstart[s + 1]):

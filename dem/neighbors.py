@@ -81,6 +81,17 @@ def _offsets(nc):
     return off, False
 
 
+@njit(cache=True, inline="always")
+def _min_image(d, length, half):
+    """Minimum image of a coordinate difference d of wrapped positions (|d| < length) and its
+    image shift in cell lengths (-1, 0, 1)."""
+    if d > half:
+        return d - length, -1
+    if d < -half:
+        return d + length, 1
+    return d, 0
+
+
 @njit(parallel=True, cache=True)
 def _scan(pos, radius, L, extra, ncx, ncy, cell, cstart, cpart, start, nbr, shx, shy, count_only, counts):
     n = pos.shape[0]
@@ -103,22 +114,8 @@ def _scan(pos, radius, L, extra, ncx, ncy, cell, cstart, cpart, start, nbr, shx,
                     j = cpart[q]
                     if j <= i:
                         continue
-                    dx = pos[j, 0] - pos[i, 0]
-                    dy = pos[j, 1] - pos[i, 1]
-                    sx = 0
-                    sy = 0
-                    if dx > hx:
-                        dx -= L[0]
-                        sx = -1
-                    elif dx < -hx:
-                        dx += L[0]
-                        sx = 1
-                    if dy > hy:
-                        dy -= L[1]
-                        sy = -1
-                    elif dy < -hy:
-                        dy += L[1]
-                        sy = 1
+                    dx, sx = _min_image(pos[j, 0] - pos[i, 0], L[0], hx)
+                    dy, sy = _min_image(pos[j, 1] - pos[i, 1], L[1], hy)
                     rc = radius[i] + radius[j] + extra
                     if dx * dx + dy * dy < rc * rc:
                         if not count_only:

@@ -137,12 +137,19 @@ class Sim:
         self.baro[BARO_GAIN_Y] = float(gy)
 
     # ---- neighbour list ---------------------------------------------------------------
+    # the list, its contact history and the stripes of the scatter, in the order the kernels
+    # (dem.integrate.rebuild, advance) return them
+    LIST_ARRAYS = ("start", "nbr", "shx", "shy", "act", "xi", "psi", "cm", "sstart", "srows", "nstripes")
+
+    def _set_list(self, arrays) -> None:
+        for name, value in zip(self.LIST_ARRAYS, arrays, strict=True):
+            setattr(self, name, value)
+
     def rebuild(self):
         """Wrap positions into [0, L), rebuild the list, carry the history (a no-op physically)."""
         self._set_cut()
-        (self.start, self.nbr, self.shx, self.shy, self.act, self.xi, self.psi, self.cm, self.sstart, self.srows,
-         self.nstripes) = integrate.rebuild(self.pos, self.radius, self.mass, self.L, self.extra, self.cell_size,
-                                            self.start, self.nbr, self.act, self.xi, self.psi)
+        self._set_list(integrate.rebuild(self.pos, self.radius, self.mass, self.L, self.extra, self.cell_size,
+                                         self.start, self.nbr, self.act, self.xi, self.psi))
         self.pos_ref = self.pos.copy()
         self.L_ref = self.L.copy()
 
@@ -204,14 +211,14 @@ class Sim:
         bitwise the same for any number)."""
         if n <= 0:
             return
+        # the kernel's arguments in its order: grains, cell and barostat, list geometry, the list
         out = integrate.advance(
             int(n), self.dt, self.drag, self.pos, self.vel, self.omega, self.theta, self.force, self.torque,
             self.minv, self.iinv, self.radius, self.mass, self.L, self.edot, self.stress, self.baro, self.par,
-            self.extra, self.cell_size, self.skin, self.cutmax, self.pos_ref, self.L_ref, self.start, self.nbr,
-            self.shx, self.shy, self.act, self.xi, self.psi, self.cm, self.sstart, self.srows, self.nstripes,
-            self.srow, self.disp2, self._serial())
-        (self.start, self.nbr, self.shx, self.shy, self.act, self.xi, self.psi, self.cm, self.sstart, self.srows,
-         self.nstripes, nreb) = out
+            self.extra, self.cell_size, self.skin, self.cutmax, self.pos_ref, self.L_ref,
+            *(getattr(self, name) for name in self.LIST_ARRAYS), self.srow, self.disp2, self._serial())
+        self._set_list(out[:-1])
+        nreb = out[-1]
         self.rebuilds += int(nreb)
         self.steps += int(n)
         self.time += n * self.dt

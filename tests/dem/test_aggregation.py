@@ -106,7 +106,7 @@ def test_free_flight_jump_is_the_free_flight_of_rigid_clusters():
 
 def test_free_flight_ends_aggregation_with_one_cluster():
     """N = 160, seed 3: without the jump the aggregation is still two clusters at the
-    5e5-step cap (measured 2026-12-15: a small cluster drifting through a pore); with it the
+    5e5-step cap (a small cluster drifting through a pore); with it the
     stage ends by its criterion, one static cluster, in fewer steps."""
     kw = dict(n=160, seed=3, pressures=[0.01], rung_max_steps=500, final_rung_max_steps=500)
     _, _, info = assemble(AssemblyParams(**kw))

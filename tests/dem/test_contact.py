@@ -50,17 +50,15 @@ def test_tensile_strength_is_F0():
 
 @pytest.mark.parametrize("frac,bound", [(0.95, True), (1.05, False)])
 def test_escape_velocity_of_the_adhesion_well(frac, bound):
-    # undamped: the pair at h = F0/Kn separates iff ½ m_eff v² > F0²/(2 Kn)
+    # undamped: the pair at h = F0/Kn separates iff its kinetic energy ½ m_eff K_n v² [F0 d_max]
+    # (v in d_max/t0, t0 = sqrt(m/K_n)) exceeds the well F0²/(2 K_n): v_c = F0/(K_n sqrt(m_eff))
     r = (0.5, 0.4)
     m = [4 * x * x for x in r]
     meff = m[0] * m[1] / (m[0] + m[1])
-    vc = 1.0 / math.sqrt(KN * meff)  # [d_max/tau]
-    v = frac * vc * math.sqrt(KN) ** -1 * math.sqrt(KN)  # same number, see units below
-    # packing velocities are in d_max/t0 = sqrt(Kn) d_max/tau
-    pk = two_disks(1.0 / KN, r=r, v_rel=(frac * vc / math.sqrt(KN), 0.0))
+    vc = 1.0 / (KN * math.sqrt(meff))  # [d_max/t0]
+    pk = two_disks(1.0 / KN, r=r, v_rel=(frac * vc, 0.0))
     res = run(pk, 3000, damping=0.0)
     assert (res.packing.n_contacts == 1) == bound
-    del v
 
 
 def test_coulomb_limit_and_spring_growth():
@@ -186,3 +184,15 @@ def test_total_force_and_angular_momentum_balance():
     assert abs(hT) > 1e-7  # the springs are loaded
     assert abs(L - hT) < 1e-9 * (np.abs(F).max() * 40)
     assert np.abs(F).max() > 0.1  # non-trivial forces
+
+
+@pytest.mark.parametrize("h,D0", [(2e-5, 0.0), (1e-12, 0.0), (3e-5, 0.1), (-0.04, 0.1)])
+def test_contact_table_force_is_the_numpy_reference(h, D0):
+    # the kernel's per-contact N (contact_table) and the numpy reference of the law agree
+    sim = Sim.from_packing(two_disks(h, params=dict(D0=D0)))
+    c = sim.contact_arrays()
+    assert len(c["i"]) == 1
+    ref = contact.normal_force(c["overlap"], KN, 1.0, D0)
+    assert c["normal_force"][0] == pytest.approx(float(ref[0]), rel=1e-12, abs=1e-12)
+    assert evaluate(two_disks(h, params=dict(D0=D0))).force[0, 0] == pytest.approx(float(ref[0]), rel=1e-9,
+                                                                                   abs=1e-9)

@@ -111,9 +111,8 @@ def test_compression_time_step_is_stable_on_a_dense_lattice():
     largest normal damping the ladder uses, ζ = 0.5 of critical, no tangential damping) keeps
     a dense triangular lattice stable (6 contacts per grain: stiffer than any packing here,
     z ≈ 3): the kinetic energy only decays. At 1.5× that step the explicit scheme is past its
-    damped limit on this lattice and the perturbation grows (measured 2026-12-15: stable at
-    s = 0.3, Kmax/K0 = 65 at s = 0.4; bench/bench_dem_timestep.py gives the limits of a real
-    packing, s ≈ 0.55)."""
+    damped limit on this lattice and the perturbation grows (stable at s = 0.3, Kmax/K0 = 65 at s = 0.4;
+    bench/bench_dem_timestep.py gives the limits of a real packing, s ≈ 0.55)."""
     from dem.params import AssemblyParams
 
     s = AssemblyParams().dt_safety_compress

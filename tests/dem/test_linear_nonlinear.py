@@ -1,4 +1,4 @@
-"""Linear dynamics (dem.waves) against the nonlinear DEM (dem.integrate, issue 2).
+"""Linear dynamics (dem.waves) against the nonlinear DEM (dem.simulate.run).
 
 Default: the perfect cohesive triangular lattice at zero load (an exact equilibrium of the
 nonlinear contact law, every N = 0 and T = 0) perturbed by a random velocity field: at amplitude
