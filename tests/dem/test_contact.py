@@ -194,5 +194,6 @@ def test_contact_table_force_is_the_numpy_reference(h, D0):
     assert len(c["i"]) == 1
     ref = contact.normal_force(c["overlap"], KN, 1.0, D0)
     assert c["normal_force"][0] == pytest.approx(float(ref[0]), rel=1e-12, abs=1e-12)
-    assert evaluate(two_disks(h, params=dict(D0=D0))).force[0, 0] == pytest.approx(float(ref[0]), rel=1e-9,
+    # force on grain 0 from grain 1: −N n with n = +x
+    assert evaluate(two_disks(h, params=dict(D0=D0))).force[0, 0] == pytest.approx(-float(ref[0]), rel=1e-9,
                                                                                    abs=1e-9)
