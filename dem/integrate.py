@@ -255,14 +255,22 @@ def _baro_half(edot, L, stress, baro, dt, area):
 
 
 @njit(cache=True)
-def advance(nsteps, dt, drag, pos, vel, omega, theta, force, torque, minv, iinv, radius, mass, L, edot, stress,
-            baro, par, extra, cell_size, skin, cutmax, pos_ref, L_ref,
-            start, nbr, shx, shy, act, xi, psi, cm, sstart, srows, nstripes, srow, disp2, serial):
+def advance(nsteps, dt, drag, grains, cell, geometry, nlist, serial):
     """n steps of velocity Verlet (translation, rotation, cell strain rates); rebuilds the
     neighbour list when the largest peculiar displacement since the last build plus the
     affine strain could bring an unlisted pair into contact. Returns the (possibly new)
     list, history and stripe arrays and the number of rebuilds. ``serial``: plain loops,
-    no thread launches (for one thread; bitwise the same trajectory)."""
+    no thread launches (for one thread; bitwise the same trajectory).
+
+    The state comes in four tuples (dem.state.Sim.step builds them), updated in place:
+    ``grains`` = (pos, vel, omega, theta, force, torque, minv, iinv, radius, mass, srow, disp2),
+    ``cell`` = (L, edot, stress, baro, par), the list geometry ``geometry`` = (extra,
+    cell_size, skin, cutmax, pos_ref, L_ref) and the list ``nlist`` = (start, nbr, shx, shy,
+    act, xi, psi, cm, sstart, srows, nstripes), as :func:`rebuild` returns it."""
+    pos, vel, omega, theta, force, torque, minv, iinv, radius, mass, srow, disp2 = grains
+    L, edot, stress, baro, par = cell
+    extra, cell_size, skin, cutmax, pos_ref, L_ref = geometry
+    start, nbr, shx, shy, act, xi, psi, cm, sstart, srows, nstripes = nlist
     nreb = 0
     for s in range(nsteps):
         _baro_half(edot, L, stress, baro, dt, L[0] * L[1])

@@ -211,12 +211,12 @@ class Sim:
         bitwise the same for any number)."""
         if n <= 0:
             return
-        # the kernel's arguments in its order: grains, cell and barostat, list geometry, the list
-        out = integrate.advance(
-            int(n), self.dt, self.drag, self.pos, self.vel, self.omega, self.theta, self.force, self.torque,
-            self.minv, self.iinv, self.radius, self.mass, self.L, self.edot, self.stress, self.baro, self.par,
-            self.extra, self.cell_size, self.skin, self.cutmax, self.pos_ref, self.L_ref,
-            *(getattr(self, name) for name in self.LIST_ARRAYS), self.srow, self.disp2, self._serial())
+        grains = (self.pos, self.vel, self.omega, self.theta, self.force, self.torque, self.minv, self.iinv,
+                  self.radius, self.mass, self.srow, self.disp2)
+        cell = (self.L, self.edot, self.stress, self.baro, self.par)
+        geometry = (self.extra, self.cell_size, self.skin, self.cutmax, self.pos_ref, self.L_ref)
+        nlist = tuple(getattr(self, name) for name in self.LIST_ARRAYS)
+        out = integrate.advance(int(n), self.dt, self.drag, grains, cell, geometry, nlist, self._serial())
         self._set_list(out[:-1])
         nreb = out[-1]
         self.rebuilds += int(nreb)
