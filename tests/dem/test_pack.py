@@ -254,3 +254,23 @@ def test_full_default_pack_reaches_equilibrium(tmp_path):
     assert s["max_force_imbalance"] < 1e-4 and s["max_torque_imbalance"] < 1e-4
     assert abs(s["pressure"] - 1) < 1e-3
     assert 0.7 < s["phi"] < 0.85 and 2.5 < s["z"] < 4.0
+
+
+def test_assembly_stages_one_by_one_equal_assemble():
+    """assemble() is start, run_stage (aggregation), run_stage (ladder), finish: called one by
+    one they give bitwise the same final state, and each leaves the stage it should."""
+    from dem.assemble import finish, run_stage, start
+
+    ap = small()
+    final_a, ladder_a, _ = assemble(ap)
+    a = start(ap)
+    assert a.stage == "aggregate" and a.sim.steps == 0
+    assert run_stage(a)
+    assert a.stage == "ladder" and a.rung == 0 and a.history[-1]["stage"] == "aggregate"
+    assert run_stage(a)
+    assert a.stage == "done" and len(a.ladder) == len(ap.pressures)
+    final_b, ladder_b, info = finish(a)
+    assert info["steps"] == final_a.steps == final_b.steps
+    for name in ("position", "rotation", "velocity", "normal_force", "tangential_spring"):
+        assert np.array_equal(getattr(final_a, name), getattr(final_b, name)), name
+    assert [p.steps for p in ladder_a] == [p.steps for p in ladder_b]
