@@ -1,4 +1,4 @@
-"""Physics study of the linear layer (issue 3) over several packings, against the seed.
+"""Physics study of the linear layer over several packings, against the seed.
 
 For each packing file: the moduli (``dem moduli``: C11, G, B, α, α_affine, ω0, ρ, J, C_p,
 C_s) and, with ``--sweep``, the two-polarization frequency sweep (``dem waves``), timed. Prints
@@ -6,7 +6,7 @@ a table with mean ± standard deviation over the samples and the seed's values.
 
 Packings: files given on the command line (``dem pack`` outputs, the seed's protocol), or,
 with ``--quick N --seeds S``, packings made here by a FALLBACK protocol that is NOT the seed's
-(no ballistic aggregation stage: an RSA gas at φ = 0.42 compressed directly by the issue-2
+(no ballistic aggregation stage: an RSA gas at φ = 0.42 compressed directly by the
 barostat at P* = 1 with normal damping 0.5 × critical and inertial number 0.05, until the
 largest net force is below 1e-3 F0 and the stress within 1 % of P*). It exists for quick
 studies: the seed's protocol (dem pack) takes 8–12 min for N = 6300 on the 2-core machine.
@@ -30,9 +30,10 @@ OMEGAS = "0.05,0.1,0.25,0.5,1,2,4,4.7,6,8"
 
 
 def quick_pack(n, seed, out, pressure=1.0, inertial_number=0.05, force_tol=1e-3, max_steps=400_000):
-    from dem.assemble import AssemblyParams, _metrics, make_gas
+    from dem.gas import make_gas
+    from dem.measure import live_metrics
     from dem.io import write_packing
-    from dem.params import ContactParams, SizeParams
+    from dem.params import AssemblyParams, ContactParams, SizeParams
     from dem.state import Sim
 
     rng = np.random.default_rng(seed)
@@ -46,7 +47,7 @@ def quick_pack(n, seed, out, pressure=1.0, inertial_number=0.05, force_tol=1e-3,
     while steps < max_steps:
         sim.step(2000)
         steps += 2000
-        m = _metrics(sim, target=pressure)
+        m = live_metrics(sim, target=pressure)
         if m["max_force"] < force_tol and m["max_torque_R"] < force_tol and m["stress_err"] < 1e-2:
             break
     pk = sim.to_packing()
