@@ -18,7 +18,8 @@ DOC = __doc__
 def _material_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("material (reduced units: moduli in K_N, rho in m/d_max^2, J in m)")
     g.add_argument("--from-moduli", metavar="MODULI.json",
-                   help="DEM moduli JSON (last line of 'python -m dem moduli FILE.h5 --json')")
+                   help="moduli record of a packing ('python -m dem moduli PACK.h5 --out MODULI.json'; "
+                        "the last line of 'dem moduli --json' is read too, without the sample size)")
     g.add_argument("--C11", type=float, help="longitudinal modulus lambda + 2 mu [K_N]")
     g.add_argument("--G", type=float, help="shear modulus mu [K_N]")
     g.add_argument("--alpha", type=float, help="Cosserat couple modulus [K_N] (m = 4 alpha theta)")
@@ -29,18 +30,28 @@ def _material_args(p: argparse.ArgumentParser) -> None:
 
 
 def material_from_args(args):
-    from powderwaves.errors import InputError
+    """The material of the command line (the record, if any, with --C11 ... overriding)."""
+    return moduli_from_args(args)[0]
 
-    from .material import make_material, material_from_moduli
+
+def moduli_from_args(args):
+    """(Material, the moduli record of --from-moduli or None). A plain ``dem moduli --json``
+    object gives the material but no record (it has no sample size)."""
+    from powderwaves.errors import InputError
+    from powderwaves.moduli import ModuliRecord, read_moduli
+
+    from .material import make_material, material_from_record
 
     over = {k: getattr(args, k) for k in ("C11", "G", "alpha", "rho", "J", "beta", "gamma")}
     if args.from_moduli:
-        return material_from_moduli(args.from_moduli, **over)
+        src = read_moduli(args.from_moduli)
+        mat = material_from_record(src, args.from_moduli, **over)
+        return mat, (src if isinstance(src, ModuliRecord) else None)
     missing = [k for k in ("C11", "G", "alpha", "rho", "J") if over[k] is None]
     if missing:
         raise InputError(f"give --from-moduli MODULI.json or all of --C11 --G --alpha --rho --J "
                          f"(missing: {', '.join('--' + m for m in missing)})")
-    return make_material(**{k: (0.0 if v is None else v) for k, v in over.items()})
+    return make_material(**{k: (0.0 if v is None else v) for k, v in over.items()}), None
 
 
 # ---------------------------------------------------------------------------------------
@@ -84,8 +95,8 @@ def run_dispersion(args) -> int:
 
     import numpy as np
 
+    from powderwaves import units
     from powderwaves.cli import emit_json
-
     from powderwaves.errors import InputError, float_list
 
     from . import dispersion as an
@@ -132,7 +143,7 @@ def run_dispersion(args) -> int:
                          "decay_rate": kap, "decay_length": (1 / kap) if kap > 0 else None,
                          "in_gap": bool(out["band_gap"] and out["band_gap"][0] < w < out["band_gap"][1])})
         out["wavenumbers"] = rows
-    out["units"] = {"k": "1/d_max", "omega": "omega*", "velocity": "d_max omega*", "decay_length": "d_max"}
+    out["units"] = units.DISPERSION
     if args.json:
         emit_json(out)
     else:
@@ -154,10 +165,15 @@ def add_waves(p):
                    help="drive along x (P) or y (S)")
     p.add_argument("--omega", required=True, help="drive frequencies W[,W...] [omega*]")
     p.add_argument("--length", type=float, default=None,
-                   help="sample length L [d_max] (default: the seed's 6300-grain sample, "
-                        "cosserat.material.seed_sample_size, rounded: 85)")
+                   help="sample length L between the driven and the fixed wall [d_max] (default: from the "
+                        "--from-moduli record, L_x - 2 wall width; without a record the seed's 6300-grain "
+                        "sample, cosserat.material.seed_sample_size, rounded: 85)")
     p.add_argument("--height", type=float, default=None,
-                   help="sample height [d_max] (default: seed sample, 42.5); 1D energies are per sample")
+                   help="sample height [d_max] (default: the record's L_y, else the seed sample's 42.5); "
+                        "1D energies are per sample")
+    p.add_argument("--wall-width", type=float, default=2.0,
+                   help="width of each wall strip of the DEM sample that the record describes [d_max] "
+                        "(default 2, as 'dem waves --wall-width'); only sizes the sample from a record")
     p.add_argument("--dim", type=int, choices=[1, 2], default=1)
     p.add_argument("--order", type=int, choices=[1, 2], default=1, help="Lagrange order of u (default 1)")
     p.add_argument("--elements-per-slice", type=int, default=None,
@@ -181,6 +197,35 @@ def add_waves(p):
     p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
 
 
+def sample_size(record, length, height, wall_width):
+    """(length, height, what sized it) of the continuum sample [d_max].
+
+    With a moduli record the sample is the packing's: the DEM wave experiment (``dem waves``)
+    drives the grains of a ``wall_width`` strip at each end of the cell of length L_x, so the
+    medium between the walls is L = L_x − 2 wall_width long, the ``length`` that ``dem waves``
+    writes; the height is L_y. ``--length`` / ``--height`` override. Without a record: the
+    seed's 6300-grain sample (:func:`cosserat.material.seed_sample_size`, length rounded: 85)."""
+    from powderwaves.errors import InputError, positive
+
+    from .material import seed_sample_size
+
+    if record is not None:
+        L, H, by = record.L_x - 2 * wall_width, record.L_y, "moduli record (L_x - 2 wall_width, L_y)"
+        if length is None and L < 2:
+            raise InputError(f"the record's L_x = {record.L_x:.4g} d_max leaves {L:.4g} d_max between walls of "
+                             f"width {wall_width:g}; give --length")
+    else:
+        Lx, H = seed_sample_size()
+        L, by = float(round(Lx)), "seed sample (6300 grains)"
+    if length is not None:
+        L, by = positive("--length", length), "--length"
+    if height is not None:
+        H = positive("--height", height)
+    if L < 2:
+        raise InputError("--length must be at least 2 d_max")
+    return float(L), float(H), by
+
+
 def run_waves(args) -> int:
     import math
     import time
@@ -191,15 +236,10 @@ def run_waves(args) -> int:
     from powderwaves.observables import summarize
     from powderwaves.wavefile import write_waves
 
-    from .material import seed_sample_size
-
-    mat = material_from_args(args)
+    mat, record = moduli_from_args(args)
     omegas = [positive("--omega", w) for w in float_list(args.omega, "--omega")]
-    Lx, Ly = seed_sample_size()
-    length = positive("--length", args.length) if args.length is not None else float(round(Lx))
-    height = positive("--height", args.height) if args.height is not None else Ly
-    if length < 2:
-        raise InputError("--length must be at least 2 d_max")
+    wall_width = positive("--wall-width", args.wall_width)
+    length, height, sized_by = sample_size(record, args.length, args.height, wall_width)
     amp = positive("--amplitude", args.amplitude)
     if args.dt is not None:
         positive("--dt", args.dt)
@@ -253,7 +293,8 @@ def run_waves(args) -> int:
     config = {"command": "cosserat waves", "material": mat.to_dict(), "polarization": pol, "omega": omegas,
               "length": length, "height": height, "dim": args.dim, "order": args.order, "scheme": args.scheme,
               "dt": args.dt, "t_end": args.t_end, "amplitude": amp, "mesh": [i["mesh"] for i in infos],
-              "moduli_grid": args.moduli_grid, "from_moduli": args.from_moduli}
+              "moduli_grid": args.moduli_grid, "from_moduli": args.from_moduli, "sample_size_from": sized_by,
+              "wall_width": wall_width if record is not None and args.length is None else None}
     model_name = f"cosserat-{args.dim}d"
     write_waves(args.out, runs, model=model_name, config=config, source=args.from_moduli or "")
     wall = time.perf_counter() - t0

@@ -37,25 +37,14 @@ K_N (force per length), ρ in m/d_max², J in m (mass·d_max²/area), frequencie
 """
 from __future__ import annotations
 
-import json
 import math
 import os
 from dataclasses import asdict, dataclass, replace
 
+from powderwaves import units
 from powderwaves.errors import InputError
 
-UNITS = {
-    "C11": "K_N",
-    "G": "K_N",
-    "alpha": "K_N",
-    "beta": "K_N",
-    "gamma": "K_N d_max^2",
-    "rho": "m/d_max^2",
-    "J": "m (mass d_max^2 / area)",
-    "omega0": "omega*",
-    "Cp": "d_max omega*",
-    "Cs": "d_max omega*",
-}
+UNITS = units.MATERIAL
 
 
 @dataclass(frozen=True)
@@ -171,43 +160,19 @@ def make_material(C11, G, alpha, rho, J, beta=0.0, gamma=0.0) -> Material:
     return Material(*vals).validate()
 
 
-def _last_json_object(text: str, path: str) -> dict:
-    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
-    for ln in reversed(lines):
-        if ln.startswith("{"):
-            try:
-                obj = json.loads(ln)
-            except ValueError:
-                continue
-            if isinstance(obj, dict):
-                return obj
-    try:  # a pretty-printed JSON object
-        obj = json.loads(text)
-        if isinstance(obj, dict):
-            return obj
-    except ValueError:
-        pass
-    raise InputError(f"{path}: no JSON object found (expected the last line of 'dem moduli --json')")
+def material_from_record(src, where: str = "moduli", **overrides) -> Material:
+    """Material from a moduli source: a :class:`powderwaves.moduli.ModuliRecord`, or the plain
+    JSON object of ``dem moduli --json`` (keys ``C11``, ``G`` (or ``mu``), ``alpha``, ``rho``,
+    ``J``; optional ``beta``, ``gamma``; a nested ``{"moduli": {...}}`` is accepted).
+    ``overrides`` that are not None replace the source's values."""
+    from powderwaves.moduli import ModuliRecord
 
-
-def read_moduli_json(path: str | os.PathLike) -> dict:
-    """The moduli dict of a DEM moduli JSON file: a plain JSON object, or a CLI's stdout
-    whose last JSON line is the object. Nested ``{"moduli": {...}}`` is accepted."""
-    path = os.fspath(path)
-    if not os.path.exists(path):
-        raise InputError(f"moduli file not found: {path}")
-    with open(path) as f:
-        text = f.read()
-    obj = _last_json_object(text, path)
-    if "moduli" in obj and isinstance(obj["moduli"], dict):
-        obj = {**obj, **obj["moduli"]}
-    return obj
-
-
-def material_from_moduli(path: str | os.PathLike, **overrides) -> Material:
-    """Material from the DEM moduli JSON (keys ``C11``, ``G``, ``alpha``, ``rho``, ``J``;
-    optional ``beta``, ``gamma``); ``overrides`` (not None) replace file values."""
-    d = read_moduli_json(path)
+    if isinstance(src, ModuliRecord):
+        d = {"C11": src.C11, "G": src.G, "alpha": src.alpha, "rho": src.rho, "J": src.J}
+    else:
+        d = src
+        if "moduli" in d and isinstance(d["moduli"], dict):
+            d = {**d, **d["moduli"]}
     vals = {}
     for key in ("C11", "G", "alpha", "rho", "J"):
         if overrides.get(key) is not None:
@@ -217,11 +182,19 @@ def material_from_moduli(path: str | os.PathLike, **overrides) -> Material:
         elif key == "G" and d.get("mu") is not None:
             vals[key] = d["mu"]
         else:
-            raise InputError(f"{os.fspath(path)}: moduli JSON lacks {key!r}")
+            raise InputError(f"{where}: moduli JSON lacks {key!r}")
     for key in ("beta", "gamma"):
         v = overrides.get(key)
         vals[key] = v if v is not None else d.get(key, 0.0) or 0.0
     return make_material(**vals)
+
+
+def material_from_moduli(path: str | os.PathLike, **overrides) -> Material:
+    """Material from a moduli file: a moduli record (``dem moduli --out``) or the JSON line of
+    ``dem moduli --json`` (:func:`powderwaves.moduli.read_moduli`); see :func:`material_from_record`."""
+    from powderwaves.moduli import read_moduli
+
+    return material_from_record(read_moduli(path), os.fspath(path), **overrides)
 
 
 # ---- the seed's sample and grain population -------------------------------------------

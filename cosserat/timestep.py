@@ -39,16 +39,20 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from powderwaves.drive import duration as drive_duration
+from powderwaves.drive import sine_drive, sine_drive_acceleration, sine_drive_velocity
 from powderwaves.errors import InputError
 
 
 @dataclass
 class Drive:
-    """Prescribed wall displacement u_D(t) = A e(t) sin(ωt) for 0 ≤ t ≤ cycles·2π/ω, 0 after.
+    """Prescribed wall displacement u_D(t) = e(t) u(t) [d_max] with u the sine drive of
+    :func:`powderwaves.drive.sine_drive`, A sin(ωt) for 0 ≤ t < cycles·2π/ω and 0 after.
 
-    The DEM's drive is ``cycles = 1`` with no ramp (e = 1). ``ramp_cycles`` > 0 multiplies
-    by a smooth sin² envelope rising over that many periods (used to excite one
-    frequency cleanly, e.g. inside the band gap)."""
+    ``cycles = 1`` with no envelope (e = 1) is the DEM's drive, the same function.
+    ``ramp_cycles`` > 0 multiplies by a smooth sin² envelope e(t) rising over that many
+    periods (to excite one frequency cleanly, e.g. inside the band gap). ``value``,
+    ``velocity`` and ``acceleration`` take a scalar or an array of times [t0]."""
 
     omega: float  # [ω*]
     amplitude: float  # [d_max]
@@ -57,9 +61,11 @@ class Drive:
 
     @property
     def duration(self) -> float:
-        return self.cycles * 2 * math.pi / self.omega
+        """End of the drive, cycles·2π/ω [t0]."""
+        return drive_duration(self.omega, self.cycles)
 
     def _env(self, t):
+        """e, de/dt, d²e/dt² of the envelope at t (arrays)."""
         if self.ramp_cycles <= 0:
             return np.ones_like(t), np.zeros_like(t), np.zeros_like(t)
         Tr = self.ramp_cycles * 2 * math.pi / self.omega
@@ -71,26 +77,38 @@ class Drive:
         dde = np.where(inside, 2 * c * c * np.cos(math.pi * s), 0.0)
         return e, de, dde
 
+    def _sine(self, fn, t):
+        """The shared scalar drive function ``fn`` at every time of ``t``."""
+        if t.ndim == 0:
+            return np.asarray(fn(float(t), self.amplitude, self.omega, self.cycles))
+        f = np.frompyfunc(lambda x: fn(x, self.amplitude, self.omega, self.cycles), 1, 1)
+        return f(t).astype(float)
+
     def value(self, t):
         t = np.asarray(t, float)
-        on = (t >= 0) & (t <= self.duration * (1 + 1e-12))
+        u = self._sine(sine_drive, t)
+        if self.ramp_cycles <= 0:
+            return u
         e, _, _ = self._env(t)
-        return np.where(on, self.amplitude * e * np.sin(self.omega * t), 0.0)
+        return e * u
 
     def velocity(self, t):
         t = np.asarray(t, float)
-        on = (t >= 0) & (t < self.duration)
+        v = self._sine(sine_drive_velocity, t)
+        if self.ramp_cycles <= 0:
+            return v
         e, de, _ = self._env(t)
-        w = self.omega
-        return np.where(on, self.amplitude * (de * np.sin(w * t) + e * w * np.cos(w * t)), 0.0)
+        return de * self._sine(sine_drive, t) + e * v
 
     def acceleration(self, t):
         t = np.asarray(t, float)
-        on = (t >= 0) & (t < self.duration)
+        a = self._sine(sine_drive_acceleration, t)
+        if self.ramp_cycles <= 0:
+            return a
         e, de, dde = self._env(t)
-        w = self.omega
-        s, c = np.sin(w * t), np.cos(w * t)
-        return np.where(on, self.amplitude * (dde * s + 2 * de * w * c - e * w * w * s), 0.0)
+        u = self._sine(sine_drive, t)
+        v = self._sine(sine_drive_velocity, t)
+        return dde * u + 2 * de * v + e * a
 
 
 def _symmetric_factor(Minv: sp.spmatrix) -> sp.csr_matrix:

@@ -25,7 +25,7 @@ m/d_max², J in m (m d_max²/d_max²); velocities in d_max ω*.
   τ_i = m A m_i/Σm), in the fixed periodic cell (no macroscopic strain); the static
   response gives the mass-averaged rotation ⟨θ⟩ = Σ m_i θ_i/Σ m_i over the backbone and
   α = m/(4⟨θ⟩) (reduced Cosserat convention m = 4α ψ with ψ = θ − ½ curl u and ⟨curl u⟩ = 0
-  in a fixed periodic cell, DESIGN.md). ``alpha_inertia`` uses the I-weighted mean instead.
+  in a fixed periodic cell, the convention of cosserat.material). ``alpha_inertia`` uses the I-weighted mean instead.
   **α_affine**: uniform rotation θ of every grain with centres held fixed,
   W = 2 α_aff θ² → α_aff = Σ_c K_t (R_i + R_j)²/(4A) (lever arms l_i + l_j in general).
 * **ω0**: free undamped linear oscillation of the backbone in the fixed periodic cell from
@@ -44,16 +44,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from powderwaves import units
 from powderwaves.errors import InputError
 
 from . import linear
 
 VEC = ("xx", "xy", "yx", "yy")
-UNITS = {
-    "moduli": "K_N (2D: force per length)", "alpha": "K_N", "omega": "omega* = sqrt(K_N/m)",
-    "rho": "m/d_max^2", "J": "m (= m d_max^2 / d_max^2)", "velocity": "d_max omega*",
-    "time": "t0 = 1/omega*",
-}
+UNITS = units.MODULI
 
 
 def stiffness_tensor(bb: linear.Network, K, solver: linear.StaticSolver, geometric: bool = False):
@@ -198,7 +195,7 @@ def compute_moduli(pk, geometric: bool = False, omega0_duration: float = 100.0, 
                z_backbone=2 * bb.n_contacts / bb.n, phi=float(np.pi * np.sum(net.radius**2) / A),
                pressure=float(pk.pressure), Kt_over_Kn=net.kt, geometric=bool(geometric),
                J_backbone=J_bb, area=A, lever=lever)
-    out["units"] = UNITS
+    out["units"] = dict(UNITS)
     return out
 
 

@@ -22,9 +22,13 @@ blows up, which is detected (non-finite or |q| > 1e8 × drive amplitude) and fla
 Kernel: one Numba function runs many steps; each step is a CSR sparse mat-vec fused with the
 velocity and position updates, ``prange`` over rows (row r writes only v[r] and the new
 position buffer qn[r], and reads only the old buffer q: race free), buffers swapped each step.
-Systems below ``PARALLEL_MIN_DOFS`` use the identical serial twin: there the thread launch and
-barrier of every step (measured ~8 ms per step on the shared 2-core machine under load,
-against 60 µs for the whole serial step of 2000 dofs) would dominate.
+Systems below ``PARALLEL_MIN_DOFS`` use the serial twin of each kernel (the same loops with
+``range``): a ``prange`` loop launches the thread pool and waits at a barrier every step,
+which a small system does not repay (BENCHMARKS.md, N = 6300 inside ``run_wave``: prange on
+two threads gains 1.2× on a quiet machine, where the recording between steps bounds the run,
+and loses up to 10× on a loaded one). One Numba function cannot hold both loops, and the
+parallel flag is not part of Numba's cache key (one Python function compiled twice would
+share a cache entry), so the twins are two functions.
 
 Waves (seed §2.3): the x-periodicity is replaced by two rigid walls: the grains whose centre
 lies within ``wall_width`` (default 2 d_max) of x = 0 (left, driven) or of x = L_x (right,
@@ -46,27 +50,30 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit, prange
 
+from powderwaves import drive
 from powderwaves.errors import InputError
 
 from . import linear
 
 SAFETY = 0.5
-PARALLEL_MIN_DOFS = 150_000  # below this the serial kernel is used (a prange launch + barrier per step
-#                              costs more than the whole step of a small system on a loaded 2-core box)
+PARALLEL_MIN_DOFS = 150_000  # below this the serial twins run (module doc: the prange launch and
+#                              barrier of every step does not pay off for a small system)
 LANCZOS_MAX = 400_000  # dofs; above this the Gershgorin bound gives ω_max
 BLOWUP = 1e8
+
+# The wall displacement u(t) of seed §2.3, compiled from its one definition for the kernels.
+_sine_drive = njit(cache=True)(drive.sine_drive)
 
 
 # --------------------------------------------------------------------------- kernels
 
 @njit(parallel=True, cache=True)
-def _leapfrog(indptr, indices, data, minv, q, qn, v, bidx, bval, amp, omega, tdrive, t0, dt, nsteps):
+def _leapfrog(indptr, indices, data, minv, q, qn, v, bidx, bval, amp, omega, t0, dt, nsteps):
     """nsteps leapfrog steps (module doc). Returns 1 if the result ended in ``qn`` (odd nsteps)."""
     n = q.size
     for s in range(nsteps):
-        ts = t0 + s * dt
-        if amp != 0.0 and ts < tdrive:
-            u = amp * math.sin(omega * ts)
+        if amp != 0.0:  # amp = 0: no drive (and omega may be 0)
+            u = _sine_drive(t0 + s * dt, amp, omega)
             for k in range(bidx.size):
                 r = bidx[k]
                 v[r] -= dt * minv[r] * bval[k] * u
@@ -84,13 +91,14 @@ def _leapfrog(indptr, indices, data, minv, q, qn, v, bidx, bval, amp, omega, tdr
 
 
 @njit(cache=True)
-def _leapfrog_serial(indptr, indices, data, minv, q, qn, v, bidx, bval, amp, omega, tdrive, t0, dt, nsteps):
-    """Serial twin of :func:`_leapfrog` (small systems: no per-step thread barrier)."""
+def _leapfrog_serial(indptr, indices, data, minv, q, qn, v, bidx, bval, amp, omega, t0, dt, nsteps):
+    """Serial twin of :func:`_leapfrog`, kept for systems below ``PARALLEL_MIN_DOFS``, where the
+    per-step thread launch and barrier of ``prange`` cost more than the step itself. Both
+    give the same bits: every row is computed by the same arithmetic whichever thread runs it."""
     n = q.size
     for s in range(nsteps):
-        ts = t0 + s * dt
-        if amp != 0.0 and ts < tdrive:
-            u = amp * math.sin(omega * ts)
+        if amp != 0.0:  # amp = 0: no drive (and omega may be 0)
+            u = _sine_drive(t0 + s * dt, amp, omega)
             for k in range(bidx.size):
                 r = bidx[k]
                 v[r] -= dt * minv[r] * bval[k] * u
@@ -109,7 +117,10 @@ def _leapfrog_serial(indptr, indices, data, minv, q, qn, v, bidx, bval, amp, ome
 
 @njit(parallel=True, cache=True)
 def _leapfrog_record(indptr, indices, data, minv, q, qn, v, w, dt, nsteps, out):
-    """Free leapfrog steps recording out[s] = Σ_r w[r] q_{s+1}[r] after each step."""
+    """Free leapfrog steps recording out[s] = Σ_r w[r] q_{s+1}[r] after each step.
+
+    The weighted sum is a ``prange`` reduction: its order, hence its last bits, depends on
+    the number of threads (the positions themselves do not)."""
     n = q.size
     for s in range(nsteps):
         acc_w = 0.0
@@ -131,7 +142,9 @@ def _leapfrog_record(indptr, indices, data, minv, q, qn, v, w, dt, nsteps, out):
 
 @njit(cache=True)
 def _leapfrog_record_serial(indptr, indices, data, minv, q, qn, v, w, dt, nsteps, out):
-    """Serial twin of :func:`_leapfrog_record`."""
+    """Serial twin of :func:`_leapfrog_record`, kept for systems below ``PARALLEL_MIN_DOFS``:
+    no per-step thread barrier, and the recorded sum is taken in row order, so the ω0 of
+    ``dem moduli`` (measured from it) is the same to the bit on any machine."""
     n = q.size
     for s in range(nsteps):
         acc_w = 0.0
@@ -242,11 +255,13 @@ class LinearSystem:
     def parallel(self) -> bool:
         return self.n >= PARALLEL_MIN_DOFS if self._parallel is None else self._parallel
 
-    def step(self, q, qn, v, dt, nsteps, t0=0.0, amp=0.0, omega=0.0, tdrive=0.0):
-        """Advance in place; returns (q, qn) with q the current positions."""
+    def step(self, q, qn, v, dt, nsteps, t0=0.0, amp=0.0, omega=0.0):
+        """Advance ``nsteps`` in place from time ``t0`` [t0] under the wall drive
+        :func:`powderwaves.drive.sine_drive` of amplitude ``amp`` [d_max] and frequency
+        ``omega`` [ω*] (none for amp = 0); returns (q, qn) with q the current positions."""
         kern = _leapfrog if self.parallel else _leapfrog_serial
         odd = kern(self.indptr, self.indices, self.data, self.minv, q, qn, v, self.bidx, self.bval,
-                        float(amp), float(omega), float(tdrive), float(t0), float(dt), int(nsteps))
+                        float(amp), float(omega), float(t0), float(dt), int(nsteps))
         return (qn, q) if odd else (q, qn)
 
     def accel(self, q, u=0.0):
@@ -384,7 +399,7 @@ def _run_wave(setup: WaveSetup, polarization: str, omega: float, amplitude: floa
         raise InputError(f"drive amplitude must be a nonzero number, got {amplitude}")
     sysm = setup.system(pol)
     dt = sysm.resolve_dt(dt, safety, force)
-    tdrive = 2 * np.pi / omega
+    tdrive = drive.duration(omega)
     if t_end is None:
         if cp is None:
             raise InputError("t_end or the longitudinal velocity cp is needed")
@@ -409,12 +424,12 @@ def _run_wave(setup: WaveSetup, polarization: str, omega: float, amplitude: floa
     for rs in rec_steps:
         if rs > step_now:
             c0 = _time.perf_counter()
-            q, qn = sysm.step(q, qn, v, dt, rs - step_now, t0=step_now * dt, amp=amplitude, omega=omega, tdrive=tdrive)
+            q, qn = sysm.step(q, qn, v, dt, rs - step_now, t0=step_now * dt, amp=amplitude, omega=omega)
             t_wall += _time.perf_counter() - c0
             step_now = rs
         t = step_now * dt
-        u = amplitude * math.sin(omega * t) if t < tdrive else 0.0
-        du = amplitude * omega * math.cos(omega * t) if t < tdrive else 0.0
+        u = drive.sine_drive(t, amplitude, omega)
+        du = drive.sine_drive_velocity(t, amplitude, omega)
         a = sysm.accel(q, u)
         vhalf_next = v + dt * a
         vn = v + 0.5 * dt * a
@@ -456,7 +471,7 @@ def _run_wave(setup: WaveSetup, polarization: str, omega: float, amplitude: floa
 
 def compare_nonlinear(pk, amplitude: float, duration: float = 20.0, dt: float | None = None,
                       rng: np.random.Generator | None = None, n_checks: int = 10) -> dict:
-    """Linear (this module) against nonlinear (dem.integrate, issue 2) undamped dynamics in the
+    """Linear (this module) against nonlinear (dem.integrate) undamped dynamics in the
     fixed periodic cell, from the packing's state plus a random initial velocity field.
 
     Initial condition: positions and rotations of ``pk``, velocities v = A ω_ref ξ (ξ standard

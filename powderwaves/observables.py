@@ -32,6 +32,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import units
+
 
 def drive_component(run) -> np.ndarray:
     """Displacement component along the drive: u_x for P, u_y for S (n_t, n_slices) [d_max]."""
@@ -153,5 +155,5 @@ def summarize(run, width: float = 10.0, rel: float = 0.01, rel_energy: float = 0
             "fraction": frac.tolist(),
         },
         "energy_drift": energy_drift(run),
-        "units": {"omega": "omega*", "velocity": "d_max omega*", "time": "t0", "width": "d_max"},
+        "units": units.OBSERVABLES,
     }

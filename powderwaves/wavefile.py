@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import drive, units
 from .cli import atomic_path, open_h5_read
 
 from .errors import InputError
@@ -38,20 +39,7 @@ from .errors import InputError
 FORMAT = "powderwaves-waves"
 FORMAT_VERSION = 1
 
-UNITS = {
-    "x": "d_max",
-    "time": "t0 = 1/omega*",
-    "ux": "d_max",
-    "uy": "d_max",
-    "theta": "rad",
-    "theta_rms": "rad",
-    "kinetic": "K_N d_max^2",
-    "elastic": "K_N d_max^2",
-    "total": "K_N d_max^2",
-    "omega": "omega* = sqrt(K_N/m)",
-    "amplitude": "d_max",
-    "velocity": "d_max omega*",
-}
+UNITS = units.WAVES
 
 
 @dataclass
@@ -77,8 +65,8 @@ class WaveRun:
 
     @property
     def drive_duration(self) -> float:
-        """Duration of the one-period drive, 2π/ω [t0]."""
-        return 2 * np.pi / self.omega
+        """Duration of the one-period drive, 2π/ω [t0] (:func:`powderwaves.drive.duration`)."""
+        return drive.duration(self.omega)
 
     @property
     def energy(self) -> np.ndarray:

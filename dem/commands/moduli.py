@@ -1,4 +1,6 @@
-"""``python -m dem moduli FILE.h5 [--json]``: linear moduli, α, ω0 of a packing (dem.moduli)."""
+"""``python -m dem moduli FILE.h5 [--out moduli.json] [--json]``: linear moduli, α, ω0 of a packing
+(dem.moduli); ``--out`` writes them with the sample's size as a moduli record
+(:class:`powderwaves.moduli.ModuliRecord`, read by ``cosserat … --from-moduli``)."""
 from __future__ import annotations
 
 
@@ -12,13 +14,16 @@ def add_arguments(p):
     p.add_argument("--omega0-duration", type=float, default=100.0,
                    help="duration of the free-rotation run that measures omega0 [t0] (default 100)")
     p.add_argument("--no-omega0", action="store_true", help="skip the free-rotation run")
-    p.add_argument("--out", default=None, help="also write the JSON object to this file")
+    p.add_argument("--out", default=None,
+                   help="also write the moduli record (JSON: moduli, rho, J and the cell L_x, L_y, n_grains, phi) "
+                        "that 'cosserat --from-moduli' reads")
     p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
 
 
 def run(args):
-    from powderwaves.cli import dumps, emit_json, write_text_atomic
+    from powderwaves.cli import emit_json
     from powderwaves.errors import positive
+    from powderwaves.moduli import ModuliRecord
     from dem.io import read_packing
     from dem.moduli import compute_moduli
 
@@ -28,7 +33,7 @@ def run(args):
                        with_omega0=not args.no_omega0, lever=args.lever)
     r["source"] = str(args.packing)
     if args.out:
-        write_text_atomic(args.out, dumps(r) + "\n")
+        ModuliRecord.from_moduli(r, pk.lengths, source=str(args.packing)).write(args.out)
     if args.json:
         emit_json(r)
     else:

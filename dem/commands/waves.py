@@ -29,6 +29,7 @@ def run(args):
 
     import numpy as np
 
+    from powderwaves import units
     from powderwaves.cli import emit_json, progress
 
     from powderwaves.errors import InputError, float_list, positive
@@ -108,7 +109,7 @@ def run(args):
     wall = time.perf_counter() - t0
     out = {"model": "dem-linear", "out": str(args.out), "Cp_static": cp, "Cs_static": mod["Cs"],
            "wall_seconds": wall, "results": results,
-           "units": {"omega": "omega*", "velocity": "d_max omega*", "time": "t0", "amplitude": "d_max"}}
+           "units": units.DEM_WAVES}
     if any(r["blew_up"] for r in results):
         import sys
         print("warning: a run blew up (time step above the stable limit)", file=sys.stderr)

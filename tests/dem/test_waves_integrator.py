@@ -38,8 +38,8 @@ def test_kernels_match_numpy_reference(setup):
     for par in (False, True):
         sysm._parallel = par
         qq, qn, vv = np.zeros(sysm.n), np.zeros(sysm.n), np.zeros(sysm.n)
-        qq, qn = sysm.step(qq, qn, vv, dt, 20, t0=0.0, amp=amp, omega=om, tdrive=tdrive)
-        qq, qn = sysm.step(qq, qn, vv, dt, nsteps - 20, t0=20 * dt, amp=amp, omega=om, tdrive=tdrive)
+        qq, qn = sysm.step(qq, qn, vv, dt, 20, t0=0.0, amp=amp, omega=om)
+        qq, qn = sysm.step(qq, qn, vv, dt, nsteps - 20, t0=20 * dt, amp=amp, omega=om)
         np.testing.assert_allclose(qq, q, rtol=1e-12, atol=1e-12 * np.abs(q).max())
         np.testing.assert_allclose(vv, v, rtol=1e-12, atol=1e-12 * np.abs(v).max())
     sysm._parallel = None
