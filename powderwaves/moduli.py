@@ -73,6 +73,7 @@ class ModuliRecord:
             if vals[k] is not None and not math.isfinite(vals[k]):
                 vals[k] = None
         extra = {k: v for k, v in moduli.items() if k not in names and k not in ("units", "source")}
+        extra = json.loads(dumps(extra))  # as the file holds it: plain lists, non-finite as null
         rec = cls(**vals, L_x=float(lengths[0]), L_y=float(lengths[1]), source=str(source), extra=extra)
         return rec._checked("moduli")
 
