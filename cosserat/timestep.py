@@ -84,31 +84,30 @@ class Drive:
         f = np.frompyfunc(lambda x: fn(x, self.amplitude, self.omega, self.cycles), 1, 1)
         return f(t).astype(float)
 
-    def value(self, t):
+    def _derivative(self, t, n: int):
+        """The n-th time derivative (n ≤ 2) of e(t) u(t), by Leibniz's rule
+        Σ_k C(n, k) e⁽ᵏ⁾ u⁽ⁿ⁻ᵏ⁾; without an envelope exactly the shared u⁽ⁿ⁾."""
         t = np.asarray(t, float)
-        u = self._sine(sine_drive, t)
+        u = [self._sine(fn, t) for fn in _SINE_DERIVATIVES[:n + 1]]
         if self.ramp_cycles <= 0:
-            return u
-        e, _, _ = self._env(t)
-        return e * u
+            return u[n]
+        e = self._env(t)
+        return sum(math.comb(n, k) * e[k] * u[n - k] for k in range(n + 1))
+
+    def value(self, t):
+        """u_D(t) [d_max]."""
+        return self._derivative(t, 0)
 
     def velocity(self, t):
-        t = np.asarray(t, float)
-        v = self._sine(sine_drive_velocity, t)
-        if self.ramp_cycles <= 0:
-            return v
-        e, de, _ = self._env(t)
-        return de * self._sine(sine_drive, t) + e * v
+        """du_D/dt [d_max ω*] (0 after the drive)."""
+        return self._derivative(t, 1)
 
     def acceleration(self, t):
-        t = np.asarray(t, float)
-        a = self._sine(sine_drive_acceleration, t)
-        if self.ramp_cycles <= 0:
-            return a
-        e, de, dde = self._env(t)
-        u = self._sine(sine_drive, t)
-        v = self._sine(sine_drive_velocity, t)
-        return dde * u + 2 * de * v + e * a
+        """d²u_D/dt² [d_max ω*²] (without the impulses of the velocity jumps)."""
+        return self._derivative(t, 2)
+
+
+_SINE_DERIVATIVES = (sine_drive, sine_drive_velocity, sine_drive_acceleration)
 
 
 def _symmetric_factor(Minv: sp.spmatrix) -> sp.csr_matrix:

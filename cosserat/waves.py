@@ -1,7 +1,7 @@
 """The wall-driven experiment of the seed on the continuum (1D or 2D), recorded on slices.
 
-Drive (as the DEM's): the wall at x = 0 is displaced by u(t) = A sin(ωt) for
-0 ≤ t ≤ 2π/ω and held at 0 afterwards, along x (P) or y (S); the other wall
+Drive (the DEM's, :func:`powderwaves.drive.sine_drive`): the wall at x = 0 is displaced by
+u(t) = A sin(ωt) for 0 ≤ t < 2π/ω and held at 0 afterwards, along x (P) or y (S); the other wall
 component is 0, and the wall at x = L is fixed. Recorded: slice means of u_x, u_y, θ and
 slice kinetic and elastic energies, in :mod:`powderwaves.wavefile`'s layout (one
 :class:`~powderwaves.wavefile.WaveRun` per frequency), so that :mod:`powderwaves.observables`

@@ -181,12 +181,17 @@ def omega_max_gershgorin(K: sp.csr_matrix, mdiag: np.ndarray) -> float:
 
 
 def omega_max_lanczos(K: sp.csr_matrix, mdiag: np.ndarray) -> float:
-    """ω_max [ω*] from the largest eigenvalue of M^{-1/2} K M^{-1/2} (Lanczos)."""
+    """ω_max [ω*] from the largest eigenvalue of M^{-1/2} K M^{-1/2} (Lanczos).
+
+    The start vector is a fixed pseudo-random one: ARPACK's own is drawn anew on every call,
+    which moves ω_max, hence the default step and every recorded field, in the last bits
+    from one run of the same command to the next."""
     import scipy.sparse.linalg as spl
 
     s = 1.0 / np.sqrt(mdiag)
     A = (sp.diags(s) @ K @ sp.diags(s)).tocsr()
-    lam = spl.eigsh(A, k=1, which="LA", return_eigenvectors=False, tol=1e-8)[0]
+    v0 = np.random.default_rng(0).standard_normal(A.shape[0])
+    lam = spl.eigsh(A, k=1, which="LA", return_eigenvectors=False, tol=1e-8, v0=v0)[0]
     return float(np.sqrt(max(lam, 0.0)))
 
 

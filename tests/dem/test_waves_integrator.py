@@ -148,3 +148,34 @@ def test_cli_waves_resume(tmp_path, setup):
     assert len(rb) == 2 and not (tmp_path / "b.h5.partial.h5").exists()
     assert rb[0].extra["step_seconds"] == ra[0].extra["step_seconds"]  # reused, bit for bit
     np.testing.assert_array_equal(rb[0].ux, ra[0].ux)
+
+
+def test_serial_and_parallel_twins(setup):
+    """The twins differ only in speed for the driven step: the same bits on one and on two
+    threads. The recording twin's weighted sum is a reduction whose order follows the threads:
+    equal to round-off."""
+    import numba
+
+    pk, s = setup
+    sysm = s.system("S")
+    dt = 0.5 * sysm.dt_stable
+    w = np.random.default_rng(0).random(sysm.n)
+    q0 = 1e-6 * np.random.default_rng(1).standard_normal(sysm.n)
+    n0 = numba.get_num_threads()
+    out = {}
+    try:
+        for par, threads in ((False, 1), (True, 1), (True, min(2, numba.config.NUMBA_NUM_THREADS))):
+            numba.set_num_threads(threads)
+            sysm._parallel = par
+            q, qn, v = np.zeros(sysm.n), np.zeros(sysm.n), np.zeros(sysm.n)
+            q, qn = sysm.step(q, qn, v, dt, 41, amp=1e-6, omega=1.3)
+            out[par, threads] = (q.copy(), v.copy(), sysm.free_run(q0, dt, 40, w)[1])
+    finally:
+        numba.set_num_threads(n0)
+        sysm._parallel = None
+    ref = out[False, 1]
+    assert np.abs(ref[0]).max() > 0
+    for key, (q, v, series) in out.items():
+        np.testing.assert_array_equal(q, ref[0])
+        np.testing.assert_array_equal(v, ref[1])
+        np.testing.assert_allclose(series, ref[2], rtol=1e-13, atol=1e-13 * np.abs(ref[2]).max())
