@@ -5,7 +5,8 @@ Subcommands (heavy imports happen inside each ``run_*`` so ``--help`` is instant
 * ``dispersion``: analytic or finite-element (Bloch) branches ω(k), cut-off, band gap,
   complex k in the gap;
 * ``waves``: the seed's wall-driven experiment (1D or 2D), written in the shared waves
-  HDF5 layout, JSON measured with :func:`powderwaves.observables.summarize`;
+  HDF5 layout, JSON measured with :func:`powderwaves.observables.summarize`; from a moduli
+  record (``--from-moduli``, :mod:`powderwaves.moduli`) on the sample of the packing;
 * ``plot``: dispersion curves with the band gap shaded (PNG).
 """
 from __future__ import annotations
@@ -143,7 +144,7 @@ def run_dispersion(args) -> int:
                          "decay_rate": kap, "decay_length": (1 / kap) if kap > 0 else None,
                          "in_gap": bool(out["band_gap"] and out["band_gap"][0] < w < out["band_gap"][1])})
         out["wavenumbers"] = rows
-    out["units"] = units.DISPERSION
+    out["units"] = dict(units.DISPERSION)
     if args.json:
         emit_json(out)
     else:
@@ -240,6 +241,11 @@ def run_waves(args) -> int:
     omegas = [positive("--omega", w) for w in float_list(args.omega, "--omega")]
     wall_width = positive("--wall-width", args.wall_width)
     length, height, sized_by = sample_size(record, args.length, args.height, wall_width)
+    if args.from_moduli and record is None and args.length is None:
+        import sys
+
+        print(f"note: {args.from_moduli} is not a moduli record (no sample size): the sample is the seed's; "
+              "'python -m dem moduli PACK.h5 --out MODULI.json' writes one", file=sys.stderr)
     amp = positive("--amplitude", args.amplitude)
     if args.dt is not None:
         positive("--dt", args.dt)
