@@ -16,6 +16,13 @@ def _run(mod, *args):
     return subprocess.run([sys.executable, "-m", mod, *map(str, args)], capture_output=True, text=True)
 
 
+def _cosserat(*args):
+    """``python -m cosserat ARGS`` in this process (the exit-status tests use :func:`_run`)."""
+    from cosserat.cli import main
+
+    assert main([str(a) for a in args]) == 0
+
+
 @pytest.fixture(scope="module")
 def packing(tmp_path_factory):
     """A 192-grain disordered packing file and its moduli record (dem moduli --out)."""
@@ -53,9 +60,7 @@ def test_waves_from_record_uses_the_packings_length(packing, tmp_path):
 
     pk, f, rec, _, _ = packing
     out = tmp_path / "c.h5"
-    r = _run("cosserat", "waves", "--from-moduli", rec, "--dim", "1", "--polarization", "P", "--omega", "0.5",
-             "--out", out, "--json")
-    assert r.returncode == 0, r.stderr
+    _cosserat("waves", "--from-moduli", rec, "--dim", "1", "--polarization", "P", "--omega", "0.5", "--out", out)
     attrs, runs = read_waves(out)
     Lx, Ly = pk.lengths
     assert runs[0].length == pytest.approx(Lx - 2 * 2.0, rel=1e-14)
@@ -71,13 +76,11 @@ def test_waves_from_record_uses_the_packings_length(packing, tmp_path):
                                                                  rec_obj.rho, rec_obj.J)
     # wider walls leave less between them; an explicit --length wins
     out3 = tmp_path / "c3.h5"
-    assert _run("cosserat", "waves", "--from-moduli", rec, "--polarization", "P", "--omega", "0.5",
-                "--wall-width", "3", "--out", out3).returncode == 0
+    _cosserat("waves", "--from-moduli", rec, "--polarization", "P", "--omega", "0.5", "--wall-width", "3",
+              "--out", out3)
     assert read_waves(out3)[1][0].length == pytest.approx(Lx - 6.0, rel=1e-14)
     out2 = tmp_path / "c2.h5"
-    r = _run("cosserat", "waves", "--from-moduli", rec, "--polarization", "P", "--omega", "0.5", "--length", "7",
-             "--out", out2)
-    assert r.returncode == 0, r.stderr
+    _cosserat("waves", "--from-moduli", rec, "--polarization", "P", "--omega", "0.5", "--length", "7", "--out", out2)
     a2, runs2 = read_waves(out2)
     assert runs2[0].length == 7 and a2["config"]["sample_size_from"] == "--length"
     r = _run("cosserat", "waves", "--from-moduli", rec, "--polarization", "P", "--omega", "0.5",
