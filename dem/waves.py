@@ -144,7 +144,7 @@ def _leapfrog_record(indptr, indices, data, minv, q, qn, v, w, dt, nsteps, out):
 def _leapfrog_record_serial(indptr, indices, data, minv, q, qn, v, w, dt, nsteps, out):
     """Serial twin of :func:`_leapfrog_record`, kept for systems below ``PARALLEL_MIN_DOFS``:
     no per-step thread barrier, and the recorded sum is taken in row order, so the ω0 of
-    ``dem moduli`` (measured from it) is the same to the bit on any machine."""
+    ``dem moduli`` (measured from it) is the same to the bit whatever the thread count."""
     n = q.size
     for s in range(nsteps):
         acc_w = 0.0
