@@ -301,14 +301,3 @@ def advance(nsteps, dt, drag, grains, cell, geometry, nlist, serial):
             kick(force, torque, vel, omega, minv, iinv, dt, drag, serial)
         _baro_half(edot, L, stress, baro, dt, L[0] * L[1])
     return start, nbr, shx, shy, act, xi, psi, cm, sstart, srows, nstripes, nreb
-
-
-def __getattr__(name):
-    """``run``, ``evaluate``, ``RunResult``, ``Forces`` live in dem.simulate (the Python API,
-    above the kernels); this alias keeps callers that still name them here working without
-    a static import of dem.simulate (which imports these kernels)."""
-    if name in ("run", "evaluate", "RunResult", "Forces"):
-        import importlib
-
-        return getattr(importlib.import_module("dem.simulate"), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

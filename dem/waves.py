@@ -476,7 +476,7 @@ def _run_wave(setup: WaveSetup, polarization: str, omega: float, amplitude: floa
 
 def compare_nonlinear(pk, amplitude: float, duration: float = 20.0, dt: float | None = None,
                       rng: np.random.Generator | None = None, n_checks: int = 10) -> dict:
-    """Linear (this module) against nonlinear (dem.integrate) undamped dynamics in the
+    """Linear (this module) against nonlinear (dem.simulate) undamped dynamics in the
     fixed periodic cell, from the packing's state plus a random initial velocity field.
 
     Initial condition: positions and rotations of ``pk``, velocities v = A ω_ref ξ (ξ standard
@@ -490,7 +490,7 @@ def compare_nonlinear(pk, amplitude: float, duration: float = 20.0, dt: float | 
     over all 3N dofs (θ weighted by the radius), ``max_error`` over the checks, and the number
     of contacts that slid or broke in the perturbed nonlinear run (``n_changed_contacts``).
     """
-    from dem.integrate import run as nl_run
+    from dem.simulate import run as nl_run
 
     rng = np.random.default_rng(0) if rng is None else rng
     net = linear.network_from_packing(pk)
