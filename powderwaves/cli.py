@@ -1,8 +1,18 @@
-"""Shared command-line plumbing: one-line errors, JSON output, atomic files, progress bars.
+"""Shared command-line plumbing: one-line errors, exit statuses, JSON output, atomic files,
+progress bars, checked reading of TOML and HDF5 files.
 
 Every CLI of the project (``python -m dem``, ``python -m cosserat``, ``python -m compare``)
-goes through :func:`run_cli`, so that bad input gives one line on stderr and exit status 2,
-never a traceback, and ``--json`` prints one JSON object as the last line of stdout.
+goes through :func:`run_cli`, so that
+
+- bad input gives one line on stderr and exit status 2, never a traceback;
+- a run that ends unconverged (:class:`~powderwaves.errors.Unconverged`) gives one line
+  and exit status 3, unless the command was given ``--accept-unconverged``;
+- Ctrl-C gives one line (what the command registered with :func:`interrupt_hint`: where
+  its checkpoint is and the command that resumes) and exit status 130;
+- ``--json`` prints one JSON object as the last line of stdout.
+
+Output files are written atomically (:func:`atomic_path`) with the mode the user's umask
+gives; an output into a directory that does not exist is refused (:func:`check_out`).
 """
 from __future__ import annotations
 
@@ -12,9 +22,10 @@ import math
 import os
 import sys
 import tempfile
+import time
 from typing import Callable, Iterator
 
-from .errors import EXIT_BAD_INPUT, InputError
+from .errors import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_UNCONVERGED, InputError, Unconverged
 
 
 def _json_default(o):
@@ -52,31 +63,144 @@ def emit_json(obj) -> None:
     sys.stdout.flush()
 
 
-def fail(message: str, status: int = EXIT_BAD_INPUT) -> "None":
-    """Print a one-line error to stderr and exit."""
+def fail(message: str, status: int = EXIT_BAD_INPUT, prefix: str = "error") -> "None":
+    """Print a one-line message (``prefix: message``) to stderr and exit with ``status``."""
     first = " ".join(str(message).split())
-    sys.stderr.write(f"error: {first}\n")
+    sys.stderr.write(f"{prefix}: {first}\n")
     sys.stderr.flush()
     raise SystemExit(status)
 
 
-def run_cli(main: Callable[[list[str] | None], int | None], argv: list[str] | None = None) -> int:
-    """Run ``main(argv)``; map bad input to one line on stderr and exit status 2.
+def warn(message: str) -> None:
+    """One ``warning: ...`` line on stderr."""
+    sys.stderr.write("warning: " + " ".join(str(message).split()) + "\n")
+    sys.stderr.flush()
 
-    InputError, missing/unreadable files (OSError) and malformed HDF5/TOML/JSON files
-    (KeyError, ValueError raised while reading) are bad input. Anything else is a bug
-    and keeps its traceback.
+
+_hint: "str | Callable[[], str] | None" = None
+
+
+def interrupt_hint(hint: "str | Callable[[], str] | None") -> None:
+    """Register what Ctrl-C prints (instead of a traceback) for the running command.
+
+    ``hint`` is a text or a function returning it, evaluated at the interruption (so it can
+    say whether a checkpoint exists yet), e.g. ``"checkpoint kept in X.ckpt.h5; resume with:
+    python -m dem pack ... --resume"``. None clears it."""
+    global _hint
+    _hint = hint
+
+
+def resume_hint(checkpoint: "str | os.PathLike", prog: str, flag: str = "--resume") -> "Callable[[], str]":
+    """An :func:`interrupt_hint` for a command that keeps a checkpoint file: says where it is
+    and repeats the command line (``prog`` + this process's arguments) with ``flag``."""
+    import shlex
+
+    argv = list(sys.argv[1:])
+    cmd = " ".join([prog, shlex.join(argv)] + ([] if flag in argv else [flag]))
+
+    def hint() -> str:
+        if os.path.exists(checkpoint):
+            return f"checkpoint kept in {checkpoint}; resume with: {cmd}"
+        return f"no checkpoint written yet ({checkpoint}); nothing to resume"
+
+    return hint
+
+
+def _interrupted() -> None:
+    hint = _hint
+    if callable(hint):
+        try:
+            hint = hint()
+        except Exception:  # noqa: BLE001 - the hint must never hide the interruption
+            hint = None
+    fail(hint or "interrupted", status=EXIT_INTERRUPTED, prefix="interrupted")
+
+
+def _is_interrupt(e: BaseException) -> bool:
+    """Ctrl-C, also when it arrived inside a compiled (numba) call, which then reports
+    ``SystemError: ... returned a result with an exception set`` with the KeyboardInterrupt
+    as its context."""
+    seen = set()
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return True
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return False
+
+
+def run_cli(main: Callable[[list[str] | None], int | None], argv: list[str] | None = None) -> int:
+    """Run ``main(argv)``; map its endings to one line on stderr and an exit status.
+
+    InputError and missing/unreadable files (OSError with a file name): exit 2;
+    Unconverged: exit 3; Ctrl-C (KeyboardInterrupt, also wrapped in a SystemError by a
+    compiled kernel): exit 130 with the registered :func:`interrupt_hint`. Anything else
+    is a bug and keeps its traceback.
     """
     try:
         rc = main(argv)
         return int(rc or 0)
     except InputError as e:
         fail(str(e))
+    except Unconverged as e:
+        fail(str(e), status=EXIT_UNCONVERGED, prefix="unconverged")
     except KeyboardInterrupt:
-        fail("interrupted", status=130)
-    except (FileNotFoundError, IsADirectoryError, PermissionError) as e:
+        _interrupted()
+    except SystemError as e:
+        if not _is_interrupt(e):
+            raise
+        _interrupted()
+    except (FileNotFoundError, IsADirectoryError, NotADirectoryError, PermissionError) as e:
         fail(f"{e.strerror or e}: {e.filename}" if getattr(e, "filename", None) else str(e))
+    finally:
+        interrupt_hint(None)
     return 0
+
+
+def add_accept_unconverged(p) -> None:
+    """The ``--accept-unconverged`` option of a command that can end unconverged."""
+    p.add_argument("--accept-unconverged", action="store_true",
+                   help="exit with status 0 when a stage, rung or sweep item ended unconverged at its "
+                        "step cap (still reported in the summary and on stderr; default: exit status 3)")
+
+
+def check_converged(unconverged: "list[str]", accept: bool, what: str) -> None:
+    """End a run whose items ``unconverged`` (names, e.g. ["rung 0 (P*=0.01)"]) did not converge:
+    raise :class:`Unconverged` (exit 3), or with ``accept`` only warn on stderr.
+    Call it after the output is written and the summary printed."""
+    if not unconverged:
+        return
+    msg = f"{what}: {', '.join(unconverged)} ended unconverged at the step cap"
+    if accept:
+        warn(msg + " (accepted: --accept-unconverged)")
+        return
+    raise Unconverged(msg + " (the output is written; --accept-unconverged exits 0)")
+
+
+def _umask() -> int:
+    m = os.umask(0o022)
+    os.umask(m)
+    return m
+
+
+def check_out(path: "str | os.PathLike | None", folder: bool = False, option: str = "--out") -> None:
+    """Refuse an output path early (before any work): its directory must exist, and it must
+    not be an existing directory (``folder``: the output is a folder, which may exist or is
+    created, but only inside an existing directory). None: nothing to check."""
+    if path is None:
+        return
+    path = os.fspath(path)
+    if not path:
+        raise InputError(f"{option}: empty path")
+    parent = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(parent):
+        raise InputError(f"{option} {path}: directory {os.path.dirname(path) or parent} does not exist "
+                         "(create it first)")
+    if folder:
+        if os.path.exists(path) and not os.path.isdir(path):
+            raise InputError(f"{option} {path}: exists and is not a directory")
+    elif os.path.isdir(path):
+        raise InputError(f"{option} {path}: is a directory (give a file name)")
 
 
 @contextlib.contextmanager
@@ -84,16 +208,19 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
     """Yield a temporary path beside ``path``; on success rename it onto ``path``.
 
     If the block raises, the temporary file is removed and ``path`` is untouched, so
-    nothing already written is ever lost or half-overwritten.
+    nothing already written is ever lost or half-overwritten. The file gets the mode the
+    user's umask gives a new file (0644 under umask 022), not mkstemp's private 0600. A
+    directory that does not exist is refused (InputError), never created.
     """
     path = os.fspath(path)
+    check_out(path, option="output")
     d = os.path.dirname(os.path.abspath(path))
-    os.makedirs(d, exist_ok=True)
     base = os.path.basename(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{base}.", suffix=suffix or ".tmp", dir=d)
     os.close(fd)
     try:
         yield tmp
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
@@ -108,7 +235,9 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
 
 
 def progress(total=None, desc: str = "", disable: bool | None = None, **kw):
-    """A tqdm progress bar that is silent when stderr is not a terminal (or when disable=True)."""
+    """A tqdm progress bar that is silent when stderr is not a terminal (or when disable=True).
+
+    With a known ``total`` it shows the count, the percentage and the estimated time left."""
     from tqdm.auto import tqdm
 
     if disable is None:
@@ -116,24 +245,89 @@ def progress(total=None, desc: str = "", disable: bool | None = None, **kw):
     return tqdm(total=total, desc=desc, disable=disable, leave=False, dynamic_ncols=True, **kw)
 
 
+class StageProgress:
+    """Progress of a run made of a known list of stages of unknown length (a pressure ladder).
+
+    The bar counts the stages (``stage_done``), so it shows stage k of n, the percentage and
+    an estimate of the time left; the steps inside the stage (``update``) and the run's own
+    status text (``set_postfix_str``) follow as the postfix. It has the ``update`` /
+    ``set_postfix_str`` / ``close`` methods of a tqdm bar, so it can be passed where one is.
+    Silent off a terminal, as :func:`progress`."""
+
+    def __init__(self, stages: "list[str]", desc: str = "", disable: bool | None = None, interval: float = 0.5):
+        self.stages = list(stages)
+        self.bar = progress(total=len(self.stages), desc=desc, disable=disable, unit="stage")
+        self.desc = desc
+        self.steps = 0
+        self.status = ""
+        self.interval = interval
+        self._shown = 0.0
+        self._describe()
+
+    def _describe(self) -> None:
+        k = min(self.bar.n, len(self.stages) - 1)
+        if self.stages:
+            self.bar.set_description_str(f"{self.desc} {self.stages[k]}".strip(), refresh=False)
+
+    def _refresh(self, force: bool = False) -> None:
+        now = time.monotonic()
+        if force or now - self._shown >= self.interval:
+            self.bar.set_postfix_str(f"steps={self.steps} {self.status}".strip(), refresh=True)
+            self._shown = now
+
+    def update(self, n: int = 1) -> None:
+        """``n`` more steps inside the current stage."""
+        self.steps += int(n)
+        self._refresh()
+
+    def set_postfix_str(self, s: str = "", refresh: bool = True) -> None:
+        self.status = str(s)
+
+    def stage_done(self, done: int | None = None) -> None:
+        """A stage ended; ``done``: the number of stages now done (default one more)."""
+        n = self.bar.n + 1 if done is None else int(done)
+        self.bar.update(max(0, min(n, len(self.stages)) - self.bar.n))
+        self._describe()
+        self._refresh(force=True)
+
+    def close(self) -> None:
+        self.bar.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+
 def load_toml(path: str | os.PathLike) -> dict:
-    """Read a TOML scene file, with a one-line error on failure."""
+    """Read a TOML scene file, with a one-line error on failure (a binary or HDF5 file is
+    named as what it is)."""
     try:
         import tomllib  # type: ignore[import-not-found]
     except ModuleNotFoundError:  # pragma: no cover - python < 3.11
         import tomli as tomllib  # type: ignore[no-redef]
+    from .inputs import expect, sniff
+
+    if sniff(path).kind == "missing":
+        raise InputError(f"scene file not found: {path}")
+    expect(path, "toml")
     try:
         with open(path, "rb") as f:
             return tomllib.load(f)
-    except FileNotFoundError:
-        raise InputError(f"scene file not found: {path}")
     except tomllib.TOMLDecodeError as e:
         raise InputError(f"{path}: not valid TOML ({e})")
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not valid TOML (not UTF-8 text)")
 
 
 def open_h5_read(path: str | os.PathLike):
-    """Open an HDF5 file for reading with a one-line InputError on failure."""
+    """Open an HDF5 file for reading with a one-line InputError on failure (naming what the
+    file is when it is not HDF5: empty, text, JSON, truncated)."""
     import h5py
+
+    from .inputs import sniff
 
     path = os.fspath(path)
     if not os.path.exists(path):
@@ -141,4 +335,5 @@ def open_h5_read(path: str | os.PathLike):
     try:
         return h5py.File(path, "r")
     except OSError:
-        raise InputError(f"{path}: not a readable HDF5 file")
+        s = sniff(path)
+        raise InputError(f"{path}: not a readable HDF5 file (this is {s.describe()})")

@@ -1,14 +1,30 @@
-"""Bad user input: the one exception every command reports as one line (exit status 2),
-and the validators that raise it. numpy-free, importable by every package."""
+"""Bad user input and unconverged runs: the exceptions every command reports as one line,
+the exit statuses, and the validators. numpy-free, importable by every package.
+
+Exit statuses of every command (``python -m dem``, ``cosserat``, ``compare``):
+0 success; 2 bad input (:class:`InputError`, and argparse's own refusals); 3 a run that
+ended unconverged (:class:`Unconverged`; the output is written and says so); 130
+interrupted (Ctrl-C). Anything else (1, with a traceback) is a bug.
+"""
 from __future__ import annotations
 
 import math
 
 EXIT_BAD_INPUT = 2
+EXIT_UNCONVERGED = 3
+EXIT_INTERRUPTED = 130
 
 
 class InputError(ValueError):
     """Bad user input (parameters, files, options). Reported as one line, exit status 2."""
+
+
+class Unconverged(RuntimeError):
+    """A run ended with a stage, a ladder rung or a sweep item unconverged (at its step cap).
+
+    The command has written its output (which records the convergence) before raising it;
+    reported as one line on stderr, exit status 3, unless the command was given
+    ``--accept-unconverged``."""
 
 
 def require(cond: bool, message: str) -> None:

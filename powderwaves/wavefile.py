@@ -138,7 +138,10 @@ def read_waves(path) -> tuple[dict, list[WaveRun]]:
     """Read a waves file; returns (root attributes, runs). One-line InputError on a wrong schema."""
     with open_h5_read(path) as f:
         if f.attrs.get("format") != FORMAT:
-            raise InputError(f"{path}: not a powderwaves waves file (format attribute missing)")
+            from .inputs import MADE_BY, sniff
+
+            raise InputError(f"{path}: this is {sniff(path).describe()}, not a waves file "
+                             f"(format {FORMAT!r}; made by: {MADE_BY['waves']})")
         attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
         for key in ("config", "units"):
             try:

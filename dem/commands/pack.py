@@ -20,6 +20,9 @@ def add_arguments(p):
     p.add_argument("--threads", type=int, default=None,
                    help="numba threads (default: all; the result is bitwise the same for any number; "
                         "below 1000 grains the step runs plain loops; extra threads need idle cores)")
+    from powderwaves.cli import add_accept_unconverged
+
+    add_accept_unconverged(p)
     p.add_argument("--Kn", type=float, default=None, help="normal stiffness [F0/d_max] (default 1e5)")
     p.add_argument("--Kt", type=float, default=None, help="tangential stiffness [F0/d_max] (default Kn)")
     p.add_argument("--mu", type=float, default=None, help="friction coefficient (default 0.3)")
@@ -84,7 +87,11 @@ def run(args):
     from powderwaves.cli import emit_json, progress
     from dem.params import ContactParams  # noqa: F401
 
+    from powderwaves.cli import check_out, interrupt_hint, resume_hint
+
+    check_out(args.out)
     cp, sp, ap = build_params(args)
+    interrupt_hint(resume_hint(f"{args.out}.ckpt.h5", "python -m dem"))
     import numba
 
     from powderwaves.errors import positive
@@ -96,8 +103,11 @@ def run(args):
     from dem.assemble import assemble
     from dem.io import write_packing
 
-    with progress(desc="pack") as bar:
-        final, ladder, info = assemble(ap, cp, sp, out=args.out, resume=args.resume, progress=bar)
+    from powderwaves.cli import StageProgress
+
+    with StageProgress(["aggregation"] + [f"P*={p:g}" for p in ap.pressures], desc="pack") as bar:
+        final, ladder, info = assemble(ap, cp, sp, out=args.out, resume=args.resume, progress=bar,
+                                       log=lambda h: bar.stage_done(h.get("rung", -1) + 2))
     summary = measure.summary(final)
     final.config = dict(final.config, history=info["history"], rebuilds=info["rebuilds"])
     write_packing(args.out, final, ladder)
@@ -117,5 +127,10 @@ def run(args):
     else:
         print(f"{args.out}: n={summary['n']} phi={summary['phi']:.4f} z={summary['z']:.3f} "
               f"P*={summary['pressure']:.4g} max|F|={summary['max_force_imbalance']:.2e} "
-              f"steps={summary['steps']} {summary['seconds']:.1f}s", file=sys.stdout)
+              f"steps={summary['steps']} {summary['seconds']:.1f}s converged={summary['converged']}", file=sys.stdout)
+    from powderwaves.cli import check_converged
+
+    check_converged((["aggregation (not one static cluster)"] if not (agg.get("one_cluster") and agg.get("static")) else [])
+                    + [f"rung {k} (P*={p:g})" for k, (p, c) in enumerate(zip(ap.pressures, summary["rungs_converged"]))
+                       if not c], args.accept_unconverged, f"dem pack {args.out}")
     return 0
