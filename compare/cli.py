@@ -3,9 +3,11 @@ from __future__ import annotations
 
 import argparse
 
+from powderwaves.cli import plain
+
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m compare", description=__doc__)
+    p = argparse.ArgumentParser(prog="python -m compare", description=plain(__doc__))
     sub = p.add_subparsers(dest="command", required=True)
     o = sub.add_parser("observables", help="measure a waves file (DEM or continuum) with the shared observables")
     o.add_argument("waves", help="waves HDF5 file")
@@ -13,7 +15,7 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     w = sub.add_parser("plot-waves", help="figures of a waves file, DEM or continuum (seed Figs. 3-15)")
     w.add_argument("waves", help="waves file (HDF5, written by dem waves or cosserat waves)")
-    w.add_argument("--out", required=True, help="output folder for the PNG figures")
+    w.add_argument("--out", required=True, help="output folder for the PNG figures (created if missing; its parent must exist)")
     w.add_argument("--json", action="store_true", help="print one JSON object (the figure list) as the last line")
     return p
 
@@ -23,6 +25,9 @@ def _observables(args) -> int:
     from powderwaves.observables import summarize
     from powderwaves.wavefile import read_waves
 
+    from powderwaves.inputs import expect
+
+    expect(args.waves, "waves")
     attrs, runs = read_waves(args.waves)
     results = [summarize(r, width=args.width) for r in runs]
     if args.json:
@@ -37,8 +42,13 @@ def _observables(args) -> int:
 def _plot_waves(args) -> int:
     from powderwaves.cli import emit_json
 
+    from powderwaves.cli import check_out
+    from powderwaves.inputs import expect
+
     from .plot_waves import plot_file
 
+    check_out(args.out, folder=True)
+    expect(args.waves, "waves")
     files = plot_file(args.waves, args.out)
     if args.json:
         emit_json({"figures": files})

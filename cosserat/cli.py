@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import argparse
 
+from powderwaves.cli import plain
+
 DOC = __doc__
 
 
@@ -35,6 +37,9 @@ def material_from_args(args):
 
     over = {k: getattr(args, k) for k in ("C11", "G", "alpha", "rho", "J", "beta", "gamma")}
     if args.from_moduli:
+        from powderwaves.inputs import expect
+
+        expect(args.from_moduli, "moduli-json", option="--from-moduli")
         return material_from_moduli(args.from_moduli, **over)
     missing = [k for k in ("C11", "G", "alpha", "rho", "J") if over[k] is None]
     if missing:
@@ -50,12 +55,14 @@ def add_dispersion(p):
     p.add_argument("--kmax", type=float, default=None, help="largest k of the default grid (default 3 omega0/Cs)")
     p.add_argument("--n", type=int, default=200, help="points of the default k grid (default 200)")
     p.add_argument("--omega", help="frequencies W[,W...] [omega*]: also report complex k (decay length in the gap)")
-    p.add_argument("--method", choices=["analytic", "fem"], default="analytic")
+    p.add_argument("--method", choices=["analytic", "fem"], default="analytic",
+                   help="analytic plane-wave branches, or finite-element Bloch modes of a periodic cell (default analytic)")
     p.add_argument("--elements", type=float, default=20.0,
                    help="fem: elements per wavelength 2 pi/k (default 20); ignored with --h")
     p.add_argument("--h", type=float, default=None, help="fem: fixed element size [d_max]")
     p.add_argument("--order", type=int, choices=[1, 2], default=2, help="fem: Lagrange order of u (default 2)")
-    p.add_argument("--mass", choices=["consistent", "lumped"], default="consistent")
+    p.add_argument("--mass", choices=["consistent", "lumped"], default="consistent",
+                   help="fem: consistent or lumped (diagonal) mass matrix (default consistent)")
     p.add_argument("--theta", choices=["auto", "dg", "cg"], default="auto",
                    help="fem: theta element (auto: discontinuous P(order-1); cg if gamma > 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
@@ -158,7 +165,8 @@ def add_waves(p):
                         "cosserat.material.seed_sample_size, rounded: 85)")
     p.add_argument("--height", type=float, default=None,
                    help="sample height [d_max] (default: seed sample, 42.5); 1D energies are per sample")
-    p.add_argument("--dim", type=int, choices=[1, 2], default=1)
+    p.add_argument("--dim", type=int, choices=[1, 2], default=1,
+                   help="1: fields uniform across the height (default); 2: a 2D sample of the given height")
     p.add_argument("--order", type=int, choices=[1, 2], default=1, help="Lagrange order of u (default 1)")
     p.add_argument("--elements-per-slice", type=int, default=None,
                    help="elements per d_max along x (default: from the shortest wavelength at 2 omega)")
@@ -166,7 +174,9 @@ def add_waves(p):
     p.add_argument("--mesh", choices=["tri", "quad"], default="tri", help="2D element shape")
     p.add_argument("--moduli-grid", default=None,
                    help="2D: HDF5/NPZ with x, y and C11, G, alpha, rho, J on the grid (nx, ny) [space-varying]")
-    p.add_argument("--scheme", choices=["explicit", "newmark"], default="explicit")
+    p.add_argument("--scheme", choices=["explicit", "newmark"], default="explicit",
+                   help="explicit central differences (lumped mass, CFL-limited step) or implicit "
+                        "average-acceleration Newmark (unconditionally stable) (default explicit)")
     p.add_argument("--dt", type=float, default=None, help="time step [t0] (default 0.9 of the CFL limit)")
     p.add_argument("--force", "--force-dt", dest="force", action="store_true",
                    help="run an explicit step above the CFL limit anyway (a blow-up is then reported, exit 2)")
@@ -193,6 +203,13 @@ def run_waves(args) -> int:
 
     from .material import seed_sample_size
 
+    from powderwaves.cli import check_out
+    from powderwaves.inputs import expect
+
+    check_out(args.out)
+    check_out(args.xdmf, option="--xdmf")
+    if args.moduli_grid:
+        expect(args.moduli_grid, "moduli-grid", option="--moduli-grid")
     mat = material_from_args(args)
     omegas = [positive("--omega", w) for w in float_list(args.omega, "--omega")]
     Lx, Ly = seed_sample_size()
@@ -286,6 +303,9 @@ def run_plot(args) -> int:
 
     from .plot import plot_dispersion
 
+    from powderwaves.cli import check_out
+
+    check_out(args.out)
     mat = material_from_args(args)
     if args.kmax is not None and not args.kmax > 0:
         raise InputError("--kmax must be positive")
@@ -305,7 +325,7 @@ COMMANDS = {
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m cosserat", description=DOC.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python -m cosserat", description=plain(DOC.splitlines()[0]))
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (add, run, help_) in COMMANDS.items():
         sp = sub.add_parser(name, help=help_, description=help_)

@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 import importlib
 
+from powderwaves.cli import plain
+
 COMMANDS = {
     "pack": ("pack", "prepare a cohesive packing: gas, ballistic aggregation, pressure ladder"),
     "import": ("import_", "import a LAMMPS data file (atom_style sphere) into the packing schema"),
@@ -19,7 +21,7 @@ COMMANDS = {
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m dem", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python -m dem", description=plain(__doc__.splitlines()[0]))
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (mod, help_) in COMMANDS.items():
         sp = sub.add_parser(name, help=help_, description=help_)

@@ -28,6 +28,14 @@ from typing import Callable, Iterator
 from .errors import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_UNCONVERGED, InputError, Unconverged
 
 
+def plain(text: str) -> str:
+    """Docstring text for ``--help``: reST markup removed (````x```` and :role:`x` become x)."""
+    import re
+
+    text = re.sub(r":[a-z]+:`~?([^`]+)`", r"\1", str(text))
+    return text.replace("``", "").replace("`", "")
+
+
 def _json_default(o):
     try:
         import numpy as np

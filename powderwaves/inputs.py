@@ -66,6 +66,7 @@ class Sniff:
     detail: str = ""
     format: str | None = None  # the HDF5 root ``format`` attribute, when there is one
     checkpoint: bool = False  # an HDF5 packing written as a dem pack checkpoint
+    groups: bool = False  # an HDF5 file with groups at its root (a grid file has datasets only)
 
     def describe(self) -> str:
         """The file's kind in words, e.g. "an HDF5 packing file (format 'powderwaves-packing')"."""
@@ -146,7 +147,7 @@ def _hdf5(path: str) -> Sniff:
         keys = list(f.keys())
         groups = [k for k in keys if isinstance(f[k], h5py.Group)]
         detail = f"groups {', '.join(groups[:4])}" if groups else (f"datasets {', '.join(keys[:6])}" if keys else "")
-        return Sniff(path, "hdf5-other", detail, format=fmt)
+        return Sniff(path, "hdf5-other", detail, format=fmt, groups=bool(groups))
 
 
 def sniff(path: str | os.PathLike) -> Sniff:
@@ -195,7 +196,7 @@ def expect(path: str | os.PathLike, kind: str, made_by: str | None = None, optio
     if kind not in ACCEPTS:
         raise ValueError(f"unknown expected kind {kind!r}")
     s = sniff(path)
-    if s.kind in ACCEPTS[kind]:
+    if s.kind in ACCEPTS[kind] and not (kind == "moduli-grid" and s.groups):
         return s
     who = f"{option} {s.path}" if option else s.path
     want = NAMES[kind]

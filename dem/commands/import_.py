@@ -25,6 +25,11 @@ def run(args):
 
     if not os.path.exists(args.file):
         raise InputError(f"file not found: {args.file}")
+    from powderwaves.cli import check_out
+    from powderwaves.inputs import expect
+
+    check_out(args.out)
+    expect(args.file, "text", made_by="a LAMMPS data file, atom_style sphere")
     params = {"Kn": args.Kn, "Kt": args.Kt if args.Kt is not None else args.Kn, "mu": args.mu, "D0": args.D0}
     pk = read_lammps_data(args.file, params)
     summary = measure.summary(pk)

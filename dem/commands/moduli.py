@@ -23,6 +23,11 @@ def run(args):
     from dem.moduli import compute_moduli
 
     positive("--omega0-duration", args.omega0_duration)
+    from powderwaves.cli import check_out
+    from powderwaves.inputs import expect
+
+    check_out(args.out)
+    expect(args.packing, "packing")
     pk = read_packing(args.packing, rung=args.rung)
     r = compute_moduli(pk, geometric=args.geometric, omega0_duration=args.omega0_duration,
                        with_omega0=not args.no_omega0, lever=args.lever)

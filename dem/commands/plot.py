@@ -19,6 +19,11 @@ def run(args):
     from dem.io import read_packing
     from dem.plot import force_network
 
+    from powderwaves.cli import check_out
+    from powderwaves.inputs import expect
+
+    check_out(args.out)
+    expect(args.file, "packing")
     pk = read_packing(args.file, rung=args.rung)
     ax = force_network(pk, show_grains=not args.no_grains)
     ext = "." + args.out.rsplit(".", 1)[-1] if "." in args.out else ".png"

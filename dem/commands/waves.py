@@ -38,6 +38,12 @@ def run(args):
     from dem.io import read_packing
     from dem.moduli import compute_moduli
 
+    from powderwaves.cli import check_out, interrupt_hint
+    from powderwaves.inputs import expect
+
+    check_out(args.out)
+    expect(args.packing, "packing")
+    interrupt_hint(f"the runs done are kept in {args.out}.partial.h5; resume with the same command and --resume")
     pols = [s.strip().upper() for s in str(args.polarization).split(",") if s.strip()]
     for p in pols:
         if p not in ("P", "S"):
@@ -91,6 +97,7 @@ def run(args):
             s["rotation_coherent_max"] = float(np.max(coh)) if len(coh) else float("nan")
             s["rotation_incoherent_max"] = float(np.max(inc)) if inc is not None and len(inc) else float("nan")
             results.append(s)
+            bar.set_postfix_str(f"{p} omega={w:g}")
             bar.update(1)
     bar.close()
     config = {
