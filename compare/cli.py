@@ -25,8 +25,10 @@ def _observables(args) -> int:
     from powderwaves.observables import summarize
     from powderwaves.wavefile import read_waves
 
+    from powderwaves.errors import positive
     from powderwaves.inputs import expect
 
+    positive("--width", args.width)
     expect(args.waves, "waves")
     attrs, runs = read_waves(args.waves)
     results = [summarize(r, width=args.width) for r in runs]

@@ -27,14 +27,14 @@ HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 PACKING_FORMAT = "powderwaves-packing"
 WAVES_FORMAT = "powderwaves-waves"
 
-# what makes each expected kind (shown in the refusal)
+# how to get each expected kind (shown in the refusal)
 MADE_BY = {
-    "packing": "python -m dem pack --out PACK.h5 (or python -m dem import)",
-    "waves": "python -m dem waves PACK.h5 ... --out WAVES.h5 or python -m cosserat waves ... --out WAVES.h5",
-    "moduli-json": "python -m dem moduli PACK.h5 --out MODULI.json",
-    "moduli-grid": "an HDF5 or NPZ file with datasets x, y, C11, G, alpha, rho, J on the (nx, ny) grid",
-    "toml": "a TOML scene such as scenes/small.toml",
-    "text": "a text file",
+    "packing": "make one with: python -m dem pack --out PACK.h5 (or python -m dem import)",
+    "waves": "make one with: python -m dem waves PACK.h5 ... --out WAVES.h5 or python -m cosserat waves ... --out WAVES.h5",
+    "moduli-json": "make one with: python -m dem moduli PACK.h5 --out MODULI.json",
+    "moduli-grid": "expected: datasets x, y, C11, G, alpha, rho, J on the (nx, ny) grid at the file's root",
+    "toml": "see scenes/small.toml",
+    "text": "expected: a text file",
 }
 
 NAMES = {
@@ -186,11 +186,13 @@ def sniff(path: str | os.PathLike) -> Sniff:
     return Sniff(path, kind, detail)
 
 
-def expect(path: str | os.PathLike, kind: str, made_by: str | None = None, option: str | None = None) -> Sniff:
+def expect(path: str | os.PathLike, kind: str, made_by: str | None = None, option: str | None = None,
+           name: str | None = None) -> Sniff:
     """Check that ``path`` is a file of ``kind`` (a key of :data:`ACCEPTS`); else InputError.
 
     The one-line message names the option (``option``, e.g. "--from-moduli"), the file,
-    what it is, what was expected and what makes it (``made_by``, default :data:`MADE_BY`).
+    what it is, what was expected (``name``, default :data:`NAMES`) and how to get one
+    (``made_by``, e.g. "make one with: python -m dem pack ...", default :data:`MADE_BY`).
     Returns the :class:`Sniff` of an accepted file.
     """
     if kind not in ACCEPTS:
@@ -199,10 +201,10 @@ def expect(path: str | os.PathLike, kind: str, made_by: str | None = None, optio
     if s.kind in ACCEPTS[kind] and not (kind == "moduli-grid" and s.groups):
         return s
     who = f"{option} {s.path}" if option else s.path
-    want = NAMES[kind]
+    want = name or NAMES[kind]
     made = made_by or MADE_BY[kind]
     if kind == "moduli-json" and s.kind == "hdf5-packing" and not made_by:
-        made = f"python -m dem moduli {s.path} --out MODULI.json"
+        made = f"make one with: python -m dem moduli {s.path} --out MODULI.json"
     if s.kind == "missing":
-        raise InputError(f"{who}: file not found (expected {want}; made by: {made})")
-    raise InputError(f"{who}: this is {s.describe()}, not {want} (made by: {made})")
+        raise InputError(f"{who}: file not found (expected {want}; {made})")
+    raise InputError(f"{who}: this is {s.describe()}, not {want} ({made})")

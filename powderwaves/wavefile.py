@@ -141,7 +141,7 @@ def read_waves(path) -> tuple[dict, list[WaveRun]]:
             from .inputs import MADE_BY, sniff
 
             raise InputError(f"{path}: this is {sniff(path).describe()}, not a waves file "
-                             f"(format {FORMAT!r}; made by: {MADE_BY['waves']})")
+                             f"(format {FORMAT!r}; {MADE_BY['waves']})")
         attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
         for key in ("config", "units"):
             try:

@@ -29,7 +29,7 @@ def run(args):
     from powderwaves.inputs import expect
 
     check_out(args.out)
-    expect(args.file, "text", made_by="a LAMMPS data file, atom_style sphere")
+    expect(args.file, "text", name="a LAMMPS data file", made_by="text, atom_style sphere")
     params = {"Kn": args.Kn, "Kt": args.Kt if args.Kt is not None else args.Kn, "mu": args.mu, "D0": args.D0}
     pk = read_lammps_data(args.file, params)
     summary = measure.summary(pk)
