@@ -38,12 +38,12 @@ def run(args):
     from dem.io import read_packing
     from dem.moduli import compute_moduli
 
-    from powderwaves.cli import check_out, interrupt_hint
+    from powderwaves.cli import check_out, interrupt_hint, resume_hint
     from powderwaves.inputs import expect
 
     check_out(args.out)
     expect(args.packing, "packing")
-    interrupt_hint(f"the runs done are kept in {args.out}.partial.h5; resume with the same command and --resume")
+    interrupt_hint(resume_hint(f"{args.out}.partial.h5", "python -m dem"))  # the runs done so far
     pols = [s.strip().upper() for s in str(args.polarization).split(",") if s.strip()]
     for p in pols:
         if p not in ("P", "S"):
