@@ -52,7 +52,7 @@ def material_from_args(args):
 def add_dispersion(p):
     _material_args(p)
     p.add_argument("--k", help="wavenumbers K[,K...] [1/d_max] (default: 200 points up to --kmax)")
-    p.add_argument("--kmax", type=float, default=None, help="largest k of the default grid (default 3 omega0/Cs)")
+    p.add_argument("--kmax", type=float, default=None, help="largest k of the default grid [1/d_max] (default 3 omega0/Cs)")
     p.add_argument("--n", type=int, default=200, help="points of the default k grid (default 200)")
     p.add_argument("--omega", help="frequencies W[,W...] [omega*]: also report complex k (decay length in the gap)")
     p.add_argument("--method", choices=["analytic", "fem"], default="analytic",
@@ -181,7 +181,7 @@ def add_waves(p):
     p.add_argument("--force", "--force-dt", dest="force", action="store_true",
                    help="run an explicit step above the CFL limit anyway (a blow-up is then reported, exit 2)")
     p.add_argument("--t-end", type=float, default=None, help="duration [t0] (default L / front speed)")
-    p.add_argument("--dt-out", type=float, default=None, help="recording interval [t0]")
+    p.add_argument("--dt-out", type=float, default=None, help="recording interval [t0] (default min(0.5, drive period/40), at most 4000 records)")
     p.add_argument("--amplitude", type=float, default=1e-6,
                    help="drive amplitude A [d_max] (default 1e-6, as the DEM's; the model is linear)")
     p.add_argument("--near-wall", type=float, default=10.0,
@@ -224,6 +224,11 @@ def run_waves(args) -> int:
         positive("--t-end", args.t_end)
     if args.elements_per_slice is not None and args.elements_per_slice < 1:
         raise InputError("--elements-per-slice must be >= 1")
+    if args.dt_out is not None:
+        positive("--dt-out", args.dt_out)
+    positive("--near-wall", args.near_wall)
+    if args.ny is not None and args.ny < 1:
+        raise InputError("--ny must be >= 1")
     if args.dim == 1 and (args.moduli_grid or args.xdmf):
         raise InputError("--moduli-grid and --xdmf need --dim 2")
     pol = args.polarization.upper()

@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 
 MAINS = {"dem": "dem.cli", "cosserat": "cosserat.cli", "compare": "compare.cli"}
-TIMEOUT = 60.0  # per case [s]; a case that runs into a computation is a failure anyway
+TIMEOUT = 20.0  # per case [s]; a bad input must be refused before any long computation
 
 # ---- fixture files ------------------------------------------------------------------------
 MOD = {"C11": 0.9, "G": 0.3, "alpha": 0.05, "rho": 1.1, "J": 0.1}
@@ -166,7 +166,8 @@ for opt, v in [("--omega", "0"), ("--omega", "-1"), ("--omega", "nan"), ("--omeg
                ("--t-end", "0"), ("--t-end", "nan"), ("--polarization", "X")]:
     case(f"waves {opt}={v}", "dem", "waves", "{i}/pack.h5", "--polarization", "P", "--omega", "0.5",
          opt, v, "--out", "{o}/w.h5")
-for opt, v in [("--dt", "-1"), ("--safety", "0"), ("--wall-width", "0"), ("--near-wall", "nan")]:
+for opt, v in [("--dt", "-1"), ("--safety", "0"), ("--wall-width", "0"), ("--near-wall", "nan"),
+               ("--near-wall", "-1")]:
     case(f"waves {opt}={v}", "dem", "waves", "{i}/pack.h5", "--polarization", "P", "--omega", "0.5",
          opt, v, "--out", "{o}/w.h5")
 case("waves --out missing dir", "dem", "waves", "{i}/pack.h5", "--polarization", "P", "--omega", "0.5",
@@ -200,7 +201,8 @@ for opt, v in [("--elements", "0"), ("--h", "-1")]:
          opt, v)
 for opt, v in [("--omega", "0"), ("--omega", "nan"), ("--omega", "inf"), ("--length", "0"), ("--length", "1"),
                ("--length", "nan"), ("--height", "0"), ("--amplitude", "0"), ("--dt", "0"), ("--dt", "nan"),
-               ("--t-end", "-1"), ("--elements-per-slice", "0")]:
+               ("--t-end", "-1"), ("--elements-per-slice", "0"), ("--dt-out", "0"), ("--dt-out", "nan"),
+               ("--near-wall", "-1")]:
     argv = list(WAVE_ARGS)
     if opt == "--omega":
         argv[3] = v
@@ -214,6 +216,7 @@ case("cosserat waves --moduli-grid with --dim 1", "cosserat", "waves", *MAT, *WA
      "{i}/grid.npz")
 case("cosserat waves --moduli-grid negative G", "cosserat", "waves", *MAT, *WAVE_ARGS, "--dim", "2", "--moduli-grid",
      "{i}/grid_bad.npz")
+case("cosserat waves --ny 0", "cosserat", "waves", *MAT, *WAVE_ARGS, "--dim", "2", "--ny", "0")
 case("cosserat waves --out missing dir", "cosserat", "waves", *MAT, "--polarization", "P", "--omega", "0.5",
      "--out", "{o}/no/w.h5")
 case("cosserat waves --xdmf missing dir", "cosserat", "waves", *MAT, *WAVE_ARGS, "--dim", "2", "--xdmf",

@@ -6,10 +6,10 @@ def add_arguments(p):
     p.add_argument("file", help="LAMMPS data file (atom_style sphere)")
     p.add_argument("--format", default="lammps-data", choices=["lammps-data"], help="input format")
     p.add_argument("--out", required=True, help="output packing file (HDF5)")
-    p.add_argument("--Kn", type=float, default=1e5, help="normal stiffness [F0/d_max]")
+    p.add_argument("--Kn", type=float, default=1e5, help="normal stiffness [F0/d_max] (default 1e5)")
     p.add_argument("--Kt", type=float, default=None, help="tangential stiffness [F0/d_max] (default Kn)")
-    p.add_argument("--mu", type=float, default=0.3, help="friction coefficient")
-    p.add_argument("--D0", type=float, default=0.0, help="attraction range [d_max]")
+    p.add_argument("--mu", type=float, default=0.3, help="Coulomb friction coefficient [1] (default 0.3)")
+    p.add_argument("--D0", type=float, default=0.0, help="attraction range [d_max] (default 0)")
     p.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
 
 

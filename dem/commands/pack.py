@@ -7,7 +7,7 @@ DEFAULT_LADDER = "0.01,0.03,0.1,0.3,1"
 def add_arguments(p):
     p.add_argument("--n", type=int, default=None, help="number of grains (default 400)")
     p.add_argument("--pressure", default=None,
-                   help=f"P* ladder, comma separated, last = final state (default {DEFAULT_LADDER})")
+                   help=f"ladder of P* = P d_max/F0, comma separated, last = final state (default {DEFAULT_LADDER})")
     p.add_argument("--seed", type=int, default=None, help="random seed (default 1)")
     p.add_argument("--aspect", type=float, default=None, help="cell aspect ratio L_x/L_y (default 2)")
     p.add_argument("--cell-shape", dest="cell_shape", choices=("free", "aspect"), default=None,
@@ -25,12 +25,12 @@ def add_arguments(p):
     add_accept_unconverged(p)
     p.add_argument("--Kn", type=float, default=None, help="normal stiffness [F0/d_max] (default 1e5)")
     p.add_argument("--Kt", type=float, default=None, help="tangential stiffness [F0/d_max] (default Kn)")
-    p.add_argument("--mu", type=float, default=None, help="friction coefficient (default 0.3)")
+    p.add_argument("--mu", type=float, default=None, help="Coulomb friction coefficient [1] (default 0.3)")
     p.add_argument("--D0", type=float, default=None, help="attraction range [d_max] (default 0)")
-    p.add_argument("--d-min", dest="d_min", type=float, default=None, help="smallest diameter [d_max] (0.5)")
-    p.add_argument("--d-max", dest="d_max", type=float, default=None, help="largest diameter (1, the unit)")
-    p.add_argument("--phi-gas", dest="phi_gas", type=float, default=None, help="gas solid fraction")
-    p.add_argument("--v0", type=float, default=None, help="rms initial velocity [d_max/t0]")
+    p.add_argument("--d-min", dest="d_min", type=float, default=None, help="smallest diameter [d_max] (default 0.5)")
+    p.add_argument("--d-max", dest="d_max", type=float, default=None, help="largest diameter [d_max] (must be 1, the length unit)")
+    p.add_argument("--phi-gas", dest="phi_gas", type=float, default=None, help="solid fraction of the initial gas [1] (default 0.35, below 0.6)")
+    p.add_argument("--v0", type=float, default=None, help="rms initial velocity per component [d_max/t0] (default 0.01)")
 
 
 def build_params(args):

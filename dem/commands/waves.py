@@ -12,13 +12,13 @@ def add_arguments(p):
     p.add_argument("--t-end", type=float, default=None,
                    help="run time [t0] (default: max(L_free/C_p, 1.2 x 2pi/omega))")
     p.add_argument("--dt", type=float, default=None, help="time step [t0] (default: safety x 2/omega_max)")
-    p.add_argument("--safety", type=float, default=None, help="safety factor on 2/omega_max (default 0.5)")
+    p.add_argument("--safety", type=float, default=None, help="time step as a fraction of the stable limit 2/omega_max [1] (default 0.5)")
     p.add_argument("--force-dt", action="store_true",
                    help="accept a --dt above the stable limit (the run blows up; for tests)")
     p.add_argument("--wall-width", type=float, default=2.0, help="wall strip width [d_max] (default 2)")
     p.add_argument("--records", type=int, default=200, help="number of recorded times (default 200)")
     p.add_argument("--geometric", action="store_true", help="include the geometric (prestress) stiffness term")
-    p.add_argument("--near-wall", type=float, default=10.0, help="near-wall width for the energy fraction [d_max]")
+    p.add_argument("--near-wall", type=float, default=10.0, help="near-wall width for the energy fraction [d_max] (default 10)")
     p.add_argument("--resume", action="store_true",
                    help="reuse the runs already in OUT.partial.h5 (written after every run) with the same settings")
     p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
@@ -55,6 +55,7 @@ def run(args):
     positive("--amplitude", abs(args.amplitude))
     if args.t_end is not None:
         positive("--t-end", args.t_end)
+    positive("--near-wall", args.near_wall)
     if args.records < 2:
         raise InputError("--records must be at least 2")
     safety = waves.SAFETY if args.safety is None else args.safety
