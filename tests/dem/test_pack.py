@@ -180,7 +180,7 @@ def test_cli_pack_import_plot(tmp_path):
     scene = tmp_path / "s.toml"
     scene.write_text("[assembly]\nagg_max_steps = 3000\nrung_max_steps = 3000\nfinal_rung_max_steps = 3000\n")
     p = run_cli("pack", "--n", "60", "--pressure", "0.3,1", "--seed", "1", "--out", str(out), "--json",
-                "--config", str(scene), check_rc=0)
+                "--config", str(scene), "--accept-unconverged", check_rc=0)  # capped at 3000 steps
     js = json.loads(p.stdout.strip().splitlines()[-1])
     for k in ("n", "phi", "z", "z_nonrattler", "rattler_fraction", "pressure", "max_force_imbalance", "steps",
               "seconds"):
