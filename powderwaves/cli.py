@@ -114,6 +114,25 @@ def resume_hint(checkpoint: "str | os.PathLike", prog: str, flag: str = "--resum
     return hint
 
 
+_pending = False
+
+
+def _on_sigint(signum, frame):
+    # remembered as well as raised: a KeyboardInterrupt raised while a C library calls back
+    # into Python (numba loading its cache through llvmlite's ctypes callback) is printed and
+    # dropped, and the run would go on; check_interrupt() raises it again at the next chance
+    global _pending
+    _pending = True
+    raise KeyboardInterrupt
+
+
+def check_interrupt() -> None:
+    """Raise KeyboardInterrupt if a Ctrl-C arrived that was swallowed on the way (called by
+    the progress bars, so every long loop that reports progress checks it)."""
+    if _pending:
+        raise KeyboardInterrupt
+
+
 def _interrupted() -> None:
     hint = _hint
     if callable(hint):
@@ -121,7 +140,8 @@ def _interrupted() -> None:
             hint = hint()
         except Exception:  # noqa: BLE001 - the hint must never hide the interruption
             hint = None
-    fail(hint or "interrupted", status=EXIT_INTERRUPTED, prefix="interrupted")
+    # without a hint the command keeps nothing: every output is written atomically at the end
+    fail(hint or "Ctrl-C, no output written", status=EXIT_INTERRUPTED, prefix="interrupted")
 
 
 def _is_interrupt(e: BaseException) -> bool:
@@ -145,6 +165,23 @@ def run_cli(main: Callable[[list[str] | None], int | None], argv: list[str] | No
     compiled kernel): exit 130 with the registered :func:`interrupt_hint`. Anything else
     is a bug and keeps its traceback.
     """
+    import signal
+
+    global _pending
+    _pending = False
+    try:
+        own = signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        if own:
+            signal.signal(signal.SIGINT, _on_sigint)
+    except ValueError:  # not the main thread: leave signals alone
+        own = False
+    unraisable = sys.unraisablehook
+
+    def quiet_interrupt(u):  # a swallowed Ctrl-C (see _on_sigint) is raised again, not printed
+        if not (u.exc_type is not None and issubclass(u.exc_type, KeyboardInterrupt)):
+            unraisable(u)
+
+    sys.unraisablehook = quiet_interrupt
     try:
         rc = main(argv)
         return int(rc or 0)
@@ -162,6 +199,10 @@ def run_cli(main: Callable[[list[str] | None], int | None], argv: list[str] | No
         fail(f"{e.strerror or e}: {e.filename}" if getattr(e, "filename", None) else str(e))
     finally:
         interrupt_hint(None)
+        _pending = False
+        sys.unraisablehook = unraisable
+        if own:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
     return 0
 
 
@@ -248,9 +289,14 @@ def progress(total=None, desc: str = "", disable: bool | None = None, **kw):
     With a known ``total`` it shows the count, the percentage and the estimated time left."""
     from tqdm.auto import tqdm
 
+    class _Bar(tqdm):
+        def update(self, n=1):
+            check_interrupt()
+            return super().update(n)
+
     if disable is None:
         disable = not sys.stderr.isatty()
-    return tqdm(total=total, desc=desc, disable=disable, leave=False, dynamic_ncols=True, **kw)
+    return _Bar(total=total, desc=desc, disable=disable, leave=False, dynamic_ncols=True, **kw)
 
 
 class StageProgress:
@@ -285,6 +331,7 @@ class StageProgress:
 
     def update(self, n: int = 1) -> None:
         """``n`` more steps inside the current stage."""
+        check_interrupt()
         self.steps += int(n)
         self._refresh()
 

@@ -2,6 +2,7 @@
 import os
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -134,3 +135,32 @@ def test_sniff_kinds(tmp_path):
     with pytest.raises(InputError, match="waves file.*not a packing.*dem pack"):
         expect(tmp_path / "w.h5", "packing")
     assert expect(tmp_path / "s", "moduli-json").kind == "json-object"
+
+
+def test_swallowed_ctrl_c_is_raised_again_at_the_next_progress_update(capsys):
+    """A Ctrl-C that a C library swallows (numba's cache loading through a ctypes callback
+    prints it as "Exception ignored" and goes on) stops the command at its next progress
+    update instead of being lost."""
+    import signal
+
+    from powderwaves.cli import StageProgress, run_cli
+
+    steps = []
+
+    def main(argv):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1)
+        except KeyboardInterrupt:
+            pass  # what the C callback does with it
+        with StageProgress(["a", "b"], disable=True) as bar:
+            for _ in range(3):
+                bar.update(10)
+                steps.append(1)
+        return 0
+
+    with pytest.raises(SystemExit) as e:
+        run_cli(main, [])
+    assert e.value.code == 130 and steps == []
+    assert capsys.readouterr().err == "interrupted: Ctrl-C, no output written\n"
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
