@@ -7,7 +7,8 @@
     hdf5-packing  (root attribute format = "powderwaves-packing": dem pack, dem import),
     hdf5-waves    (format = "powderwaves-waves": dem waves, cosserat waves),
     hdf5-other    (an HDF5 file with another or no ``format`` attribute),
-    hdf5-truncated (an HDF5 signature, but the library cannot open it: cut short or damaged).
+    hdf5-truncated (an HDF5 signature, but the library cannot open it: cut short or damaged),
+    hdf5-locked   (an HDF5 file another process holds open for writing).
 
 :func:`expect` checks that a file is of the kind a command reads, and otherwise raises
 :class:`~powderwaves.errors.InputError` with one line saying what the file is and which
@@ -24,6 +25,7 @@ from dataclasses import dataclass
 from .errors import InputError
 
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+TEXT_READ_LIMIT = 64 << 20  # text files up to this size [bytes] are read whole to tell JSON from text
 PACKING_FORMAT = "powderwaves-packing"
 WAVES_FORMAT = "powderwaves-waves"
 
@@ -88,6 +90,8 @@ class Sniff:
                     else "an HDF5 file without a format attribute") + (f" ({self.detail})" if self.detail else "")
         if k == "hdf5-truncated":
             return "a truncated or damaged HDF5 file"
+        if k == "hdf5-locked":
+            return "an HDF5 file locked by another process (being written)"
         if k == "npz":
             return "a NumPy .npz archive"
         if k == "json-object":
@@ -133,6 +137,8 @@ def _hdf5(path: str) -> Sniff:
     try:
         f = h5py.File(path, "r")
     except OSError as e:
+        if "unable to lock" in str(e).lower():
+            return Sniff(path, "hdf5-locked", "open for writing by another process")
         return Sniff(path, "hdf5-truncated", str(e).split("(")[-1].rstrip(")"))
     with f:
         fmt = f.attrs.get("format")
@@ -165,23 +171,17 @@ def sniff(path: str | os.PathLike) -> Sniff:
         return _hdf5(path)
     if head.startswith(b"PK\x03\x04"):
         return Sniff(path, "npz")
-    if os.path.getsize(path) > len(head):
-        # a large text file: judge by its beginning and its last line only
+    size = os.path.getsize(path)
+    if size > len(head):
         try:
             head.decode("utf-8")
         except UnicodeDecodeError as e:
             if e.start < len(head) - 4:  # not just a multi-byte character cut at the end
                 return Sniff(path, "binary", "not UTF-8 text")
+        if size > TEXT_READ_LIMIT:  # a large text file: judged by its beginning only
+            return Sniff(path, "text", f"{size} bytes")
         with open(path, "rb") as f:
-            f.seek(max(0, os.path.getsize(path) - 4096))
-            tail = f.read().decode("utf-8", "replace").strip().splitlines()
-        if tail and tail[-1].startswith("{"):
-            try:
-                if isinstance(json.loads(tail[-1]), dict):
-                    return Sniff(path, "json-object", "last line")
-            except ValueError:
-                pass
-        return Sniff(path, "text")
+            head = f.read()
     kind, detail = _text_kind(path, head)
     return Sniff(path, kind, detail)
 

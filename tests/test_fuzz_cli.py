@@ -107,7 +107,7 @@ def _make_inputs(d):
 
 # ---- the cases ----------------------------------------------------------------------------
 # (id, argv with {i} = the inputs folder and {o} = this case's output folder[, xfail reason])
-BAD_FILES = ["missing.h5", "empty.h5", "text.h5", "trunc.h5", "other.h5", "binary.bin", "list.json"]
+BAD_FILES = ["missing.h5", "empty.h5", "text.h5", "trunc.h5", "other.h5", "binary.bin", "list.json", "adir"]
 PACK_OWNER = "TOML/parameter type checks belong to dem's params (split in another branch)"
 CASES = []
 
