@@ -237,7 +237,9 @@ def run_waves(args) -> int:
     runs, results, infos = [], [], []
     xdmf_frames = None
     t0 = time.perf_counter()
-    for w in omegas:
+    from powderwaves.cli import progress_iter
+
+    for w in progress_iter(omegas, desc=f"cosserat waves {pol} omega"):
         nps = args.elements_per_slice or default_resolution(mat, w, args.order)
         if args.dim == 1:
             from .fem1d import Model1D

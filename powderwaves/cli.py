@@ -299,6 +299,17 @@ def progress(total=None, desc: str = "", disable: bool | None = None, **kw):
     return _Bar(total=total, desc=desc, disable=disable, leave=False, dynamic_ncols=True, **kw)
 
 
+def progress_iter(items, desc: str = "", disable: bool | None = None):
+    """Iterate over ``items`` (a sweep of known length) with a :func:`progress` bar: the
+    item shown, k of n, the time left; checks for a swallowed Ctrl-C between items."""
+    items = list(items)
+    with progress(total=len(items), desc=desc, disable=disable) as bar:
+        for it in items:
+            bar.set_postfix_str(str(it))
+            yield it
+            bar.update(1)
+
+
 class StageProgress:
     """Progress of a run made of a known list of stages of unknown length (a pressure ladder).
 
