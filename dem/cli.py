@@ -36,6 +36,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    import sys
+
+    if (sys.argv[1:] if argv is None else argv)[:1] == ["plot-waves"]:
+        from powderwaves.errors import InputError
+
+        raise InputError("the waves figures are drawn by: python -m compare plot-waves WAVES.h5 --out DIR")
     args = build_parser().parse_args(argv)
     if args._module is None:
         from powderwaves.errors import InputError

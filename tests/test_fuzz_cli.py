@@ -145,6 +145,7 @@ case("pack --out a dir", "dem", "pack", "--n", "10", "--out", "{i}/adir")
 case("pack no --out", "dem", "pack", "--n", "10")
 case("dem no command", "dem")
 case("dem unknown command", "dem", "fly")
+case("dem plot-waves (moved to compare)", "dem", "plot-waves", "{i}/waves.h5", "--out", "{o}/figs")
 
 # dem import
 for f in ["missing.h5", "empty.h5", "text.h5", "pack.h5", "binary.bin"]:
