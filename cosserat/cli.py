@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import argparse
 
+from powderwaves.cli import plain
+
 DOC = __doc__
 
 
@@ -45,6 +47,9 @@ def moduli_from_args(args):
 
     over = {k: getattr(args, k) for k in ("C11", "G", "alpha", "rho", "J", "beta", "gamma")}
     if args.from_moduli:
+        from powderwaves.inputs import expect
+
+        expect(args.from_moduli, "moduli-json", option="--from-moduli")
         src = read_moduli(args.from_moduli)
         mat = material_from_record(src, args.from_moduli, **over)
         return mat, (src if isinstance(src, ModuliRecord) else None)
@@ -59,15 +64,17 @@ def moduli_from_args(args):
 def add_dispersion(p):
     _material_args(p)
     p.add_argument("--k", help="wavenumbers K[,K...] [1/d_max] (default: 200 points up to --kmax)")
-    p.add_argument("--kmax", type=float, default=None, help="largest k of the default grid (default 3 omega0/Cs)")
+    p.add_argument("--kmax", type=float, default=None, help="largest k of the default grid [1/d_max] (default 3 omega0/Cs)")
     p.add_argument("--n", type=int, default=200, help="points of the default k grid (default 200)")
     p.add_argument("--omega", help="frequencies W[,W...] [omega*]: also report complex k (decay length in the gap)")
-    p.add_argument("--method", choices=["analytic", "fem"], default="analytic")
+    p.add_argument("--method", choices=["analytic", "fem"], default="analytic",
+                   help="analytic plane-wave branches, or finite-element Bloch modes of a periodic cell (default analytic)")
     p.add_argument("--elements", type=float, default=20.0,
                    help="fem: elements per wavelength 2 pi/k (default 20); ignored with --h")
     p.add_argument("--h", type=float, default=None, help="fem: fixed element size [d_max]")
     p.add_argument("--order", type=int, choices=[1, 2], default=2, help="fem: Lagrange order of u (default 2)")
-    p.add_argument("--mass", choices=["consistent", "lumped"], default="consistent")
+    p.add_argument("--mass", choices=["consistent", "lumped"], default="consistent",
+                   help="fem: consistent or lumped (diagonal) mass matrix (default consistent)")
     p.add_argument("--theta", choices=["auto", "dg", "cg"], default="auto",
                    help="fem: theta element (auto: discontinuous P(order-1); cg if gamma > 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
@@ -175,7 +182,8 @@ def add_waves(p):
     p.add_argument("--wall-width", type=float, default=2.0,
                    help="width of each wall strip of the DEM sample that the record describes [d_max] "
                         "(default 2, as 'dem waves --wall-width'); only sizes the sample from a record")
-    p.add_argument("--dim", type=int, choices=[1, 2], default=1)
+    p.add_argument("--dim", type=int, choices=[1, 2], default=1,
+                   help="1: fields uniform across the height (default); 2: a 2D sample of the given height")
     p.add_argument("--order", type=int, choices=[1, 2], default=1, help="Lagrange order of u (default 1)")
     p.add_argument("--elements-per-slice", type=int, default=None,
                    help="elements per d_max along x (default: from the shortest wavelength at 2 omega)")
@@ -183,12 +191,14 @@ def add_waves(p):
     p.add_argument("--mesh", choices=["tri", "quad"], default="tri", help="2D element shape")
     p.add_argument("--moduli-grid", default=None,
                    help="2D: HDF5/NPZ with x, y and C11, G, alpha, rho, J on the grid (nx, ny) [space-varying]")
-    p.add_argument("--scheme", choices=["explicit", "newmark"], default="explicit")
+    p.add_argument("--scheme", choices=["explicit", "newmark"], default="explicit",
+                   help="explicit central differences (lumped mass, CFL-limited step) or implicit "
+                        "average-acceleration Newmark (unconditionally stable) (default explicit)")
     p.add_argument("--dt", type=float, default=None, help="time step [t0] (default 0.9 of the CFL limit)")
     p.add_argument("--force", "--force-dt", dest="force", action="store_true",
                    help="run an explicit step above the CFL limit anyway (a blow-up is then reported, exit 2)")
     p.add_argument("--t-end", type=float, default=None, help="duration [t0] (default L / front speed)")
-    p.add_argument("--dt-out", type=float, default=None, help="recording interval [t0]")
+    p.add_argument("--dt-out", type=float, default=None, help="recording interval [t0] (default min(0.5, drive period/40), at most 4000 records)")
     p.add_argument("--amplitude", type=float, default=1e-6,
                    help="drive amplitude A [d_max] (default 1e-6, as the DEM's; the model is linear)")
     p.add_argument("--near-wall", type=float, default=10.0,
@@ -237,6 +247,13 @@ def run_waves(args) -> int:
     from powderwaves.observables import summarize
     from powderwaves.wavefile import write_waves
 
+    from powderwaves.cli import check_out
+    from powderwaves.inputs import expect
+
+    check_out(args.out)
+    check_out(args.xdmf, option="--xdmf")
+    if args.moduli_grid:
+        expect(args.moduli_grid, "moduli-grid", option="--moduli-grid")
     mat, record = moduli_from_args(args)
     omegas = [positive("--omega", w) for w in float_list(args.omega, "--omega")]
     wall_width = positive("--wall-width", args.wall_width)
@@ -253,6 +270,11 @@ def run_waves(args) -> int:
         positive("--t-end", args.t_end)
     if args.elements_per_slice is not None and args.elements_per_slice < 1:
         raise InputError("--elements-per-slice must be >= 1")
+    if args.dt_out is not None:
+        positive("--dt-out", args.dt_out)
+    positive("--near-wall", args.near_wall)
+    if args.ny is not None and args.ny < 1:
+        raise InputError("--ny must be >= 1")
     if args.dim == 1 and (args.moduli_grid or args.xdmf):
         raise InputError("--moduli-grid and --xdmf need --dim 2")
     pol = args.polarization.upper()
@@ -261,7 +283,9 @@ def run_waves(args) -> int:
     runs, results, infos = [], [], []
     xdmf_frames = None
     t0 = time.perf_counter()
-    for w in omegas:
+    from powderwaves.cli import progress_iter
+
+    for w in progress_iter(omegas, desc=f"cosserat waves {pol} omega"):
         nps = args.elements_per_slice or default_resolution(mat, w, args.order)
         if args.dim == 1:
             from .fem1d import Model1D
@@ -333,6 +357,9 @@ def run_plot(args) -> int:
 
     from .plot import plot_dispersion
 
+    from powderwaves.cli import check_out
+
+    check_out(args.out)
     mat = material_from_args(args)
     if args.kmax is not None and not args.kmax > 0:
         raise InputError("--kmax must be positive")
@@ -352,7 +379,7 @@ COMMANDS = {
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m cosserat", description=DOC.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python -m cosserat", description=plain(DOC.splitlines()[0]))
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (add, run, help_) in COMMANDS.items():
         sp = sub.add_parser(name, help=help_, description=help_)

@@ -185,26 +185,29 @@ def run_stage(a: Assembly, progress=None, log=None, stop_after_steps=None) -> bo
     return True
 
 
-def finish(a: Assembly):
-    """(final Packing, ladder list, info dict) of a finished assembly; removes its checkpoint."""
+def finish(a: Assembly, keep_checkpoint: bool = False):
+    """(final Packing, ladder list, info dict) of a finished assembly; removes its checkpoint
+    unless ``keep_checkpoint`` (a caller that still has to write the final file keeps it until
+    that file is safely written, so an interruption in between loses nothing)."""
     info = {"gain_state": a.gs, "history": a.history, "steps": a.sim.steps, "seconds": a.seconds(),
             "rebuilds": a.sim.rebuilds}
-    if a.ckpt is not None and os.path.exists(a.ckpt):
+    if not keep_checkpoint and a.ckpt is not None and os.path.exists(a.ckpt):
         os.remove(a.ckpt)
     return a.ladder[-1], a.ladder, info
 
 
 def assemble(ap: AssemblyParams, cp: ContactParams | None = None, sp: SizeParams | None = None, out=None,
-             resume=False, progress=None, log=None, stop_after_steps=None):
+             resume=False, progress=None, log=None, stop_after_steps=None, keep_checkpoint=False):
     """Run the whole assembly; returns (final Packing, ladder list, info dict).
 
     ``out``: the packing path, used for the checkpoint ``<out>.ckpt.h5`` (None: no files).
     ``resume``: continue from that checkpoint. ``stop_after_steps``: stop (after writing a
     checkpoint) once this many steps are done, for tests of resume; returns None then.
+    ``keep_checkpoint``: leave the checkpoint for the caller to remove (see :func:`finish`).
     """
     a = from_checkpoint(ap, cp, sp, out) if resume else start(ap, cp, sp, out)
     while a.stage != "done":
         if not run_stage(a, progress, log, stop_after_steps):
             return None
-    return finish(a)
+    return finish(a, keep_checkpoint)
 

@@ -221,7 +221,9 @@ def write_packing(path, pk: Packing, ladder: list[Packing] | None = None) -> Non
 def read_group(g, where: str = "") -> Packing:
     """Read one packing state from an open HDF5 group; InputError on a wrong schema."""
     if g.attrs.get("format") != FORMAT:
-        raise InputError(f"{where}: not a powderwaves packing file (format attribute missing)")
+        found = g.attrs.get("format")
+        what = "format attribute missing" if found is None else f"format attribute {found!r}"
+        raise InputError(f"{where}: not a powderwaves packing file ({what}, expected {FORMAT!r})")
     params = json.loads(g.attrs["params"]) if "params" in g.attrs else {}
     for k in PARAM_ATTRS:
         if k not in g.attrs:

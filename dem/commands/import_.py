@@ -25,6 +25,11 @@ def run(args):
 
     if not os.path.exists(args.file):
         raise InputError(f"file not found: {args.file}")
+    from powderwaves.cli import check_out
+    from powderwaves.inputs import expect
+
+    check_out(args.out)
+    expect(args.file, "text", name="a LAMMPS data file", made_by="text, atom_style sphere")
     params = given_options(args, ("contact",))["contact"]
     pk = read_lammps_data(args.file, params)
     summary = measure.summary(pk)

@@ -16,6 +16,9 @@ def add_arguments(p):
                    help="numba threads (default: all; the result is bitwise the same for any number; "
                         "below 1000 grains the step runs plain loops; extra threads need idle cores)")
     add_param_options(p)
+    from powderwaves.cli import add_accept_unconverged
+
+    add_accept_unconverged(p)
 
 
 def build_params(args):
@@ -39,14 +42,17 @@ def build_params(args):
 
 
 def run(args):
+    import os
     import sys
 
     import numba
 
-    from powderwaves.cli import emit_json, progress
+    from powderwaves.cli import StageProgress, check_converged, check_out, emit_json, interrupt_hint, resume_hint
     from powderwaves.errors import positive
 
+    check_out(args.out)
     cp, sp, ap = build_params(args)
+    interrupt_hint(resume_hint(f"{args.out}.ckpt.h5", "python -m dem"))
     threads = args.threads if args.threads is not None else numba.config.NUMBA_NUM_THREADS
     positive("--threads", threads)
     numba.set_num_threads(min(int(threads), numba.config.NUMBA_NUM_THREADS))
@@ -54,11 +60,14 @@ def run(args):
     from dem.assemble import assemble
     from dem.io import write_packing
 
-    with progress(desc="pack") as bar:
-        final, ladder, info = assemble(ap, cp, sp, out=args.out, resume=args.resume, progress=bar)
+    with StageProgress(["aggregation"] + [f"P*={p:g}" for p in ap.pressures], desc="pack") as bar:
+        final, ladder, info = assemble(ap, cp, sp, out=args.out, resume=args.resume, progress=bar,
+                                       log=lambda h: bar.stage_done(h.get("rung", -1) + 2), keep_checkpoint=True)
     summary = measure.summary(final)
     final.config = dict(final.config, history=info["history"], rebuilds=info["rebuilds"])
     write_packing(args.out, final, ladder)
+    if os.path.exists(f"{args.out}.ckpt.h5"):
+        os.remove(f"{args.out}.ckpt.h5")
     summary.update(steps=int(info["steps"]), seconds=float(info["seconds"]), seed=ap.seed,
                    **_history_summary(info["history"]))
     if args.json:
@@ -66,7 +75,11 @@ def run(args):
     else:
         print(f"{args.out}: n={summary['n']} phi={summary['phi']:.4f} z={summary['z']:.3f} "
               f"P*={summary['pressure']:.4g} max|F|={summary['max_force_imbalance']:.2e} "
-              f"steps={summary['steps']} {summary['seconds']:.1f}s", file=sys.stdout)
+              f"steps={summary['steps']} {summary['seconds']:.1f}s converged={summary['converged']}", file=sys.stdout)
+    agg_ok = summary["aggregation_one_cluster"] and summary["aggregation_static"]
+    check_converged((["aggregation (not one static cluster)"] if not agg_ok else [])
+                    + [f"rung {k} (P*={p:g})" for k, (p, c) in enumerate(zip(ap.pressures, summary["rungs_converged"]))
+                       if not c], args.accept_unconverged, f"dem pack {args.out}")
     return 0
 
 
