@@ -5,12 +5,15 @@ Subcommands (heavy imports happen inside each ``run_*`` so ``--help`` is instant
 * ``dispersion``: analytic or finite-element (Bloch) branches ω(k), cut-off, band gap,
   complex k in the gap;
 * ``waves``: the seed's wall-driven experiment (1D or 2D), written in the shared waves
-  HDF5 layout, JSON measured with :func:`powderwaves.observables.summarize`;
+  HDF5 layout, JSON measured with :func:`powderwaves.observables.summarize`; from a moduli
+  record (``--from-moduli``, :mod:`powderwaves.moduli`) on the sample of the packing;
 * ``plot``: dispersion curves with the band gap shaded (PNG).
 """
 from __future__ import annotations
 
 import argparse
+
+from powderwaves.cli import plain
 
 DOC = __doc__
 
@@ -18,7 +21,8 @@ DOC = __doc__
 def _material_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("material (reduced units: moduli in K_N, rho in m/d_max^2, J in m)")
     g.add_argument("--from-moduli", metavar="MODULI.json",
-                   help="DEM moduli JSON (last line of 'python -m dem moduli FILE.h5 --json')")
+                   help="moduli record of a packing ('python -m dem moduli PACK.h5 --out MODULI.json'; "
+                        "the last line of 'dem moduli --json' is read too, without the sample size)")
     g.add_argument("--C11", type=float, help="longitudinal modulus lambda + 2 mu [K_N]")
     g.add_argument("--G", type=float, help="shear modulus mu [K_N]")
     g.add_argument("--alpha", type=float, help="Cosserat couple modulus [K_N] (m = 4 alpha theta)")
@@ -29,33 +33,48 @@ def _material_args(p: argparse.ArgumentParser) -> None:
 
 
 def material_from_args(args):
-    from powderwaves.errors import InputError
+    """The material of the command line (the record, if any, with --C11 ... overriding)."""
+    return moduli_from_args(args)[0]
 
-    from .material import make_material, material_from_moduli
+
+def moduli_from_args(args):
+    """(Material, the moduli record of --from-moduli or None). A plain ``dem moduli --json``
+    object gives the material but no record (it has no sample size)."""
+    from powderwaves.errors import InputError
+    from powderwaves.moduli import ModuliRecord, read_moduli
+
+    from .material import make_material, material_from_record
 
     over = {k: getattr(args, k) for k in ("C11", "G", "alpha", "rho", "J", "beta", "gamma")}
     if args.from_moduli:
-        return material_from_moduli(args.from_moduli, **over)
+        from powderwaves.inputs import expect
+
+        expect(args.from_moduli, "moduli-json", option="--from-moduli")
+        src = read_moduli(args.from_moduli)
+        mat = material_from_record(src, args.from_moduli, **over)
+        return mat, (src if isinstance(src, ModuliRecord) else None)
     missing = [k for k in ("C11", "G", "alpha", "rho", "J") if over[k] is None]
     if missing:
         raise InputError(f"give --from-moduli MODULI.json or all of --C11 --G --alpha --rho --J "
                          f"(missing: {', '.join('--' + m for m in missing)})")
-    return make_material(**{k: (0.0 if v is None else v) for k, v in over.items()})
+    return make_material(**{k: (0.0 if v is None else v) for k, v in over.items()}), None
 
 
 # ---------------------------------------------------------------------------------------
 def add_dispersion(p):
     _material_args(p)
     p.add_argument("--k", help="wavenumbers K[,K...] [1/d_max] (default: 200 points up to --kmax)")
-    p.add_argument("--kmax", type=float, default=None, help="largest k of the default grid (default 3 omega0/Cs)")
+    p.add_argument("--kmax", type=float, default=None, help="largest k of the default grid [1/d_max] (default 3 omega0/Cs)")
     p.add_argument("--n", type=int, default=200, help="points of the default k grid (default 200)")
     p.add_argument("--omega", help="frequencies W[,W...] [omega*]: also report complex k (decay length in the gap)")
-    p.add_argument("--method", choices=["analytic", "fem"], default="analytic")
+    p.add_argument("--method", choices=["analytic", "fem"], default="analytic",
+                   help="analytic plane-wave branches, or finite-element Bloch modes of a periodic cell (default analytic)")
     p.add_argument("--elements", type=float, default=20.0,
                    help="fem: elements per wavelength 2 pi/k (default 20); ignored with --h")
     p.add_argument("--h", type=float, default=None, help="fem: fixed element size [d_max]")
     p.add_argument("--order", type=int, choices=[1, 2], default=2, help="fem: Lagrange order of u (default 2)")
-    p.add_argument("--mass", choices=["consistent", "lumped"], default="consistent")
+    p.add_argument("--mass", choices=["consistent", "lumped"], default="consistent",
+                   help="fem: consistent or lumped (diagonal) mass matrix (default consistent)")
     p.add_argument("--theta", choices=["auto", "dg", "cg"], default="auto",
                    help="fem: theta element (auto: discontinuous P(order-1); cg if gamma > 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
@@ -84,8 +103,8 @@ def run_dispersion(args) -> int:
 
     import numpy as np
 
+    from powderwaves import units
     from powderwaves.cli import emit_json
-
     from powderwaves.errors import InputError, float_list
 
     from . import dispersion as an
@@ -132,7 +151,7 @@ def run_dispersion(args) -> int:
                          "decay_rate": kap, "decay_length": (1 / kap) if kap > 0 else None,
                          "in_gap": bool(out["band_gap"] and out["band_gap"][0] < w < out["band_gap"][1])})
         out["wavenumbers"] = rows
-    out["units"] = {"k": "1/d_max", "omega": "omega*", "velocity": "d_max omega*", "decay_length": "d_max"}
+    out["units"] = dict(units.DISPERSION)
     if args.json:
         emit_json(out)
     else:
@@ -154,11 +173,17 @@ def add_waves(p):
                    help="drive along x (P) or y (S)")
     p.add_argument("--omega", required=True, help="drive frequencies W[,W...] [omega*]")
     p.add_argument("--length", type=float, default=None,
-                   help="sample length L [d_max] (default: the seed's 6300-grain sample, "
-                        "cosserat.material.seed_sample_size, rounded: 85)")
+                   help="sample length L between the driven and the fixed wall [d_max] (default: from the "
+                        "--from-moduli record, L_x - 2 wall width; without a record the seed's 6300-grain "
+                        "sample, cosserat.material.seed_sample_size, rounded: 85)")
     p.add_argument("--height", type=float, default=None,
-                   help="sample height [d_max] (default: seed sample, 42.5); 1D energies are per sample")
-    p.add_argument("--dim", type=int, choices=[1, 2], default=1)
+                   help="sample height [d_max] (default: the record's L_y, else the seed sample's 42.5); "
+                        "1D energies are per sample")
+    p.add_argument("--wall-width", type=float, default=2.0,
+                   help="width of each wall strip of the DEM sample that the record describes [d_max] "
+                        "(default 2, as 'dem waves --wall-width'); only sizes the sample from a record")
+    p.add_argument("--dim", type=int, choices=[1, 2], default=1,
+                   help="1: fields uniform across the height (default); 2: a 2D sample of the given height")
     p.add_argument("--order", type=int, choices=[1, 2], default=1, help="Lagrange order of u (default 1)")
     p.add_argument("--elements-per-slice", type=int, default=None,
                    help="elements per d_max along x (default: from the shortest wavelength at 2 omega)")
@@ -166,12 +191,14 @@ def add_waves(p):
     p.add_argument("--mesh", choices=["tri", "quad"], default="tri", help="2D element shape")
     p.add_argument("--moduli-grid", default=None,
                    help="2D: HDF5/NPZ with x, y and C11, G, alpha, rho, J on the grid (nx, ny) [space-varying]")
-    p.add_argument("--scheme", choices=["explicit", "newmark"], default="explicit")
+    p.add_argument("--scheme", choices=["explicit", "newmark"], default="explicit",
+                   help="explicit central differences (lumped mass, CFL-limited step) or implicit "
+                        "average-acceleration Newmark (unconditionally stable) (default explicit)")
     p.add_argument("--dt", type=float, default=None, help="time step [t0] (default 0.9 of the CFL limit)")
     p.add_argument("--force", "--force-dt", dest="force", action="store_true",
                    help="run an explicit step above the CFL limit anyway (a blow-up is then reported, exit 2)")
     p.add_argument("--t-end", type=float, default=None, help="duration [t0] (default L / front speed)")
-    p.add_argument("--dt-out", type=float, default=None, help="recording interval [t0]")
+    p.add_argument("--dt-out", type=float, default=None, help="recording interval [t0] (default min(0.5, drive period/40), at most 4000 records)")
     p.add_argument("--amplitude", type=float, default=1e-6,
                    help="drive amplitude A [d_max] (default 1e-6, as the DEM's; the model is linear)")
     p.add_argument("--near-wall", type=float, default=10.0,
@@ -179,6 +206,35 @@ def add_waves(p):
     p.add_argument("--out", required=True, help="output waves HDF5")
     p.add_argument("--xdmf", default=None, help="2D: also export fields to this XDMF file (ParaView)")
     p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
+
+
+def sample_size(record, length, height, wall_width):
+    """(length, height, what sized it) of the continuum sample [d_max].
+
+    With a moduli record the sample is the packing's: the DEM wave experiment (``dem waves``)
+    drives the grains of a ``wall_width`` strip at each end of the cell of length L_x, so the
+    medium between the walls is L = L_x − 2 wall_width long, the ``length`` that ``dem waves``
+    writes; the height is L_y. ``--length`` / ``--height`` override. Without a record: the
+    seed's 6300-grain sample (:func:`cosserat.material.seed_sample_size`, length rounded: 85)."""
+    from powderwaves.errors import InputError, positive
+
+    from .material import seed_sample_size
+
+    if record is not None:
+        L, H, by = record.L_x - 2 * wall_width, record.L_y, "moduli record (L_x - 2 wall_width, L_y)"
+        if length is None and L < 2:
+            raise InputError(f"the record's L_x = {record.L_x:.4g} d_max leaves {L:.4g} d_max between walls of "
+                             f"width {wall_width:g}; give --length")
+    else:
+        Lx, H = seed_sample_size()
+        L, by = float(round(Lx)), "seed sample (6300 grains)"
+    if length is not None:
+        L, by = positive("--length", length), "--length"
+    if height is not None:
+        H = positive("--height", height)
+    if L < 2:
+        raise InputError("--length must be at least 2 d_max")
+    return float(L), float(H), by
 
 
 def run_waves(args) -> int:
@@ -191,15 +247,22 @@ def run_waves(args) -> int:
     from powderwaves.observables import summarize
     from powderwaves.wavefile import write_waves
 
-    from .material import seed_sample_size
+    from powderwaves.cli import check_out
+    from powderwaves.inputs import expect
 
-    mat = material_from_args(args)
+    check_out(args.out)
+    check_out(args.xdmf, option="--xdmf")
+    if args.moduli_grid:
+        expect(args.moduli_grid, "moduli-grid", option="--moduli-grid")
+    mat, record = moduli_from_args(args)
     omegas = [positive("--omega", w) for w in float_list(args.omega, "--omega")]
-    Lx, Ly = seed_sample_size()
-    length = positive("--length", args.length) if args.length is not None else float(round(Lx))
-    height = positive("--height", args.height) if args.height is not None else Ly
-    if length < 2:
-        raise InputError("--length must be at least 2 d_max")
+    wall_width = positive("--wall-width", args.wall_width)
+    length, height, sized_by = sample_size(record, args.length, args.height, wall_width)
+    if args.from_moduli and record is None and args.length is None:
+        import sys
+
+        print(f"note: {args.from_moduli} is not a moduli record (no sample size): the sample is the seed's; "
+              "'python -m dem moduli PACK.h5 --out MODULI.json' writes one", file=sys.stderr)
     amp = positive("--amplitude", args.amplitude)
     if args.dt is not None:
         positive("--dt", args.dt)
@@ -207,6 +270,11 @@ def run_waves(args) -> int:
         positive("--t-end", args.t_end)
     if args.elements_per_slice is not None and args.elements_per_slice < 1:
         raise InputError("--elements-per-slice must be >= 1")
+    if args.dt_out is not None:
+        positive("--dt-out", args.dt_out)
+    positive("--near-wall", args.near_wall)
+    if args.ny is not None and args.ny < 1:
+        raise InputError("--ny must be >= 1")
     if args.dim == 1 and (args.moduli_grid or args.xdmf):
         raise InputError("--moduli-grid and --xdmf need --dim 2")
     pol = args.polarization.upper()
@@ -215,7 +283,9 @@ def run_waves(args) -> int:
     runs, results, infos = [], [], []
     xdmf_frames = None
     t0 = time.perf_counter()
-    for w in omegas:
+    from powderwaves.cli import progress_iter
+
+    for w in progress_iter(omegas, desc=f"cosserat waves {pol} omega"):
         nps = args.elements_per_slice or default_resolution(mat, w, args.order)
         if args.dim == 1:
             from .fem1d import Model1D
@@ -253,7 +323,8 @@ def run_waves(args) -> int:
     config = {"command": "cosserat waves", "material": mat.to_dict(), "polarization": pol, "omega": omegas,
               "length": length, "height": height, "dim": args.dim, "order": args.order, "scheme": args.scheme,
               "dt": args.dt, "t_end": args.t_end, "amplitude": amp, "mesh": [i["mesh"] for i in infos],
-              "moduli_grid": args.moduli_grid, "from_moduli": args.from_moduli}
+              "moduli_grid": args.moduli_grid, "from_moduli": args.from_moduli, "sample_size_from": sized_by,
+              "wall_width": wall_width if record is not None and args.length is None else None}
     model_name = f"cosserat-{args.dim}d"
     write_waves(args.out, runs, model=model_name, config=config, source=args.from_moduli or "")
     wall = time.perf_counter() - t0
@@ -286,6 +357,9 @@ def run_plot(args) -> int:
 
     from .plot import plot_dispersion
 
+    from powderwaves.cli import check_out
+
+    check_out(args.out)
     mat = material_from_args(args)
     if args.kmax is not None and not args.kmax > 0:
         raise InputError("--kmax must be positive")
@@ -305,7 +379,7 @@ COMMANDS = {
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m cosserat", description=DOC.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python -m cosserat", description=plain(DOC.splitlines()[0]))
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (add, run, help_) in COMMANDS.items():
         sp = sub.add_parser(name, help=help_, description=help_)

@@ -12,13 +12,13 @@ def add_arguments(p):
     p.add_argument("--t-end", type=float, default=None,
                    help="run time [t0] (default: max(L_free/C_p, 1.2 x 2pi/omega))")
     p.add_argument("--dt", type=float, default=None, help="time step [t0] (default: safety x 2/omega_max)")
-    p.add_argument("--safety", type=float, default=None, help="safety factor on 2/omega_max (default 0.5)")
+    p.add_argument("--safety", type=float, default=None, help="time step as a fraction of the stable limit 2/omega_max [1] (default 0.5)")
     p.add_argument("--force-dt", action="store_true",
                    help="accept a --dt above the stable limit (the run blows up; for tests)")
     p.add_argument("--wall-width", type=float, default=2.0, help="wall strip width [d_max] (default 2)")
     p.add_argument("--records", type=int, default=200, help="number of recorded times (default 200)")
     p.add_argument("--geometric", action="store_true", help="include the geometric (prestress) stiffness term")
-    p.add_argument("--near-wall", type=float, default=10.0, help="near-wall width for the energy fraction [d_max]")
+    p.add_argument("--near-wall", type=float, default=10.0, help="near-wall width for the energy fraction [d_max] (default 10)")
     p.add_argument("--resume", action="store_true",
                    help="reuse the runs already in OUT.partial.h5 (written after every run) with the same settings")
     p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
@@ -29,6 +29,7 @@ def run(args):
 
     import numpy as np
 
+    from powderwaves import units
     from powderwaves.cli import emit_json, progress
 
     from powderwaves.errors import InputError, float_list, positive
@@ -38,6 +39,12 @@ def run(args):
     from dem.io import read_packing
     from dem.moduli import compute_moduli
 
+    from powderwaves.cli import check_out, interrupt_hint, resume_hint
+    from powderwaves.inputs import expect
+
+    check_out(args.out)
+    expect(args.packing, "packing")
+    interrupt_hint(resume_hint(f"{args.out}.partial.h5", "python -m dem"))  # the runs done so far
     pols = [s.strip().upper() for s in str(args.polarization).split(",") if s.strip()]
     for p in pols:
         if p not in ("P", "S"):
@@ -49,6 +56,7 @@ def run(args):
     positive("--amplitude", abs(args.amplitude))
     if args.t_end is not None:
         positive("--t-end", args.t_end)
+    positive("--near-wall", args.near_wall)
     if args.records < 2:
         raise InputError("--records must be at least 2")
     safety = waves.SAFETY if args.safety is None else args.safety
@@ -91,6 +99,7 @@ def run(args):
             s["rotation_coherent_max"] = float(np.max(coh)) if len(coh) else float("nan")
             s["rotation_incoherent_max"] = float(np.max(inc)) if inc is not None and len(inc) else float("nan")
             results.append(s)
+            bar.set_postfix_str(f"{p} omega={w:g}")
             bar.update(1)
     bar.close()
     config = {
@@ -108,7 +117,7 @@ def run(args):
     wall = time.perf_counter() - t0
     out = {"model": "dem-linear", "out": str(args.out), "Cp_static": cp, "Cs_static": mod["Cs"],
            "wall_seconds": wall, "results": results,
-           "units": {"omega": "omega*", "velocity": "d_max omega*", "time": "t0", "amplitude": "d_max"}}
+           "units": units.DEM_WAVES}
     if any(r["blew_up"] for r in results):
         import sys
         print("warning: a run blew up (time step above the stable limit)", file=sys.stderr)

@@ -1,4 +1,4 @@
-"""The free-flight jump of the aggregation stage (dem.assemble.free_flight): the predicted
+"""The free-flight jump of the aggregation stage (dem.clusters.free_flight): the predicted
 first contact between clusters against step-by-step dynamics, the jump itself (rigid
 translation, momentum, clock), and its effect on a small assembly (one cluster instead of the
 step cap) with a bitwise resume through jumps."""
@@ -8,9 +8,9 @@ import h5py
 import numpy as np
 import pytest
 
-from dem.assemble import (AssemblyParams, assemble, cluster_labels, flight_to_contact, free_flight,
-                          internal_kinetic_energy)
-from dem.params import ContactParams
+from dem.assemble import assemble
+from dem.clusters import cluster_labels, flight_to_contact, free_flight, internal_kinetic_energy
+from dem.params import AssemblyParams, ContactParams
 from dem.state import Sim
 
 pytestmark = pytest.mark.usefixtures("one_thread")
@@ -106,7 +106,7 @@ def test_free_flight_jump_is_the_free_flight_of_rigid_clusters():
 
 def test_free_flight_ends_aggregation_with_one_cluster():
     """N = 160, seed 3: without the jump the aggregation is still two clusters at the
-    5e5-step cap (measured 2026-12-15: a small cluster drifting through a pore); with it the
+    5e5-step cap (a small cluster drifting through a pore); with it the
     stage ends by its criterion, one static cluster, in fewer steps."""
     kw = dict(n=160, seed=3, pressures=[0.01], rung_max_steps=500, final_rung_max_steps=500)
     _, _, info = assemble(AssemblyParams(**kw))

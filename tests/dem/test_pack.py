@@ -9,9 +9,11 @@ import h5py
 import numpy as np
 import pytest
 
-from dem.assemble import AssemblyParams, assemble, make_gas
+from dem import contact
+from dem.assemble import assemble
+from dem.gas import make_gas
 from dem.io import read_ladder, read_packing, write_packing
-from dem.params import ContactParams, SizeParams
+from dem.params import AssemblyParams, ContactParams, SizeParams
 from dem.state import Sim
 
 
@@ -32,7 +34,7 @@ def test_pressure_control_reaches_target():
     ap = AssemblyParams(n=80, phi_gas=0.45, v0=0.0, seed=2)
     gas = make_gas(ap, SizeParams(), ContactParams(), np.random.default_rng(2))
     sim = Sim.from_packing(gas)
-    sim.par[5] = 0.5
+    sim.par[contact.CN] = 0.5
     sim.drag = 0.005
     sim.set_barostat(1.0, inertial_number=0.03)
     for _ in range(800):
@@ -54,7 +56,7 @@ def test_aspect_holding_cell_reaches_mean_pressure():
     aspects = {}
     for keep in (True, False):
         sim = Sim.from_packing(gas)
-        sim.par[5] = 0.5
+        sim.par[contact.CN] = 0.5
         sim.drag = 0.005
         a0 = sim.L[0] / sim.L[1]
         sim.set_barostat(1.0, inertial_number=0.03, keep_aspect=keep)
@@ -115,7 +117,7 @@ def test_cluster_count_matches_graph_components():
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
-    from dem.assemble import n_clusters
+    from dem.clusters import n_clusters
 
     rng = np.random.default_rng(0)
     for n in (1, 7, 300):
@@ -129,7 +131,8 @@ def test_aggregation_ends_with_one_static_cluster():
     """Default aggregation protocol at small N: the stage ends because every grain is in one
     cluster and the kinetic energy per grain is below the bond energy, not at the step cap;
     the first compressed state is still one cluster."""
-    from dem.assemble import bond_energy, n_clusters
+    from dem.clusters import n_clusters
+    from dem.params import bond_energy
 
     ap = AssemblyParams(n=60, pressures=[0.01], seed=4, rung_max_steps=2000)
     final, ladder, info = assemble(ap)
@@ -153,7 +156,7 @@ def test_every_rung_converges_to_the_tolerances():
     stored equilibrium states, re-evaluated from the file data with frozen history, meet the
     tolerances (force and torque/R < 1e-4 F0, both normal stresses within 1e-3 of P*)."""
     from dem import measure
-    from dem.integrate import evaluate
+    from dem.simulate import evaluate
 
     ap = AssemblyParams(n=80, seed=3)
     final, ladder, info = assemble(ap)
@@ -180,7 +183,7 @@ def test_cli_pack_import_plot(tmp_path):
     scene = tmp_path / "s.toml"
     scene.write_text("[assembly]\nagg_max_steps = 3000\nrung_max_steps = 3000\nfinal_rung_max_steps = 3000\n")
     p = run_cli("pack", "--n", "60", "--pressure", "0.3,1", "--seed", "1", "--out", str(out), "--json",
-                "--config", str(scene), check_rc=0)
+                "--config", str(scene), "--accept-unconverged", check_rc=0)  # capped at 3000 steps
     js = json.loads(p.stdout.strip().splitlines()[-1])
     for k in ("n", "phi", "z", "z_nonrattler", "rattler_fraction", "pressure", "max_force_imbalance", "steps",
               "seconds"):
@@ -195,7 +198,7 @@ def test_cli_pack_import_plot(tmp_path):
     # the stored contact forces are those of the geometry and history
     nrm = np.linalg.norm(pk.normal, axis=1)
     assert np.allclose(nrm, 1)
-    assert np.allclose(pk.normal_force[pk.overlap >= 0], 1e5 * pk.overlap[pk.overlap >= 0] - 1)
+    assert np.allclose(pk.normal_force, contact.normal_force(pk.overlap, 1e5, 1.0, 0.0))
     # LAMMPS round trip: same contacts from the geometry
     from dem.lammps import write_lammps_data
 
@@ -251,3 +254,23 @@ def test_full_default_pack_reaches_equilibrium(tmp_path):
     assert s["max_force_imbalance"] < 1e-4 and s["max_torque_imbalance"] < 1e-4
     assert abs(s["pressure"] - 1) < 1e-3
     assert 0.7 < s["phi"] < 0.85 and 2.5 < s["z"] < 4.0
+
+
+def test_assembly_stages_one_by_one_equal_assemble():
+    """assemble() is start, run_stage (aggregation), run_stage (ladder), finish: called one by
+    one they give bitwise the same final state, and each leaves the stage it should."""
+    from dem.assemble import finish, run_stage, start
+
+    ap = small()
+    final_a, ladder_a, _ = assemble(ap)
+    a = start(ap)
+    assert a.stage == "aggregate" and a.sim.steps == 0
+    assert run_stage(a)
+    assert a.stage == "ladder" and a.rung == 0 and a.history[-1]["stage"] == "aggregate"
+    assert run_stage(a)
+    assert a.stage == "done" and len(a.ladder) == len(ap.pressures)
+    final_b, ladder_b, info = finish(a)
+    assert info["steps"] == final_a.steps == final_b.steps
+    for name in ("position", "rotation", "velocity", "normal_force", "tangential_spring"):
+        assert np.array_equal(getattr(final_a, name), getattr(final_b, name)), name
+    assert [p.steps for p in ladder_a] == [p.steps for p in ladder_b]
