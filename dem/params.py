@@ -20,6 +20,20 @@ from powderwaves.errors import InputError
 KN_DEFAULT = 1e5  # the seed's normal stiffness [F0/d_max]; K_t defaults to K_n
 DT_SAFETY = 0.2  # default time step of a run: DT_SAFETY sqrt(m_min/K_n) (dem.state.default_dt)
 
+MAX_GRAINS = 10_000_000  # beyond this the gas alone needs gigabytes; a bound, so a typo fails in one line
+
+
+def _integer(v) -> int:
+    """An integer from an int, an integral float or its text; ValueError otherwise (1.5 is no seed)."""
+    if isinstance(v, bool):
+        raise ValueError(v)
+    if isinstance(v, str):
+        v = float(v) if any(c in v for c in ".eE") else int(v)
+    if isinstance(v, float) and not (math.isfinite(v) and v.is_integer()):
+        raise ValueError(v)
+    return int(v)
+
+
 # how a field is checked and converted: (conversion, test, what the error says it must be)
 _CHECKS = {
     "stiffness": (float, lambda v: math.isfinite(v) and v > 0, "a positive stiffness"),
@@ -27,8 +41,10 @@ _CHECKS = {
     "size": (float, lambda v: math.isfinite(v) and v > 0, "a positive size"),
     "positive": (float, lambda v: math.isfinite(v) and v > 0, "positive"),
     "nonneg": (float, lambda v: math.isfinite(v) and v >= 0, "non-negative"),
-    "count": (int, lambda v: v > 0, "a positive integer"),
-    "int": (int, lambda v: True, "an integer"),
+    "count": (_integer, lambda v: v > 0, "a positive integer"),
+    "int": (_integer, lambda v: True, "an integer"),
+    "seed": (_integer, lambda v: 0 <= v < 2**63, "a non-negative integer"),
+    "grains": (_integer, lambda v: 2 <= v <= MAX_GRAINS, f"an integer from 2 to {MAX_GRAINS}"),
     "bool": (bool, lambda v: True, "true or false"),
     "any": (lambda v: v, lambda v: True, ""),
 }
@@ -129,10 +145,10 @@ class AssemblyParams:
     """The assembly protocol (dem.assemble: gas, ballistic aggregation, pressure ladder);
     why each choice: docs/dem-packing.md, "Assembly"."""
 
-    n: int = param(400, "number of grains", "1", "count", cli="--n")
+    n: int = param(400, "number of grains", "1", "grains", cli="--n")
     pressures: list = param([0.01, 0.03, 0.1, 0.3, 1.0], "P* ladder, comma separated, last = final state",
                             "F0/d_max", "any", cli="--pressure")
-    seed: int = param(1, "random seed", "1", "int", cli="--seed")
+    seed: int = param(1, "random seed (numpy Generator)", "1", "seed", cli="--seed")
     aspect: float = param(2.0, "cell aspect ratio L_x/L_y", "1", "positive", cli="--aspect")
     phi_gas: float = param(0.35, "solid fraction of the initial gas (below 0.6)", "1", "positive", cli="--phi-gas")
     v0: float = param(1e-2, "rms initial velocity per component", "d_max/t0", cli="--v0")
@@ -224,7 +240,7 @@ def cli_fields():
     return [(s, f) for s, cls in SECTIONS.items() for f in fields(cls) if f.metadata.get("cli")]
 
 
-_TYPES = {"count": int, "int": int}
+_TYPES = {"count": int, "int": int, "seed": int, "grains": int}
 
 
 def add_arguments(parser, sections=tuple(SECTIONS)) -> None:

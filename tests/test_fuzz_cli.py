@@ -108,9 +108,6 @@ def _make_inputs(d):
 # ---- the cases ----------------------------------------------------------------------------
 # (id, argv with {i} = the inputs folder and {o} = this case's output folder[, xfail reason])
 BAD_FILES = ["missing.h5", "empty.h5", "text.h5", "trunc.h5", "other.h5", "binary.bin", "list.json", "adir"]
-# fixes owned by dem's parameter code (dem/params.py, AssemblyParams: split in another branch)
-PACK_OWNER = "dem params: a TOML string reaches float()/int() in __post_init__ (ValueError, a traceback)"
-SEED_OWNER = "dem params: the seed is not validated; numpy's default_rng raises on a negative or float seed"
 CASES = []
 
 
@@ -126,15 +123,14 @@ for opt, vals in {"--n": ["0", "-3", "nan", "1e3"], "--pressure": ["0", "-1", "n
                   "--threads": ["0", "-1"], "--seed": ["x"]}.items():
     for v in vals:
         case(f"pack {opt}={v}", "dem", "pack", "--n", "10", opt, v, "--out", "{o}/p.h5")
-case("pack --seed=-1", "dem", "pack", "--n", "10", "--seed", "-1", "--out", "{o}/p.h5", xfail=SEED_OWNER)
-case("pack --n huge", "dem", "pack", "--n", str(10**13), "--out", "{o}/p.h5",
-     xfail="dem params: no upper bound on n; numpy raises MemoryError allocating the gas (a traceback)")
+case("pack --seed=-1", "dem", "pack", "--n", "10", "--seed", "-1", "--out", "{o}/p.h5")
+case("pack --seed=1.5", "dem", "pack", "--n", "10", "--seed", "1.5", "--out", "{o}/p.h5")
+case("pack --n huge", "dem", "pack", "--n", str(10**13), "--out", "{o}/p.h5")
 for sc in ["unknown_table", "unknown_contact_key", "unknown_assembly_key", "n_zero", "pressures_number",
            "pressures_nan", "phi_inf", "cell_shape_int", "bad_toml", "sizes_top_level", "kn_list"]:
     case(f"pack scene {sc}", "dem", "pack", "--config", f"{{i}}/{sc}.toml", "--out", "{o}/p.h5")
 for sc in ["kn_string", "n_string", "seed_float", "seed_negative", "pressures_strings"]:
-    case(f"pack scene {sc}", "dem", "pack", "--config", f"{{i}}/{sc}.toml", "--out", "{o}/p.h5",
-         xfail=SEED_OWNER if sc.startswith("seed") else PACK_OWNER)
+    case(f"pack scene {sc}", "dem", "pack", "--config", f"{{i}}/{sc}.toml", "--out", "{o}/p.h5")
 for f in ["missing.h5", "empty.h5", "pack.h5", "binary.bin"]:
     case(f"pack --config {f}", "dem", "pack", "--config", f"{{i}}/{f}", "--out", "{o}/p.h5")
 case("pack --resume, no checkpoint", "dem", "pack", "--n", "10", "--resume", "--out", "{o}/p.h5")

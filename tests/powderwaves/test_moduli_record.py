@@ -105,5 +105,5 @@ def test_cosserat_refuses_a_packing_file_in_one_line(tmp_path):
         r = subprocess.run([sys.executable, "-m", "cosserat", *cmd, "--from-moduli", str(h5)],
                            capture_output=True, text=True)
         lines = r.stderr.strip().splitlines()
-        assert r.returncode == 2 and len(lines) == 1 and "an HDF5 file" in lines[0], r.stderr
+        assert r.returncode == 2 and len(lines) == 1 and "HDF5" in lines[0] and "dem moduli" in lines[0], r.stderr
         assert not (tmp_path / "w.h5").exists()
