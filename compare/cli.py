@@ -15,7 +15,66 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("waves", help="waves file (HDF5, written by dem waves or cosserat waves)")
     w.add_argument("--out", required=True, help="output folder for the PNG figures")
     w.add_argument("--json", action="store_true", help="print one JSON object (the figure list) as the last line")
+    _add_dispersion(sub)
     return p
+
+
+def _add_dispersion(sub) -> None:
+    d = sub.add_parser("dispersion", help="spectral functions S_L, S_T, S_R(k, omega) of a packing's linear network")
+    d.add_argument("packing", help="packing HDF5 file (dem pack)")
+    d.add_argument("--direction", choices=("x", "y"), default="x", help="wave vector direction (default x)")
+    d.add_argument("--kmax", type=float, default=2.0, help="largest wave number [1/d_max] (default 2)")
+    d.add_argument("--method", choices=("modes", "time"), default="modes",
+                   help="modes: eigenmodes projected on plane waves; time: standing waves integrated in time")
+    d.add_argument("--broadening", type=float, default=0.02,
+                   help="Lorentzian half width eta_k = broadening * k [d_max omega*] (default 0.02)")
+    d.add_argument("--moduli", help="moduli JSON (dem moduli --json): draw the reduced Cosserat branches, "
+                                    "compare phase velocities with C_p, C_s")
+    d.add_argument("--out", required=True, help="output folder: dispersion.json, dispersion_map.png/.pdf")
+    d.add_argument("--json", action="store_true", help="print one JSON object as the last line")
+
+
+def _dispersion(args) -> int:
+    import os
+
+    from dem.io import read_packing
+    from powderwaves.cli import dumps, emit_json, write_text_atomic
+    from powderwaves.style import figure_style, savefig
+
+    from .dispersion import POLS, Dispersion
+
+    mat = None
+    if args.moduli:
+        from cosserat.material import material_from_moduli
+
+        mat = material_from_moduli(args.moduli)
+    pk = read_packing(args.packing)
+    d = Dispersion(direction=args.direction, kmax=args.kmax, method=args.method,
+                   broadening=args.broadening).compute(pk)
+    res = d.as_dict()
+    res["packing"] = os.path.abspath(args.packing)
+    if mat is not None:
+        res["material"] = mat.to_dict()
+        res["departure_5pct"] = d.departure(mat.Cp, mat.Cs, 0.05)
+    os.makedirs(args.out, exist_ok=True)
+    write_text_atomic(os.path.join(args.out, "dispersion.json"), dumps(res) + "\n")
+    figs = []
+    with figure_style():
+        ax = d.plot(material=mat)
+        for ext in ("png", "pdf"):
+            f = os.path.join(args.out, f"dispersion_map.{ext}")
+            savefig(ax[0].figure, f)
+            figs.append(f)
+    summary = {"k": d.k.tolist(), **{p: {"omega": d.omega[p].tolist(), "width": d.width[p].tolist(),
+                                          "velocity": d.velocity[p].tolist()} for p in POLS},
+               "method": d.method, "direction": d.direction, "wall_time": d.wall_time, "figures": figs,
+               "omega0_shoulder": res.get("omega0_shoulder"), "departure_5pct": res.get("departure_5pct")}
+    if args.json:
+        emit_json(summary)
+    else:
+        for i, k in enumerate(d.k):
+            print(f"k={k:.4g}  " + "  ".join(f"{p}: {d.omega[p][i]:.4g}±{d.width[p][i]:.2g}" for p in POLS))
+    return 0
 
 
 def _observables(args) -> int:
@@ -48,7 +107,7 @@ def _plot_waves(args) -> int:
     return 0
 
 
-COMMANDS = {"observables": _observables, "plot-waves": _plot_waves}
+COMMANDS = {"observables": _observables, "plot-waves": _plot_waves, "dispersion": _dispersion}
 
 
 def main(argv=None) -> int:
