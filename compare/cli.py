@@ -30,6 +30,7 @@ def _add_dispersion(sub) -> None:
                    help="Lorentzian half width eta_k = broadening * k [d_max omega*] (default 0.02)")
     d.add_argument("--moduli", help="moduli JSON (dem moduli --json): draw the reduced Cosserat branches, "
                                     "compare phase velocities with C_p, C_s")
+    d.add_argument("--omega-plot", type=float, default=None, help="top of the map's omega axis [omega*] (default: all)")
     d.add_argument("--out", required=True, help="output folder: dispersion.json, dispersion_map.png/.pdf")
     d.add_argument("--json", action="store_true", help="print one JSON object as the last line")
 
@@ -60,7 +61,7 @@ def _dispersion(args) -> int:
     write_text_atomic(os.path.join(args.out, "dispersion.json"), dumps(res) + "\n")
     figs = []
     with figure_style():
-        ax = d.plot(material=mat)
+        ax = d.plot(material=mat, omega_lim=args.omega_plot)
         for ext in ("png", "pdf"):
             f = os.path.join(args.out, f"dispersion_map.{ext}")
             savefig(ax[0].figure, f)

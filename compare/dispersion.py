@@ -221,9 +221,18 @@ class Dispersion:
         from dem import linear
 
         net = linear.network_from_packing(packing)
-        rep, bb, K = linear.analyse_floppy(net, self.geometric)
-        self._bb, self._K, self._null = bb, K, rep.null_vectors
+        keep, binfo = linear.backbone(net.n, net.ci, net.cj)
+        if not keep.any():
+            raise InputError("the contact network has no rigid backbone (every grain has < 2 contacts)")
+        bb = net.subset(keep)
+        self._bb, self._K = bb, linear.stiffness(bb, self.geometric)
         self._md = bb.mass_diag()
+        n_floppy = None
+        if self.method == "time":
+            # the null space is needed to take the zero modes out of the initial states
+            rep, _, _ = linear.analyse_floppy(net, self.geometric)
+            self._null = rep.null_vectors
+            n_floppy = int(rep.n_floppy_backbone)
         axis = 0 if self.direction == "x" else 1
         L = float(bb.lengths[axis])
         nmax = int(np.floor(self.kmax * L / (2 * np.pi) + 1e-9))
@@ -237,11 +246,14 @@ class Dispersion:
         self._khat = khat
         self._that = np.array([-khat[1], khat[0]])
         self._xk = bb.position[:, axis]
-        self.info = {"n_grains": int(net.n), "n_backbone": int(bb.n), "n_removed": int(rep.info["n_removed"]),
-                     "n_rattlers": int(rep.info["n_rattlers"]), "n_floppy_backbone": int(rep.n_floppy_backbone),
-                     "n_contacts_backbone": int(bb.n_contacts), "lengths": bb.lengths.tolist(),
-                     "lambda_max": float(rep.lambda_max)}
-        self.omega_max = float(np.sqrt(rep.lambda_max))
+        from dem.waves import omega_max_lanczos
+
+        self.omega_max = omega_max_lanczos(self._K, self._md)
+        self.info = {"n_grains": int(net.n), "n_backbone": int(bb.n), "n_removed": int(binfo["n_removed"]),
+                     "n_rattlers": int(binfo["n_rattlers"]), "n_contacts_backbone": int(bb.n_contacts),
+                     "lengths": bb.lengths.tolist(), "omega_max": self.omega_max}
+        if n_floppy is not None:
+            self.info["n_floppy_backbone"] = n_floppy
 
     def _patterns(self, k: float, phase: str) -> np.ndarray:
         """Physical displacement patterns p (3N, 3) of the L, T, R standing waves (cos or sin)."""
@@ -289,7 +301,19 @@ class Dispersion:
         else:
             lam, V = self._eigsh_windows(A, lmax)
         nz = lam > ZERO_REL * lmax
-        return np.sqrt(lam[nz]), V[:, nz]
+        if self.info["eigen"] == "dense":
+            V0 = V[:, ~nz]
+            self.info["n_zero_modes"] = int((~nz).sum())
+            self.info["n_floppy_backbone"] = max(int((~nz).sum()) - 2, 0)
+        else:
+            # Lanczos does not resolve a degenerate zero eigenvalue reliably: take the exact
+            # rigid translations (mass-weighted) as the zero modes; mechanisms of the backbone,
+            # if any, are then counted in neither S nor zero_weight (``captured`` < 1 shows it)
+            from dem.linear import translations
+
+            V0 = np.sqrt(md)[:, None] * translations(self._bb.n, md)
+            self.info["n_zero_modes"] = 2
+        return np.sqrt(lam[nz]), V[:, nz], V0
 
     def _eigsh_windows(self, A, lmax):
         """All eigenpairs with ω ≤ omega_window by shift-invert Lanczos: each solve at σ returns
@@ -347,7 +371,7 @@ class Dispersion:
         return np.max(num[:2] / den[:2]) / k ** 2
 
     def _compute_modes(self):
-        wn, V = self._eigenpairs()
+        wn, V, V0 = self._eigenpairs()
         md = self._md
         sq = np.sqrt(md)
         nk = len(self.k)
@@ -365,7 +389,7 @@ class Dispersion:
             norm = np.sum(Wc ** 2, axis=0) + np.sum(Ws ** 2, axis=0)  # |w_a|²
             wts = ((V.T @ Wc) ** 2 + (V.T @ Ws) ** 2) / norm  # (n_modes, 3)
             # zero-mode share: the part of w in the null space of the backbone
-            zero = self._null_share(Wc / sq[:, None], Ws / sq[:, None], norm)
+            zero = (np.sum((V0.T @ Wc) ** 2, axis=0) + np.sum((V0.T @ Ws) ** 2, axis=0)) / norm
             for a, p in enumerate(POLS):
                 w = wts[:, a]
                 self.weights[p][ik] = w
@@ -391,14 +415,6 @@ class Dispersion:
         # ω0 shoulder: the maximum of the rotational DOS above the acoustic range (ω > 1)
         sel = self.omega_grid > min(1.0, 0.3 * top)
         self.omega0_shoulder = float(self.omega_grid[sel][np.argmax(self.dos_rot[sel])]) if sel.any() else float("nan")
-
-    def _null_share(self, Pc, Ps, norm):
-        """Share of |w_a|² in the backbone null space (M-orthonormal Φ): |Φᵀ M p|² summed."""
-        Phi = self._null
-        md = self._md
-        a = Phi.T @ (md[:, None] * Pc)
-        b = Phi.T @ (md[:, None] * Ps)
-        return (np.sum(a ** 2, axis=0) + np.sum(b ** 2, axis=0)) / norm
 
     def _binned(self, wn, values):
         """Mean of ``values`` over the modes in each cell of omega_grid (NaN where empty)."""
@@ -509,9 +525,11 @@ class Dispersion:
                 d["participation_grid"] = self.participation_grid.tolist()
         return d
 
-    def plot(self, ax=None, material=None, log: bool = True):
+    def plot(self, ax=None, material=None, log: bool = True, omega_lim: float | None = None):
         """(k, ω) maps of S_L, S_T, S_R (three axes; ``ax`` a sequence of three), the measured
-        peaks, and, with a cosserat ``material``, its branches and band gap. Returns the axes."""
+        peaks, and, with a cosserat ``material``, its branches (L on S_L; the transverse
+        acoustic and optical ones and the band gap on S_T and S_R); ``omega_lim`` [ω*] the top
+        of the ω axis (default: the whole grid). Returns the axes."""
         from powderwaves.style import pyplot
 
         plt = pyplot()
@@ -538,22 +556,26 @@ class Dispersion:
 
             vmax = float(np.nanmax(Z)) if np.isfinite(np.nanmax(Z)) else 1.0
             norm = LogNorm(vmin=max(vmax * 1e-4, 1e-12), vmax=vmax) if log else None
-            m = a.pcolormesh(kedges, wedges, np.maximum(Z, 1e-300), norm=norm, cmap="magma_r", shading="flat")
+            m = a.pcolormesh(kedges, wedges, np.maximum(Z, 1e-300), norm=norm, cmap="magma_r", shading="flat", rasterized=True)
             cb = a.figure.colorbar(m, ax=a, pad=0.01)
             cb.set_label(rf"${names[p]}(k,\omega)$ [$1/\omega^*$]")
-            a.plot(k, self.omega[p], "o", ms=3, mfc="none", mec="tab:cyan", label="peak")
+            a.plot(k, self.omega[p], "o", ms=3, mfc="none", mec="tab:cyan", label="peak of $S$")
             if br is not None:
                 kk = br["k"]
-                a.plot(kk, br["L"], "-", lw=0.9, color="tab:blue", label="continuum L")
-                a.plot(kk, br["T_acoustic"], "--", lw=0.9, color="tab:green", label="continuum T")
-                a.plot(kk, br["T_optical"], ":", lw=1.1, color="tab:green", label="continuum optical")
-                gap = material.band_gap
-                if gap[1] > gap[0]:
-                    a.axhspan(gap[0], gap[1], color="tab:gray", alpha=0.25, lw=0, label="band gap")
+                if p == "L":
+                    a.plot(kk, br["L"], "-", lw=1.0, color="tab:blue", label="continuum L")
+                else:
+                    a.plot(kk, br["T_acoustic"], "--", lw=1.0, color="tab:green", label="continuum T acoustic")
+                    a.plot(kk, br["T_optical"], ":", lw=1.2, color="tab:green", label="continuum T optical")
+                    gap = material.band_gap
+                    if gap[1] > gap[0]:
+                        a.axhspan(gap[0], gap[1], color="tab:gray", alpha=0.3, lw=0, label="band gap")
+                a.legend(loc="upper left", fontsize="x-small")
             a.set_xlabel(r"$k$ [$1/d_{\max}$]")
             a.set_title(rf"${names[p]}$, $\hat{{k}}={self.direction}$ ({self.method})")
             a.set_xlim(0.0, float(kedges[-1]))
             a.set_ylim(0.0, float(w[-1]))
         ax[0].set_ylabel(r"$\omega$ [$\omega^*$]")
-        ax[0].legend(loc="upper left", fontsize="x-small")
+        if omega_lim is not None:
+            ax[0].set_ylim(0.0, float(omega_lim))
         return ax

@@ -144,28 +144,54 @@ def test_estimators_agree_on_disordered_network(disordered):
     assert dm.participation[0] > 0.3
 
 
-def test_cli_json_and_bad_input(tmp_path, lattice):
+def test_cli_json_and_bad_input(tmp_path, capsys):
+    from compare.cli import main
     from dem.io import write_packing
+    from powderwaves.cli import run_cli
 
     f = tmp_path / "lat.h5"
     write_packing(f, linear.triangular_lattice(8, 8))
-    env = dict(os.environ, PYTHONPATH=os.getcwd(), MPLBACKEND="Agg", NUMBA_NUM_THREADS="1")
     out = tmp_path / "out"
-    r = subprocess.run([sys.executable, "-m", "compare", "dispersion", str(f), "--kmax", "1.6", "--method", "modes",
-                        "--out", str(out), "--json"], capture_output=True, text=True, env=env)
-    assert r.returncode == 0, r.stderr
-    obj = json.loads(r.stdout.strip().splitlines()[-1])
+    rc = run_cli(main, ["dispersion", str(f), "--kmax", "1.6", "--method", "modes", "--out", str(out), "--json"])
+    assert rc == 0
+    obj = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert isinstance(obj["k"], list) and len(obj["k"]) == 2
     for p in POLS:
         assert len(obj[p]["omega"]) == len(obj["k"]) == len(obj[p]["width"])
+        assert all(isinstance(v, float) for v in obj[p]["omega"] + obj[p]["width"])
     for name in ("dispersion.json", "dispersion_map.png", "dispersion_map.pdf"):
         assert (out / name).stat().st_size > 0
     full = json.loads((out / "dispersion.json").read_text())
     assert np.allclose(full["L"]["omega"], obj["L"]["omega"])
-    # kmax below the lowest allowed wave number: one line, exit 2
-    r = subprocess.run([sys.executable, "-m", "compare", "dispersion", str(f), "--kmax", "0.01", "--out", str(out)],
-                       capture_output=True, text=True, env=env)
-    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "kmax" in r.stderr
-    r = subprocess.run([sys.executable, "-m", "compare", "dispersion", str(tmp_path / "missing.h5"), "--out", str(out)],
-                       capture_output=True, text=True, env=env)
+    # kmax below the lowest allowed wave number, a missing file: one line, exit 2
+    for argv, word in ((["dispersion", str(f), "--kmax", "0.01", "--out", str(out)], "kmax"),
+                       (["dispersion", str(tmp_path / "missing.h5"), "--out", str(out)], "missing.h5")):
+        with pytest.raises(SystemExit) as e:
+            run_cli(main, argv)
+        assert e.value.code == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and word in err[0]
+
+
+def test_cli_subprocess_exit_status(tmp_path):
+    """Through ``python -m compare``: bad input is one line on stderr and exit status 2."""
+    env = dict(os.environ, PYTHONPATH=os.getcwd(), MPLBACKEND="Agg", NUMBA_NUM_THREADS="1")
+    r = subprocess.run([sys.executable, "-m", "compare", "dispersion", str(tmp_path / "nope.h5"), "--out",
+                        str(tmp_path)], capture_output=True, text=True, env=env)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_shift_invert_windows_match_dense(disordered):
+    """Above ``dense_max`` the modes come from shift-invert windows: below the window's top
+    they are the same modes with the same plane-wave weights as the dense route."""
+    d = Dispersion(kmax=1.5, method="modes").compute(disordered)
+    e = Dispersion(kmax=1.5, method="modes", dense_max=0, omega_window=1.0).compute(disordered)
+    assert e.info["eigen"].startswith("shift-invert")
+    n = int(np.sum(d.mode_omega <= 1.0))
+    assert len(e.mode_omega) == n
+    assert np.allclose(e.mode_omega, d.mode_omega[:n], rtol=1e-9)
+    for p in ("L", "T"):
+        assert np.allclose(e.weights[p], d.weights[p][:, :n], atol=1e-9)
+        assert np.allclose(e.zero_weight[p], d.zero_weight[p], atol=1e-12)
+        assert np.all(e.captured[p] < 1) and np.all(e.captured[p] > 0.5)
+        assert abs(e.omega[p][0] - d.omega[p][0]) < 0.1 * d.width[p][0]
