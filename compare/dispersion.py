@@ -84,33 +84,63 @@ ZERO_REL = 1e-9  # an eigenvalue below ZERO_REL·λ_max is a zero mode (dem.line
 # --------------------------------------------------------------------------- kernels
 
 @njit(cache=True)
-def _leapfrog_block(indptr, indices, data, minv, q, v, W, dt, nsteps, out):
-    """nsteps free leapfrog steps of nv vectors at once (q, v: (n, nv), C order); records
-    out[s + 1, j] = Σ_r W[r, j] q_{s+1}[r, j]. K is read once per step for all vectors."""
-    n, nv = q.shape
+def _leapfrog_block6(indptr, indices, data, minv, q, v, W, dt, nsteps, out):
+    """nsteps free leapfrog steps of 6 vectors at once (q, v, W: (n, 6), C order: the cos and
+    sin standing waves of L, T, R), recording out[s + 1, j] = Σ_r W[r, j] q_{s+1}[r, j].
+    K (CSR) is read once per step for all six; the six accumulators are scalars so that the
+    row loop stays in registers. Leapfrog as dem.waves: v ← v − dt M⁻¹ K q, q ← q + dt v."""
+    n = q.shape[0]
     qn = np.empty_like(q)
-    acc = np.empty(nv)
-    rec = np.empty(nv)
     for s in range(nsteps):
-        for j in range(nv):
-            rec[j] = 0.0
+        r0 = r1 = r2 = r3 = r4 = r5 = 0.0
         for r in range(n):
-            for j in range(nv):
-                acc[j] = 0.0
+            a0 = a1 = a2 = a3 = a4 = a5 = 0.0
             for p in range(indptr[r], indptr[r + 1]):
                 c = indices[p]
                 d = data[p]
-                for j in range(nv):
-                    acc[j] += d * q[c, j]
-            mr = minv[r]
-            for j in range(nv):
-                vr = v[r, j] - dt * mr * acc[j]
-                v[r, j] = vr
-                qr = q[r, j] + dt * vr
-                qn[r, j] = qr
-                rec[j] += W[r, j] * qr
-        for j in range(nv):
-            out[s + 1, j] = rec[j]
+                a0 += d * q[c, 0]
+                a1 += d * q[c, 1]
+                a2 += d * q[c, 2]
+                a3 += d * q[c, 3]
+                a4 += d * q[c, 4]
+                a5 += d * q[c, 5]
+            h = dt * minv[r]
+            v0 = v[r, 0] - h * a0
+            v1 = v[r, 1] - h * a1
+            v2 = v[r, 2] - h * a2
+            v3 = v[r, 3] - h * a3
+            v4 = v[r, 4] - h * a4
+            v5 = v[r, 5] - h * a5
+            v[r, 0] = v0
+            v[r, 1] = v1
+            v[r, 2] = v2
+            v[r, 3] = v3
+            v[r, 4] = v4
+            v[r, 5] = v5
+            x0 = q[r, 0] + dt * v0
+            x1 = q[r, 1] + dt * v1
+            x2 = q[r, 2] + dt * v2
+            x3 = q[r, 3] + dt * v3
+            x4 = q[r, 4] + dt * v4
+            x5 = q[r, 5] + dt * v5
+            qn[r, 0] = x0
+            qn[r, 1] = x1
+            qn[r, 2] = x2
+            qn[r, 3] = x3
+            qn[r, 4] = x4
+            qn[r, 5] = x5
+            r0 += W[r, 0] * x0
+            r1 += W[r, 1] * x1
+            r2 += W[r, 2] * x2
+            r3 += W[r, 3] * x3
+            r4 += W[r, 4] * x4
+            r5 += W[r, 5] * x5
+        out[s + 1, 0] = r0
+        out[s + 1, 1] = r1
+        out[s + 1, 2] = r2
+        out[s + 1, 3] = r3
+        out[s + 1, 4] = r4
+        out[s + 1, 5] = r5
         tmp = q
         q = qn
         qn = tmp
@@ -459,7 +489,7 @@ class Dispersion:
             v = np.ascontiguousarray(0.5 * dt * minv[:, None] * (self._K @ Q0))
             out = np.empty((nsteps + 1, 6))
             out[0] = np.sum(W * Q0, axis=0)
-            _leapfrog_block(indptr, indices, data, minv, q, v, W, dt, nsteps, out)
+            _leapfrog_block6(indptr, indices, data, minv, q, v, W, dt, nsteps, out)
             steps_total += nsteps
             C = (out[:, :3] + out[:, 3:]) / norm  # (nsteps+1, 3), C(0) = 1 − zero
             self.signals.append(C)
