@@ -6,14 +6,19 @@ time t0 = 1/ω* (DESIGN.md).
 
 Network
 -------
-The linear network of :mod:`dem.linear` (seed Eq. 1, lever arms R), restricted to its
-**backbone** (:func:`dem.linear.analyse_floppy`): rattlers and dangling grains, peeled
-iteratively, carry only zero modes or local resonances of grains hanging on one contact and
-are left out, with their mass (``n_removed`` reports how many). Degrees of freedom
-q = (u_x, u_y, θ) per grain, θ in rad, M = diag(m, m, I). The remaining zero modes of the
-backbone (the two translations and any mechanism, M-orthonormal null vectors of
-``analyse_floppy``) are removed explicitly in both estimators; their share of each plane wave
-is reported as ``zero_weight`` (∝ 1/N for the translations).
+The linear network of :mod:`dem.linear` (seed Eq. 1, lever arms R). ``network="contacts"``
+(default): every grain with at least one contact; rattlers (no contact) are left out with
+their mass: they carry no wave. Dangling grains and chains (fewer than 2 contacts, peeled by
+:func:`dem.linear.backbone`) stay: at low frequency they follow the grain they hang on
+(their mass counts in the acoustic velocities, a few % of the velocity), at high frequency
+they are local resonators. ``network="backbone"``: the peeled backbone only (the network of
+the static moduli of :mod:`dem.moduli`). Degrees of freedom q = (u_x, u_y, θ) per grain, θ in
+rad, M = diag(m, m, I). Zero modes (rigid translations, the rolling/sliding mechanisms of
+dangling grains, any backbone mechanism) carry no wave: they are left out of S in both
+estimators, and their share of each plane wave is reported as ``zero_weight``. The modes
+estimator finds them as eigenvalues below 1e-9 λ_max; the time estimator (and the Lanczos
+windows) project them out with the exact null space built from local pieces
+(:meth:`Dispersion._null_space`); the two counts agree (a test).
 
 Spectral functions
 ------------------
@@ -228,7 +233,8 @@ class Dispersion:
     def __init__(self, direction: str = "x", kmax: float = 2.0, method: str = "modes",
                  broadening: float = 0.02, n_omega: int = 600, omega_top: float | None = None,
                  dense_max: int = 3000, omega_window: float | None = None, decay: float = 5.0,
-                 safety: float = 0.8, dos_broadening: float = 0.05, geometric: bool = False):
+                 safety: float = 0.8, dos_broadening: float = 0.05, geometric: bool = False,
+                 network: str = "contacts"):
         if direction not in ("x", "y"):
             raise InputError(f"direction must be x or y, got {direction!r}")
         if method not in ("modes", "time"):
@@ -239,6 +245,9 @@ class Dispersion:
                 raise InputError(f"{name} must be a positive number, got {val!r}")
         if not (0 < safety < 1):
             raise InputError(f"safety must be in (0, 1), got {safety}")
+        if network not in ("contacts", "backbone"):
+            raise InputError(f"network must be contacts or backbone, got {network!r}")
+        self.network = network
         if int(n_omega) < 16:
             raise InputError(f"n_omega must be at least 16, got {n_omega}")
         self.direction, self.kmax, self.method = direction, float(kmax), method
@@ -249,20 +258,25 @@ class Dispersion:
     # ------------------------------------------------------------------ setup
     def _setup(self, packing):
         from dem import linear
+        from dem.waves import omega_max_lanczos
 
         net = linear.network_from_packing(packing)
-        keep, binfo = linear.backbone(net.n, net.ci, net.cj)
-        if not keep.any():
+        deg = np.bincount(net.ci, minlength=net.n) + np.bincount(net.cj, minlength=net.n)
+        kb_all, binfo = linear.backbone(net.n, net.ci, net.cj)
+        if not kb_all.any():
             raise InputError("the contact network has no rigid backbone (every grain has < 2 contacts)")
+        keep = kb_all if self.network == "backbone" else deg > 0
         bb = net.subset(keep)
         self._bb, self._K = bb, linear.stiffness(bb, self.geometric)
         self._md = bb.mass_diag()
-        n_floppy = None
-        if self.method == "time":
-            # the null space is needed to take the zero modes out of the initial states
-            rep, _, _ = linear.analyse_floppy(net, self.geometric)
-            self._null = rep.null_vectors
-            n_floppy = int(rep.n_floppy_backbone)
+        self.omega_max = omega_max_lanczos(self._K, self._md)
+        self.info = {"network": self.network, "n_grains": int(net.n), "n_network": int(bb.n),
+                     "n_rattlers": int(binfo["n_rattlers"]), "n_dangling": int(binfo["n_removed"] - binfo["n_rattlers"]),
+                     "n_contacts_network": int(bb.n_contacts), "lengths": bb.lengths.tolist(),
+                     "omega_max": self.omega_max,
+                     "mass_fraction_network": float(bb.mass.sum() / net.mass.sum())}
+        if self.method == "time" or bb.n > self.dense_max:
+            self._null = self._null_space()
         axis = 0 if self.direction == "x" else 1
         L = float(bb.lengths[axis])
         nmax = int(np.floor(self.kmax * L / (2 * np.pi) + 1e-9))
@@ -276,14 +290,44 @@ class Dispersion:
         self._khat = khat
         self._that = np.array([-khat[1], khat[0]])
         self._xk = bb.position[:, axis]
-        from dem.waves import omega_max_lanczos
 
-        self.omega_max = omega_max_lanczos(self._K, self._md)
-        self.info = {"n_grains": int(net.n), "n_backbone": int(bb.n), "n_removed": int(binfo["n_removed"]),
-                     "n_rattlers": int(binfo["n_rattlers"]), "n_contacts_backbone": int(bb.n_contacts),
-                     "lengths": bb.lengths.tolist(), "omega_max": self.omega_max}
-        if n_floppy is not None:
-            self.info["n_floppy_backbone"] = n_floppy
+    def _null_space(self) -> np.ndarray:
+        """M-orthonormal null space Φ (3N × n0) of the network's K, built exactly from local
+        pieces: the rigid translations, plus the zero modes of the grains off the backbone
+        (dangling grains and chains, peeled by dem.linear.backbone) with the backbone held
+        fixed (a dense eigenproblem on their few dofs: a null vector there is null for the
+        whole network, as every contact it strains is then unstrained). With the backbone
+        rigid (its null space the two translations, checked) this is the whole null space.
+        A backbone mechanism is counted in ``info['n_floppy_backbone']`` and left in the
+        dynamics (a constant part of the time signals)."""
+        import scipy.linalg as sla
+
+        from dem import linear
+
+        net, K, md = self._bb, self._K, self._md
+        kb, _ = linear.backbone(net.n, net.ci, net.cj)
+        core = net.subset(kb)
+        w0, _, _ = linear.null_space(linear.stiffness(core, self.geometric), core.mass_diag())
+        self.info["n_floppy_backbone"] = max(len(w0) - 2, 0)
+        T = linear.translations(net.n, md)
+        off = np.nonzero(~kb)[0]
+        parts = [T]
+        if len(off):
+            idx = (3 * off[:, None] + np.arange(3)[None, :]).reshape(-1)
+            s = 1.0 / np.sqrt(md[idx])
+            Krr = K[idx][:, idx].toarray()
+            lam, U = sla.eigh(s[:, None] * Krr * s[None, :])
+            z = lam < ZERO_REL * self.omega_max ** 2
+            N = np.zeros((3 * net.n, int(z.sum())))
+            N[idx] = s[:, None] * U[:, z]
+            parts.append(N)
+        Phi = np.concatenate(parts, axis=1)
+        G = Phi.T @ (md[:, None] * Phi)
+        ev, V = np.linalg.eigh(0.5 * (G + G.T))
+        good = ev > 1e-10 * ev.max()
+        Phi = Phi @ (V[:, good] / np.sqrt(ev[good]))
+        self.info["n_zero_modes"] = int(Phi.shape[1])
+        return Phi
 
     def _patterns(self, k: float, phase: str) -> np.ndarray:
         """Physical displacement patterns p (3N, 3) of the L, T, R standing waves (cos or sin)."""
@@ -334,15 +378,10 @@ class Dispersion:
         if self.info["eigen"] == "dense":
             V0 = V[:, ~nz]
             self.info["n_zero_modes"] = int((~nz).sum())
-            self.info["n_floppy_backbone"] = max(int((~nz).sum()) - 2, 0)
         else:
-            # Lanczos does not resolve a degenerate zero eigenvalue reliably: take the exact
-            # rigid translations (mass-weighted) as the zero modes; mechanisms of the backbone,
-            # if any, are then counted in neither S nor zero_weight (``captured`` < 1 shows it)
-            from dem.linear import translations
-
-            V0 = np.sqrt(md)[:, None] * translations(self._bb.n, md)
-            self.info["n_zero_modes"] = 2
+            # the windows are deflated of the exact null space (Lanczos does not resolve a
+            # degenerate zero eigenvalue reliably), which gives the zero modes
+            V0 = np.sqrt(md)[:, None] * self._null
         return np.sqrt(lam[nz]), V[:, nz], V0
 
     def _eigsh_windows(self, A, lmax):
@@ -360,14 +399,21 @@ class Dispersion:
         self.info["omega_window"] = top
         ndof = A.shape[0]
         nev = int(min(max(64, ndof // 60), 400, ndof - 2))
+        Y0 = np.sqrt(self._md)[:, None] * self._null  # orthonormal null space in y = M^{1/2} q
+
+        def defl(x):
+            x = np.asarray(x, float).reshape(-1)
+            return x - Y0 @ (Y0.T @ x)
+
+        v0 = np.random.default_rng(0).standard_normal(ndof)
         found_l, found_v = [], []
         covered = -np.inf
-        sigma = -1e-6 * lmax
+        sigma = 0.0
         target = top * top
         while covered < target:
             lu = spl.splu((A - sigma * sp.identity(ndof, format="csc")).tocsc())
-            op = spl.LinearOperator(A.shape, matvec=lu.solve, dtype=float)
-            lam, V = spl.eigsh(A, k=nev, sigma=sigma, which="LM", OPinv=op, tol=1e-10)
+            op = spl.LinearOperator(A.shape, matvec=lambda x, lu=lu: defl(lu.solve(defl(x))), dtype=float)
+            lam, V = spl.eigsh(A, k=nev, sigma=sigma, which="LM", OPinv=op, tol=1e-10, v0=defl(v0))
             r = float(np.max(np.abs(lam - sigma)))
             lo, hi = sigma - r, sigma + r
             keep = lam > covered if np.isfinite(covered) else np.ones(len(lam), bool)

@@ -129,7 +129,10 @@ def test_estimators_agree_on_disordered_network(disordered):
     the maps agree point by point."""
     dm = Dispersion(kmax=2.5, method="modes").compute(disordered)
     dt = Dispersion(kmax=2.5, method="time").compute(disordered)
-    assert dm.info["n_floppy_backbone"] == 0
+    # the exact null space of the time estimator (translations + dangling grains' mechanisms,
+    # built from local pieces) has the dimension of the dense zero eigenspace
+    assert dt.info["n_floppy_backbone"] == 0 and dt.info["n_dangling"] > 0
+    assert dm.info["n_zero_modes"] == dt.info["n_zero_modes"] > 2
     assert len(dm.k) >= 4
     for p in POLS:
         tol = np.maximum(dm.width[p], dt.width[p])
