@@ -66,6 +66,12 @@ def _dispersion(args) -> int:
             f = os.path.join(args.out, f"dispersion_map.{ext}")
             savefig(ax[0].figure, f)
             figs.append(f)
+        if d.method == "modes":
+            ax = d.plot_dos()
+            for ext in ("png", "pdf"):
+                f = os.path.join(args.out, f"dispersion_dos.{ext}")
+                savefig(ax.figure, f)
+                figs.append(f)
     summary = {"k": d.k.tolist(), **{p: {"omega": d.omega[p].tolist(), "width": d.width[p].tolist(),
                                           "velocity": d.velocity[p].tolist()} for p in POLS},
                "method": d.method, "direction": d.direction, "wall_time": d.wall_time, "figures": figs,

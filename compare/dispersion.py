@@ -601,11 +601,13 @@ class Dispersion:
                 d["participation_grid"] = self.participation_grid.tolist()
         return d
 
-    def plot(self, ax=None, material=None, log: bool = True, omega_lim: float | None = None):
+    def plot(self, ax=None, material=None, log: bool = True, omega_lim: float | None = None,
+             per_k: bool = True):
         """(k, ω) maps of S_L, S_T, S_R (three axes; ``ax`` a sequence of three), the measured
         peaks, and, with a cosserat ``material``, its branches (L on S_L; the transverse
         acoustic and optical ones and the band gap on S_T and S_R); ``omega_lim`` [ω*] the top
-        of the ω axis (default: the whole grid). Returns the axes."""
+        of the ω axis (default: the whole grid); ``per_k``: each column divided by its maximum
+        over ω (the sharp low-k lines would otherwise set the colour scale). Returns the axes."""
         from powderwaves.style import pyplot
 
         plt = pyplot()
@@ -628,13 +630,16 @@ class Dispersion:
         names = {"L": "S_L", "T": "S_T", "R": "S_R"}
         for a, p in zip(ax, POLS):
             Z = self.S[p].T
+            if per_k:
+                Z = Z / np.maximum(Z.max(axis=0, keepdims=True), 1e-300)
             from matplotlib.colors import LogNorm
 
             vmax = float(np.nanmax(Z)) if np.isfinite(np.nanmax(Z)) else 1.0
             norm = LogNorm(vmin=max(vmax * 1e-4, 1e-12), vmax=vmax) if log else None
             m = a.pcolormesh(kedges, wedges, np.maximum(Z, 1e-300), norm=norm, cmap="magma_r", shading="flat", rasterized=True)
             cb = a.figure.colorbar(m, ax=a, pad=0.01)
-            cb.set_label(rf"${names[p]}(k,\omega)$ [$1/\omega^*$]")
+            cb.set_label(rf"${names[p]}(k,\omega)\,/\,\max_\omega {names[p]}$" if per_k
+                         else rf"${names[p]}(k,\omega)$ [$1/\omega^*$]")
             a.plot(k, self.omega[p], "o", ms=3, mfc="none", mec="tab:cyan", label="peak of $S$")
             if br is not None:
                 kk = br["k"]
@@ -654,4 +659,30 @@ class Dispersion:
         ax[0].set_ylabel(r"$\omega$ [$\omega^*$]")
         if omega_lim is not None:
             ax[0].set_ylim(0.0, float(omega_lim))
+        return ax
+
+    def plot_dos(self, ax=None):
+        """Modes method: the density of states g(ω), the rotational DOS g_R and the mean
+        participation ratio of the modes against ω, with the ω0 shoulder marked. Returns the axes."""
+        from powderwaves.style import pyplot
+
+        if self.method != "modes":
+            raise InputError("the density of states needs the modes method")
+        plt = pyplot()
+        if ax is None:
+            fig, ax = plt.subplots(1, 1, figsize=(5.2, 3.6), constrained_layout=True)
+        w = self.omega_grid
+        ax.plot(w, self.dos, "-", color="k", lw=1.0, label=r"$g(\omega)$")
+        ax.plot(w, self.dos_rot, "-", color="tab:red", lw=1.0, label=r"$g_R(\omega)$ (rotational)")
+        if np.isfinite(self.omega0_shoulder):
+            ax.axvline(self.omega0_shoulder, color="tab:red", ls=":", lw=0.9,
+                       label=rf"$\omega_0$ shoulder = {self.omega0_shoulder:.3g}")
+        ax.set_xlabel(r"$\omega$ [$\omega^*$]")
+        ax.set_ylabel(r"DOS [$1/\omega^*$]")
+        ax.set_xlim(0, float(w[-1]))
+        ax2 = ax.twinx()
+        ax2.plot(self.mode_omega, self.participation, ".", ms=1.5, color="tab:blue", alpha=0.4)
+        ax2.set_ylabel("participation ratio $P_n$", color="tab:blue")
+        ax2.set_ylim(0, 1)
+        ax.legend(loc="upper left", fontsize="x-small")
         return ax
