@@ -28,6 +28,8 @@ def _add_dispersion(sub) -> None:
                    help="modes: eigenmodes projected on plane waves; time: standing waves integrated in time")
     d.add_argument("--broadening", type=float, default=0.02,
                    help="Lorentzian half width eta_k = broadening * k [d_max omega*] (default 0.02)")
+    d.add_argument("--network", choices=("contacts", "backbone"), default="contacts",
+                   help="grains with a contact (default) or the peeled backbone only")
     d.add_argument("--moduli", help="moduli JSON (dem moduli --json): draw the reduced Cosserat branches, "
                                     "compare phase velocities with C_p, C_s")
     d.add_argument("--omega-plot", type=float, default=None, help="top of the map's omega axis [omega*] (default: all)")
@@ -51,7 +53,7 @@ def _dispersion(args) -> int:
         mat = material_from_moduli(args.moduli)
     pk = read_packing(args.packing)
     d = Dispersion(direction=args.direction, kmax=args.kmax, method=args.method,
-                   broadening=args.broadening).compute(pk)
+                   broadening=args.broadening, network=args.network).compute(pk)
     res = d.as_dict()
     res["packing"] = os.path.abspath(args.packing)
     if mat is not None:

@@ -45,7 +45,7 @@ max(η_k, 1.5 Δω) so that the grid resolves every line (the map then also obey
 rule on the grid); peaks and widths are read on the η_k-broadened functions (a coarse
 maximum on the grid, refined on a local fine grid). Phase velocity ω/k per branch.
 
-Estimator ``modes``: dense ``eigh`` of A (backbone up to ``dense_max`` grains); above it,
+Estimator ``modes``: dense ``eigh`` of A (networks up to ``dense_max`` grains); above it,
 shift-invert Lanczos windows (``scipy.sparse.linalg.eigsh``) covering ω ≤ ``omega_window``
 (default: the largest acoustic frequency needed, 1.6 C_affine k_max); the weight found is
 ``captured`` (< 1 when the window leaves modes out; 1 for the dense route). Also the
@@ -408,7 +408,7 @@ class Dispersion:
         v0 = np.random.default_rng(0).standard_normal(ndof)
         found_l, found_v = [], []
         covered = -np.inf
-        sigma = 0.0
+        sigma = -1e-6 * lmax  # A − σ is then positive definite (A has zero modes)
         target = top * top
         while covered < target:
             lu = spl.splu((A - sigma * sp.identity(ndof, format="csc")).tocsc())
@@ -417,7 +417,8 @@ class Dispersion:
             r = float(np.max(np.abs(lam - sigma)))
             lo, hi = sigma - r, sigma + r
             keep = lam > covered if np.isfinite(covered) else np.ones(len(lam), bool)
-            # the window is complete only on (σ − r, σ + r): keep what lies above the covered part
+            # the window is complete on (σ − r, σ + r): keep what lies above the covered part
+            # (so an eigenvalue found by two windows counts once, a degenerate pair twice)
             if np.isfinite(covered) and lo > covered:
                 # a gap: move σ back so the next window overlaps the covered part
                 sigma = covered + 0.8 * r
@@ -430,10 +431,6 @@ class Dispersion:
         V = np.concatenate(found_v, axis=1)
         o = np.argsort(lam)
         lam, V = lam[o], V[:, o]
-        # drop duplicates at window seams (same eigenvalue returned twice)
-        if len(lam) > 1:
-            dup = np.concatenate([[False], np.diff(lam) <= 1e-12 * lmax])
-            lam, V = lam[~dup], V[:, ~dup]
         sel = lam <= target
         return lam[sel], V[:, sel]
 
