@@ -292,40 +292,55 @@ class Dispersion:
         self._xk = bb.position[:, axis]
 
     def _null_space(self) -> np.ndarray:
-        """M-orthonormal null space Φ (3N × n0) of the network's K, built exactly from local
-        pieces: the rigid translations, plus the zero modes of the grains off the backbone
-        (dangling grains and chains, peeled by dem.linear.backbone) with the backbone held
-        fixed (a dense eigenproblem on their few dofs: a null vector there is null for the
-        whole network, as every contact it strains is then unstrained). With the backbone
-        rigid (its null space the two translations, checked) this is the whole null space.
-        A backbone mechanism is counted in ``info['n_floppy_backbone']`` and left in the
-        dynamics (a constant part of the time signals)."""
+        """M-orthonormal null space Φ (3N × n0) of the network's K, built from local pieces:
+        the null space of the backbone (:func:`dem.linear.null_space`: the translations and
+        any mechanism), each vector extended to the grains off the backbone (dangling grains
+        and chains) by the least-squares static response K_rr x_r = −K_rb φ_b and kept if the
+        extension costs no energy; plus the zero modes of the off-backbone grains with the
+        backbone held fixed (a dense eigenproblem on their few dofs: such a vector is null for
+        the whole network, every contact it strains being then unstrained). Any null vector
+        restricted to the backbone is a backbone null vector, so this is the whole null space
+        when every backbone vector extends (counted in ``info``: ``n_floppy_backbone``, the
+        backbone mechanisms, and ``n_floppy_unextended``)."""
         import scipy.linalg as sla
 
         from dem import linear
 
         net, K, md = self._bb, self._K, self._md
+        lam_max = self.omega_max ** 2
         kb, _ = linear.backbone(net.n, net.ci, net.cj)
-        core = net.subset(kb)
-        w0, _, _ = linear.null_space(linear.stiffness(core, self.geometric), core.mass_diag())
-        self.info["n_floppy_backbone"] = max(len(w0) - 2, 0)
-        T = linear.translations(net.n, md)
+        core = np.nonzero(kb)[0]
         off = np.nonzero(~kb)[0]
-        parts = [T]
+        cidx = (3 * core[:, None] + np.arange(3)[None, :]).reshape(-1)
+        idx = (3 * off[:, None] + np.arange(3)[None, :]).reshape(-1)
+        sub = net.subset(kb)
+        _, Vb, _ = linear.null_space(linear.stiffness(sub, self.geometric), sub.mass_diag())
+        self.info["n_floppy_backbone"] = max(Vb.shape[1] - 2, 0)
+        Vb = np.concatenate([linear.translations(sub.n, sub.mass_diag()), Vb], axis=1)
+        Pb = np.zeros((3 * net.n, Vb.shape[1]))
+        Pb[cidx] = Vb
+        parts = []
         if len(off):
-            idx = (3 * off[:, None] + np.arange(3)[None, :]).reshape(-1)
-            s = 1.0 / np.sqrt(md[idx])
             Krr = K[idx][:, idx].toarray()
+            Pb[idx] = np.linalg.lstsq(Krr, -(K[idx][:, cidx] @ Vb), rcond=None)[0]
+            s = 1.0 / np.sqrt(md[idx])
             lam, U = sla.eigh(s[:, None] * Krr * s[None, :])
-            z = lam < ZERO_REL * self.omega_max ** 2
+            z = lam < ZERO_REL * lam_max
             N = np.zeros((3 * net.n, int(z.sum())))
             N[idx] = s[:, None] * U[:, z]
             parts.append(N)
+        # keep the extended backbone vectors that are null (Rayleigh quotient ~ 0)
+        num = np.einsum("ij,ij->j", Pb, K @ Pb)
+        den = np.einsum("ij,ij->j", Pb, md[:, None] * Pb)
+        ok = num < ZERO_REL * lam_max * den
+        parts.insert(0, Pb[:, ok])
         Phi = np.concatenate(parts, axis=1)
         G = Phi.T @ (md[:, None] * Phi)
         ev, V = np.linalg.eigh(0.5 * (G + G.T))
         good = ev > 1e-10 * ev.max()
         Phi = Phi @ (V[:, good] / np.sqrt(ev[good]))
+        self.info["n_floppy_unextended"] = int(max(self.info["n_floppy_backbone"] + 2 - np.linalg.matrix_rank(
+            Pb[:, ok][cidx], tol=1e-8) if ok.any() else self.info["n_floppy_backbone"] + 2, 0))
         self.info["n_zero_modes"] = int(Phi.shape[1])
         return Phi
 
