@@ -45,9 +45,9 @@ def lattice():
 
 @pytest.fixture(scope="module")
 def lattice_results(lattice):
-    return {m: Dispersion(direction=d, kmax=2.0, method=m).compute(lattice)
-            for m in ("modes", "time") for d in ("x",)} | \
-        {"modes_y": Dispersion(direction="y", kmax=2.0, method="modes").compute(lattice)}
+    out = {m: Dispersion(direction="x", kmax=2.0, method=m).compute(lattice) for m in ("modes", "time")}
+    out |= {m + "_y": Dispersion(direction="y", kmax=2.0, method=m).compute(lattice) for m in ("modes", "time")}
+    return out
 
 
 def _expected(lattice, d):
@@ -74,7 +74,7 @@ def test_lattice_allowed_k(lattice, lattice_results):
     assert d.k[-1] <= 2.0 < d.k[-1] + 2 * np.pi / Lx
 
 
-@pytest.mark.parametrize("key", ["modes", "time", "modes_y"])
+@pytest.mark.parametrize("key", ["modes", "time", "modes_y", "time_y"])
 def test_lattice_peaks_are_bloch_branches(lattice, lattice_results, key):
     """The peak of S_p at each allowed k is the Bloch branch carrying most of p: the acoustic
     L and T branches and the optical (rotational) branch."""
