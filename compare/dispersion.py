@@ -38,7 +38,9 @@ L_η(ω + ω_n) makes the half-line integral of each line exactly W_n).
 
 Broadening: η_k = ``broadening`` × k (``broadening`` a velocity [d_max ω*], default 0.02, i.e.
 ~3 % of ω_L and ~7 % of ω_T for this project's packings): a constant *relative* resolution of
-the acoustic branches. ``width`` (HWHM of the peak) includes it: for a Lorentzian line of
+the acoustic branches. For S_R, η = max(η_k, ``rot_broadening``) (default 0.05 ω*, ~1 % of
+ω0): the rotational band is a forest of localized modes, and at the η_k of the lowest k
+its peak would be that of a single line. ``width`` (HWHM of the peak) includes it: for a Lorentzian line of
 intrinsic half width Γ the measured width is Γ + η_k (``eta`` is reported beside it).
 The stored maps ``S`` live on the common grid ``omega_grid`` with the broadening
 max(η_k, 1.5 Δω) so that the grid resolves every line (the map then also obeys the sum
@@ -219,11 +221,12 @@ class Dispersion:
     HWHM); ``n_omega`` grid points of the maps, up to ``omega_top`` (default 1.05 ω_max);
     ``dense_max`` (grains; above, shift-invert windows); ``omega_window`` [ω*] (modes method
     above ``dense_max``: eigenpairs with ω below it); ``decay`` (time method: T_k = decay/η_k);
-    ``safety`` (time step = safety × 2/ω_max); ``dos_broadening`` [ω*]; ``geometric``
-    (prestress term of dem.linear.stiffness).
+    ``safety`` (time step = safety × 2/ω_max); ``dos_broadening`` [ω*]; ``rot_broadening``
+    [ω*] (floor of η for S_R); ``geometric`` (prestress term of dem.linear.stiffness);
+    ``network`` "contacts" | "backbone".
 
     Results (attributes after ``compute``): ``k`` (nk,) [1/d_max]; ``omega[p]``, ``width[p]``
-    (nk,) [ω*] for p in L, T, R; ``velocity[p]`` = ω/k [d_max ω*]; ``eta`` (nk,) [ω*];
+    (nk,) [ω*] for p in L, T, R; ``velocity[p]`` = ω/k [d_max ω*]; ``eta[p]`` (nk,) [ω*];
     ``omega_grid`` (nω,) [ω*]; ``S[p]`` (nk, nω) [1/ω*]; ``zero_weight[p]``, ``captured[p]``
     (nk,); modes method also ``mode_omega`` (n_modes,) [ω*], ``participation`` (n_modes,),
     ``dos``, ``dos_rot`` (nω,) [1/ω*], ``omega0_shoulder`` [ω*]; ``omega_max`` [ω*],
@@ -234,13 +237,13 @@ class Dispersion:
                  broadening: float = 0.02, n_omega: int = 600, omega_top: float | None = None,
                  dense_max: int = 3000, omega_window: float | None = None, decay: float = 5.0,
                  safety: float = 0.8, dos_broadening: float = 0.05, geometric: bool = False,
-                 network: str = "contacts"):
+                 network: str = "contacts", rot_broadening: float = 0.05):
         if direction not in ("x", "y"):
             raise InputError(f"direction must be x or y, got {direction!r}")
         if method not in ("modes", "time"):
             raise InputError(f"method must be modes or time, got {method!r}")
         for name, val in (("kmax", kmax), ("broadening", broadening), ("decay", decay),
-                          ("dos_broadening", dos_broadening)):
+                          ("dos_broadening", dos_broadening), ("rot_broadening", rot_broadening)):
             if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
                 raise InputError(f"{name} must be a positive number, got {val!r}")
         if not (0 < safety < 1):
@@ -248,6 +251,7 @@ class Dispersion:
         if network not in ("contacts", "backbone"):
             raise InputError(f"network must be contacts or backbone, got {network!r}")
         self.network = network
+        self.rot_broadening = float(rot_broadening)
         if int(n_omega) < 16:
             raise InputError(f"n_omega must be at least 16, got {n_omega}")
         self.direction, self.kmax, self.method = direction, float(kmax), method
@@ -284,7 +288,8 @@ class Dispersion:
             raise InputError(f"kmax = {self.kmax} is below the lowest wave number 2π/L = {2 * np.pi / L:.4g} "
                              f"of the cell along {self.direction}")
         self.k = 2 * np.pi * np.arange(1, nmax + 1) / L
-        self.eta = self.broadening * self.k
+        eta = self.broadening * self.k
+        self.eta = {"L": eta, "T": eta.copy(), "R": np.maximum(eta, self.rot_broadening)}
         khat = np.zeros(2)
         khat[axis] = 1.0
         self._khat = khat
@@ -361,7 +366,7 @@ class Dispersion:
         top = self.omega_top if self.omega_top is not None else 1.05 * self.omega_max
         self.omega_grid = np.linspace(0.0, float(top), self.n_omega)
         self._dw = float(self.omega_grid[1] - self.omega_grid[0])
-        self.eta_map = np.maximum(self.eta, 1.5 * self._dw)
+        self.eta_map = {p: np.maximum(self.eta[p], 1.5 * self._dw) for p in POLS}
 
     # ------------------------------------------------------------------ compute
     def compute(self, packing) -> "Dispersion":
@@ -483,8 +488,8 @@ class Dispersion:
                 self.weights[p][ik] = w
                 self.zero_weight[p][ik] = zero[a]
                 self.captured[p][ik] = float(w.sum() + zero[a])
-                self.S[p][ik] = _lorentz_sum(self.omega_grid, wn, w, float(self.eta_map[ik]))
-                eta = float(self.eta[ik])
+                self.S[p][ik] = _lorentz_sum(self.omega_grid, wn, w, float(self.eta_map[p][ik]))
+                eta = float(self.eta[p][ik])
                 sig = w > 1e-12 * max(w.max(), 1e-300)
                 wsel, nsel = w[sig], wn[sig]
                 f = (lambda g, nsel=nsel, wsel=wsel, eta=eta: _lorentz_sum(g, nsel, wsel, eta))
@@ -533,8 +538,7 @@ class Dispersion:
         top = float(self.omega_grid[-1])
         steps_total = 0
         for ik, k in enumerate(self.k):
-            eta = float(self.eta[ik])
-            nsteps = int(np.ceil(self.decay / eta / dt))
+            nsteps = int(np.ceil(self.decay / float(self.eta["L"][ik]) / dt))  # the narrowest η
             Pc, Ps = self._patterns(k, "cos"), self._patterns(k, "sin")
             P = np.concatenate([Pc, Ps], axis=1)  # (3N, 6)
             norm_each = np.sum(md[:, None] * P * P, axis=0)
@@ -553,7 +557,8 @@ class Dispersion:
             self.signals.append(C)
             for a, p in enumerate(POLS):
                 self.zero_weight[p][ik] = zero[a]
-                self.S[p][ik] = self._cosine_transform(C[:, a], dt, float(self.eta_map[ik]), self.omega_grid)
+                eta = float(self.eta[p][ik])
+                self.S[p][ik] = self._cosine_transform(C[:, a], dt, float(self.eta_map[p][ik]), self.omega_grid)
                 f = (lambda g, c=C[:, a], eta=eta: self._cosine_transform(c, dt, eta, g))
                 self.omega[p][ik], self.width[p][ik] = _peak_width(f, self.omega_grid, self.S[p][ik], eta, top)
         self.info["steps_total"] = steps_total
@@ -593,7 +598,7 @@ class Dispersion:
 
     def as_dict(self, maps: bool = True) -> dict:
         d = {"direction": self.direction, "method": self.method, "kmax": self.kmax,
-             "broadening": self.broadening, "k": self.k.tolist(), "eta": self.eta.tolist(),
+             "broadening": self.broadening, "k": self.k.tolist(), "eta": {p: self.eta[p].tolist() for p in POLS},
              "omega_max": self.omega_max, "wall_time": self.wall_time, "info": self.info,
              "units": {"k": "1/d_max", "omega": "omega*", "width": "omega* (HWHM)",
                        "velocity": "d_max omega*", "S": "1/omega*", "dos": "1/omega*"}}
@@ -603,7 +608,7 @@ class Dispersion:
                     "captured": self.captured[p].tolist()}
         if maps:
             d["omega_grid"] = self.omega_grid.tolist()
-            d["eta_map"] = self.eta_map.tolist()
+            d["eta_map"] = {p: self.eta_map[p].tolist() for p in POLS}
             d["S"] = {p: self.S[p].tolist() for p in POLS}
         if self.method == "modes":
             d["omega0_shoulder"] = self.omega0_shoulder

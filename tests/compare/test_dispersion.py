@@ -84,7 +84,8 @@ def test_lattice_peaks_are_bloch_branches(lattice, lattice_results, key):
             wb = w[np.argmax(wts[p])]
             assert abs(d.omega[p][ik] - wb) < 2e-4 * wb, (key, p, d.k[ik], d.omega[p][ik], wb)
             # a single line: its half width is the Lorentzian broadening
-            assert abs(d.width[p][ik] - d.eta[ik]) < 0.05 * d.eta[ik], (key, p, d.width[p][ik], d.eta[ik])
+            eta = d.eta[p][ik]
+            assert abs(d.width[p][ik] - eta) < 0.05 * eta, (key, p, d.width[p][ik], eta)
     # the rotational branch is optical: finite as k → 0, far above the acoustic ones
     assert d.omega["R"][0] > 10 * d.omega["T"][0] and np.all(d.omega["R"] > 1.5 * d.omega["L"])
 
@@ -110,7 +111,7 @@ def test_sum_rule(method):
     assert abs(d.omega_max - np.sqrt(24.0)) < 1e-6
     for p in POLS:
         integral = np.trapezoid(d.S[p], d.omega_grid, axis=1) + d.zero_weight[p]
-        tail = 2 * d.eta_map / (np.pi * (d.omega_grid[-1] - d.omega_max))
+        tail = 2 * d.eta_map[p] / (np.pi * (d.omega_grid[-1] - d.omega_max))
         assert np.all(np.abs(integral - 1) < tail + 1e-3), (method, p, integral, tail)
         if method == "modes":
             assert np.allclose(d.captured[p], 1.0, atol=1e-10)
@@ -141,7 +142,7 @@ def test_estimators_agree_on_disordered_network(disordered):
         assert np.max(np.abs(dm.S[p] - dt.S[p]) / scale) < 0.02, p
         assert np.allclose(dm.zero_weight[p], dt.zero_weight[p], atol=1e-10)
     # disorder broadens the lines beyond the instrumental η at the largest k
-    assert dm.width["T"][-1] > 1.5 * dm.eta[-1]
+    assert dm.width["T"][-1] > 1.5 * dm.eta["T"][-1]
     # participation: a plane-wave-like lowest mode is extended
     assert 0 < dm.participation.min() and dm.participation.max() <= 1 + 1e-12
     assert dm.participation[0] > 0.3
