@@ -30,6 +30,8 @@ def _add_dispersion(sub) -> None:
                    help="Lorentzian half width eta_k = broadening * k [d_max omega*] (default 0.02)")
     d.add_argument("--network", choices=("contacts", "backbone"), default="contacts",
                    help="grains with a contact (default) or the peeled backbone only")
+    d.add_argument("--omega-window", type=float, default=None,
+                   help="modes method above 3000 grains: eigenpairs up to this omega [omega*] (default 1.6 c k_max)")
     d.add_argument("--moduli", help="moduli JSON (dem moduli --json): draw the reduced Cosserat branches, "
                                     "compare phase velocities with C_p, C_s")
     d.add_argument("--omega-plot", type=float, default=None, help="top of the map's omega axis [omega*] (default: all)")
@@ -53,7 +55,8 @@ def _dispersion(args) -> int:
         mat = material_from_moduli(args.moduli)
     pk = read_packing(args.packing)
     d = Dispersion(direction=args.direction, kmax=args.kmax, method=args.method,
-                   broadening=args.broadening, network=args.network).compute(pk)
+                   broadening=args.broadening, network=args.network,
+                   omega_window=args.omega_window).compute(pk)
     res = d.as_dict()
     res["packing"] = os.path.abspath(args.packing)
     if mat is not None:

@@ -185,6 +185,18 @@ def test_cli_subprocess_exit_status(tmp_path):
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
 
 
+def test_backbone_network_option(disordered):
+    """network="backbone" drops the dangling grains: the estimators still agree on it, and the
+    mass it leaves out raises the lowest acoustic frequencies."""
+    dm = Dispersion(kmax=1.0, method="modes", network="backbone").compute(disordered)
+    dt = Dispersion(kmax=1.0, method="time", network="backbone").compute(disordered)
+    full = Dispersion(kmax=1.0, method="modes").compute(disordered)
+    assert dm.info["n_network"] < full.info["n_network"] and dm.info["n_zero_modes"] == dt.info["n_zero_modes"] == 2
+    for p in ("L", "T"):
+        assert np.all(np.abs(dm.omega[p] - dt.omega[p]) <= np.maximum(dm.width[p], dt.width[p]))
+    assert dm.omega["L"][0] > full.omega["L"][0]
+
+
 def test_shift_invert_windows_match_dense(disordered):
     """Above ``dense_max`` the modes come from shift-invert windows: below the window's top
     they are the same modes with the same plane-wave weights as the dense route."""
