@@ -34,10 +34,11 @@ def _add_dispersion(sub) -> None:
                    help="grains with a contact (default) or the peeled backbone only")
     d.add_argument("--omega-window", type=float, default=None,
                    help="modes method above 3000 grains: eigenpairs up to this omega [omega*] (default 1.6 c k_max)")
-    d.add_argument("--moduli", help="moduli JSON (dem moduli --json): draw the reduced Cosserat branches, "
+    d.add_argument("--moduli", help="moduli record (dem moduli --out) or the dem moduli --json line: draw the reduced Cosserat branches, "
                                     "compare phase velocities with C_p, C_s")
     d.add_argument("--omega-plot", type=float, default=None, help="top of the map's omega axis [omega*] (default: all)")
-    d.add_argument("--out", required=True, help="output folder: dispersion.json, dispersion_map.png/.pdf")
+    d.add_argument("--out", required=True, help="output folder: dispersion.json, dispersion_map.png/.pdf "
+                                                "(created if missing; its parent must exist)")
     d.add_argument("--json", action="store_true", help="print one JSON object as the last line")
 
 
@@ -50,10 +51,16 @@ def _dispersion(args) -> int:
 
     from .dispersion import POLS, Dispersion
 
+    from powderwaves.cli import check_out
+    from powderwaves.inputs import expect
+
+    check_out(args.out, folder=True)
+    expect(args.packing, "packing")
     mat = None
     if args.moduli:
         from cosserat.material import material_from_moduli
 
+        expect(args.moduli, "moduli-json", option="--moduli")
         mat = material_from_moduli(args.moduli)
     pk = read_packing(args.packing)
     d = Dispersion(direction=args.direction, kmax=args.kmax, method=args.method,
@@ -113,9 +120,7 @@ def _observables(args) -> int:
 
 
 def _plot_waves(args) -> int:
-    from powderwaves.cli import emit_json
-
-    from powderwaves.cli import check_out
+    from powderwaves.cli import check_out, emit_json
     from powderwaves.inputs import expect
 
     from .plot_waves import plot_file
