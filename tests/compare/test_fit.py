@@ -1,0 +1,131 @@
+"""The Cosserat fit recovers the parameters of dispersions made by the continuum itself."""
+import json
+
+import numpy as np
+import pytest
+
+from compare.fit import BRANCH_MAP, CosseratFit, load_dispersion, model_branches
+from cosserat.dispersion import branches
+from cosserat.material import seed_material
+from powderwaves.errors import InputError
+
+TRUE = dict(alpha=0.158, beta=0.2)
+K = np.linspace(0.08, 2.4, 24)
+
+
+def _material():
+    return seed_material(**TRUE)
+
+
+def _moduli(mat):
+    # the static/affine/omega0 entries are only reported beside the fit, never used by it
+    return {"C11": mat.C11, "G": mat.G, "alpha": 0.05, "alpha_affine": 0.4, "omega0": 5.0,
+            "rho": mat.rho, "J": mat.J}
+
+
+def _synthetic(mat, rel_noise=0.0, rng=None):
+    """A dispersion dict made by cosserat.dispersion.branches; noise σ = rel_noise·ω,
+    reported as the width (the fit's σ)."""
+    b = branches(mat, K)
+    d = {"k": K.tolist()}
+    for key in ("L", "T", "R"):
+        w = b[BRANCH_MAP[key]]
+        sig = rel_noise * w
+        noisy = w + (rng.normal(0.0, 1.0, w.size) * sig if rng is not None else 0.0)
+        d[key] = {"omega": noisy.tolist(), "width": sig.tolist()}
+    return d
+
+
+def test_vectorized_branches_match_cosserat():
+    mat = _material()
+    b = branches(mat, K)
+    w = model_branches(mat.C11, mat.G, mat.alpha, mat.rho, mat.J, mat.beta, mat.gamma, K)
+    for name in ("L", "T_acoustic", "T_optical"):
+        np.testing.assert_allclose(w[name], b[name], rtol=1e-9)
+
+
+def test_noise_free_recovery_within_one_percent():
+    mat = _material()
+    fit = CosseratFit(n_boot=0, initial={"alpha": 0.08, "J": 1.3 * mat.J}).compute(_synthetic(mat), _moduli(mat))
+    for p, v in (("alpha", mat.alpha), ("J", mat.J), ("beta", mat.beta)):
+        assert abs(fit.params[p] / v - 1) < 0.01, (p, fit.params[p], v)
+    assert fit.chi2 < 1e-8
+    assert fit.positive_definite
+    # C11 and G stay at the moduli's values unless freed
+    assert fit.params["C11"] == mat.C11 and fit.params["G"] == mat.G
+
+
+def test_noise_free_recovery_with_free_moduli():
+    mat = _material()
+    mod = _moduli(mat)
+    mod.update(C11=0.9 * mat.C11, G=1.1 * mat.G)  # wrong static moduli: the fit must correct them
+    fit = CosseratFit(free=("C11", "G", "alpha", "J", "beta"), n_boot=0).compute(_synthetic(mat), mod)
+    for p in ("C11", "G", "alpha", "J", "beta"):
+        assert abs(fit.params[p] / getattr(mat, p) - 1) < 0.01, (p, fit.params[p])
+
+
+def test_noisy_recovery_within_stated_uncertainty_and_bootstrap_matches_covariance():
+    mat = _material()
+    rng = np.random.default_rng(12345)
+    samples = [_synthetic(mat, rel_noise=0.03, rng=rng) for _ in range(10)]
+    fit = CosseratFit(n_boot=100, seed=7).compute(samples, _moduli(mat))
+    assert fit.bootstrap["method"] == "samples"
+    for p in ("alpha", "J", "beta"):
+        v = getattr(mat, p)
+        se = fit.stderr[p]
+        assert 0 < se < 0.1 * v, (p, se)  # informative: a few % at most
+        assert abs(fit.params[p] - v) < 3 * se, (p, fit.params[p], v, se)
+        ratio = fit.bootstrap["std"][p] / se
+        assert 0.5 < ratio < 2.0, (p, ratio)
+    # the noise is the stated width: reduced chi2 near 1
+    assert 0.7 < fit.chi2_red < 1.3
+
+
+def test_wrong_model_is_detected_by_chi2():
+    """Data with β ≠ 0 fitted with β held at 0: the L branch is then mis-fitted, χ²_red ≫ 1."""
+    mat = _material()
+    rng = np.random.default_rng(3)
+    d = _synthetic(mat, rel_noise=0.01, rng=rng)
+    fit = CosseratFit(free=("alpha", "J"), n_boot=0).compute(d, _moduli(mat))
+    assert fit.chi2_red > 10
+
+
+def test_accepts_json_file_cli_stdout_and_object(tmp_path):
+    mat = _material()
+    d = _synthetic(mat)
+    p = tmp_path / "disp.json"
+    p.write_text("progress line\n" + json.dumps(d) + "\n")
+    a = load_dispersion(str(p))
+    np.testing.assert_allclose(a["T"]["omega"], d["T"]["omega"])
+
+    class Obj:
+        def as_dict(self):
+            return d
+
+    b = load_dispersion(Obj())
+    np.testing.assert_allclose(b["R"]["omega"], d["R"]["omega"])
+    # null (JSON NaN) points are dropped, not fitted
+    d2 = json.loads(json.dumps(d))
+    d2["R"]["omega"][3] = None
+    fit = CosseratFit(n_boot=0).compute(d2, _moduli(mat))
+    assert fit.n_points == 3 * K.size - 1
+
+
+def test_bad_input():
+    with pytest.raises(InputError):
+        load_dispersion({"L": {"omega": [1.0]}})
+    with pytest.raises(InputError):
+        load_dispersion({"k": [1.0, 2.0], "L": {"omega": [1.0]}})
+    with pytest.raises(InputError):
+        CosseratFit(free=("delta",))
+
+
+def test_alpha_report_both_conventions():
+    mat = _material()
+    fit = CosseratFit(n_boot=0).compute(_synthetic(mat), _moduli(mat))
+    proj = fit.alphas["project (m = 4 alpha <theta>)"]
+    seed = fit.alphas["seed (m = alpha <theta>)"]
+    assert abs(proj["from_omega0"] - mat.J * 25.0 / 4) < 1e-12
+    for key in ("fitted", "static", "affine", "from_omega0"):
+        assert abs(seed[key] - 4 * proj[key]) < 1e-12
+    assert abs(fit.alphas["omega0_fitted"] - mat.omega0) < 1e-3 * mat.omega0
