@@ -17,7 +17,101 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("waves", help="waves file (HDF5, written by dem waves or cosserat waves)")
     w.add_argument("--out", required=True, help="output folder for the PNG figures (created if missing; its parent must exist)")
     w.add_argument("--json", action="store_true", help="print one JSON object (the figure list) as the last line")
+    _add_fit_contrast(sub)
     return p
+
+
+def _add_fit_contrast(sub):
+    f = sub.add_parser("fit", help="fit the reduced Cosserat medium (alpha, J, beta) to DEM dispersions")
+    f.add_argument("dispersions", nargs="+", help="dispersion JSON files (compare dispersion --json), one per sample")
+    f.add_argument("--moduli", required=True, help="moduli JSON of the packing (dem moduli --json / --out)")
+    f.add_argument("--free", default="alpha,J,beta", help="fitted parameters among C11,G,alpha,J,beta,gamma "
+                   "(default alpha,J,beta; the others held at the moduli's values)")
+    f.add_argument("--branches", default="L,T,R", help="DEM branches fitted (default L,T,R)")
+    f.add_argument("--floor", type=float, default=0.01, help="relative floor of the weights' sigma (default 0.01)")
+    f.add_argument("--kmax", type=float, default=None, help="fit only k <= KMAX [1/d_max]")
+    f.add_argument("--n-boot", type=int, default=200, help="bootstrap refits (default 200, 0 = none)")
+    f.add_argument("--seed", type=int, default=0, help="bootstrap random seed (default 0)")
+    f.add_argument("--out", required=True, help="output folder (fit.json, fit.png, fit.pdf)")
+    f.add_argument("--json", action="store_true", help="print one JSON object as the last line")
+    c = sub.add_parser("contrast", help="DEM waves against classical, static-moduli and fitted continua")
+    c.add_argument("waves", help="DEM waves HDF5 (dem waves)")
+    c.add_argument("--moduli", required=True, help="moduli JSON of the packing (dem moduli --json / --out)")
+    c.add_argument("--fit", default=None, help="fit.json of compare fit (adds the fitted medium)")
+    c.add_argument("--thresholds", default="0.01,0.02,0.05,0.1,0.3,0.5",
+                   help="arrival thresholds, fractions of the drive amplitude (default 0.01,0.02,0.05,0.1,0.3,0.5)")
+    c.add_argument("--width", type=float, default=10.0, help="near-wall width [d_max] (default 10)")
+    c.add_argument("--out", required=True, help="output folder (contrast.json, figures PNG + PDF)")
+    c.add_argument("--json", action="store_true", help="print one JSON object as the last line")
+
+
+def _fit(args) -> int:
+    import os
+
+    from powderwaves.cli import dumps, emit_json, write_text_atomic
+    from powderwaves.errors import InputError
+    from powderwaves.style import figure_style, savefig
+
+    from .fit import CosseratFit
+
+    fit = CosseratFit(free=[s.strip() for s in args.free.split(",") if s.strip()],
+                      branches=[s.strip().upper() for s in args.branches.split(",") if s.strip()],
+                      floor=args.floor, n_boot=args.n_boot, seed=args.seed, kmax=args.kmax)
+    fit.compute(list(args.dispersions), args.moduli)
+    try:
+        os.makedirs(args.out, exist_ok=True)
+    except OSError as e:
+        raise InputError(f"cannot create --out {args.out}: {e}")
+    figs = []
+    with figure_style() as plt:
+        fig, ax = plt.subplots(figsize=(6, 4.5))
+        fit.plot(ax)
+        for ext in ("png", "pdf"):
+            path = os.path.join(args.out, f"fit.{ext}")
+            savefig(fig, path)
+            figs.append(path)
+        plt.close(fig)
+    out = fit.as_dict()
+    out.update(dispersions=list(args.dispersions), moduli=args.moduli, figures=figs)
+    path = os.path.join(args.out, "fit.json")
+    write_text_atomic(path, dumps(out) + "\n")
+    out["out"] = path
+    if args.json:
+        emit_json(out)
+    else:
+        for q in fit.free:
+            print(f"{q} = {fit.params[q]:.5g} +- {fit.stderr[q]:.2g} (bootstrap "
+                  f"{fit.bootstrap.get('std', {}).get(q, float('nan')):.2g})")
+        print(f"chi2_red = {fit.chi2_red:.3g} ({fit.n_points} points); wrote {path}")
+    return 0
+
+
+def _contrast(args) -> int:
+    import os
+
+    from powderwaves.cli import dumps, emit_json, write_text_atomic
+    from powderwaves.errors import InputError, float_list
+
+    from .contrast import Contrast
+
+    con = Contrast(thresholds=float_list(args.thresholds, "--thresholds"), width=args.width)
+    con.compute(args.waves, args.moduli, fit=args.fit)
+    try:
+        os.makedirs(args.out, exist_ok=True)
+    except OSError as e:
+        raise InputError(f"cannot create --out {args.out}: {e}")
+    figs = con.save_figures(args.out)
+    out = con.as_dict()
+    out.update(waves=args.waves, moduli=args.moduli, fit=args.fit, figures=figs)
+    path = os.path.join(args.out, "contrast.json")
+    write_text_atomic(path, dumps(out) + "\n")
+    out["out"] = path
+    if args.json:
+        emit_json(out)
+    else:
+        print(con.table_text())
+        print(f"wrote {path}")
+    return 0
 
 
 def _observables(args) -> int:
@@ -60,7 +154,7 @@ def _plot_waves(args) -> int:
     return 0
 
 
-COMMANDS = {"observables": _observables, "plot-waves": _plot_waves}
+COMMANDS = {"observables": _observables, "plot-waves": _plot_waves, "fit": _fit, "contrast": _contrast}
 
 
 def main(argv=None) -> int:

@@ -398,9 +398,11 @@ class CosseratFit:
                 ax.plot(kk, ws[BRANCH_MAP[key]], "--", color=colors[key], lw=1)
         ax.plot([], [], "k-", label="fitted Cosserat")
         ax.plot([], [], "k--", label=r"static moduli ($\alpha_{\rm static}$)")
-        if p["beta"] == 0 and p["gamma"] == 0:
-            lo, hi = self.material.band_gap
-            ax.axhspan(lo, hi, color="0.85", zorder=0, label="band gap (fitted)")
+        from cosserat.dispersion import band_gap
+
+        gap = band_gap(self.material) if self.positive_definite else None
+        if gap:
+            ax.axhspan(gap[0], gap[1], color="0.88", zorder=0, label="band gap (fitted)")
         ax.set_xlabel(r"$k$ [$d_{\max}^{-1}$]")
         ax.set_ylabel(r"$\omega$ [$\omega^*$]")
         ax.legend(fontsize=7)
