@@ -1,0 +1,392 @@
+"""The DEM's wall-driven waves against continua, on the same observables from the same code.
+
+For every run (polarization, ω) of a reference waves file (``dem waves``), each continuum
+model is run on the 1D finite-element sample of :mod:`cosserat.waves` with the reference's
+free length (``run.length``, distances from the driven wall's face), drive amplitude, duration
+(its last recorded time) and recording interval, and both are measured with
+:mod:`powderwaves.observables`:
+
+* arrival velocity at each threshold ``rel`` (1, 2, 5, 10, 30, 50 % of the drive
+  amplitude; :func:`~powderwaves.observables.tof_velocity`) [d_max ω*];
+* first-signal velocity (each slice timed at 1 % of its own maximum) [d_max ω*];
+* energy(-front) velocity [d_max ω*];
+* the energy fraction within ``width`` (10 d_max) of the driven wall against time;
+* the largest coherent (slice-mean) and incoherent (within-slice, DEM only) rotation [rad].
+
+Models (``models`` overrides): ``classical``: isotropic elasticity with the moduli's C11 and
+G (the reduced Cosserat medium with α = 10⁻⁹ G, β = γ = 0: the rotation decouples and u
+obeys classical elasticity, C_p = √(C11/ρ), C_s = √(G/ρ)); ``static``: the reduced Cosserat
+medium with the static moduli (C11, G, α static, ρ, J); ``fitted``: the medium of
+``compare fit`` (its fit.json, a :class:`compare.fit.CosseratFit` or a Material), when given.
+
+Error metrics, per model and observable: for a velocity v, the relative error
+v_model/v_DEM − 1 at each (polarization, ω), summarized by its root mean square over the
+runs where both are finite (``n``) with the number of runs where exactly one of them is
+missing (``n_missing``: a model that sees no arrival where the DEM does, or the reverse); for
+the energy fraction f(t), the rms difference √⟨(f_model − f_DEM)²⟩ over the DEM's recorded
+times (f is dimensionless, in [0, 1]), the model's curve interpolated on the DEM's times.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+
+import numpy as np
+
+from cosserat.material import Material, make_material
+from powderwaves import observables as obs
+from powderwaves.errors import InputError
+
+THRESHOLDS = (0.01, 0.02, 0.05, 0.1, 0.3, 0.5)
+COLORS = {"dem": "k", "classical": "C0", "static": "C1", "fitted": "C2"}
+
+
+def _runs_of(src):
+    """(attrs, runs) of a waves path, an (attrs, runs) pair or a list of WaveRun."""
+    if isinstance(src, (str, os.PathLike)):
+        from powderwaves.wavefile import read_waves
+
+        if not os.path.exists(os.fspath(src)):
+            raise InputError(f"waves file not found: {os.fspath(src)}")
+        return read_waves(src)
+    if isinstance(src, tuple) and len(src) == 2:
+        return src
+    if isinstance(src, list):
+        return {}, src
+    raise InputError(f"waves must be a file path or a list of runs, got {type(src).__name__}")
+
+
+def _fitted_material(fit) -> Material:
+    if isinstance(fit, Material):
+        return fit
+    if hasattr(fit, "material"):
+        return fit.material
+    if isinstance(fit, (str, os.PathLike)):
+        path = os.fspath(fit)
+        if not os.path.exists(path):
+            raise InputError(f"fit file not found: {path}")
+        with open(path) as f:
+            text = f.read()
+        try:
+            d = json.loads(text.strip().splitlines()[-1])
+        except (ValueError, IndexError):
+            raise InputError(f"{path}: not a fit JSON (compare fit's fit.json)")
+        fit = d
+    if isinstance(fit, dict):
+        m = fit.get("material", fit)
+        try:
+            return make_material(**{q: m[q] for q in ("C11", "G", "alpha", "rho", "J")},
+                                 beta=m.get("beta", 0.0) or 0.0, gamma=m.get("gamma", 0.0) or 0.0)
+        except KeyError as e:
+            raise InputError(f"fit lacks the material parameter {e}")
+    raise InputError(f"fit must be a fit.json path, a CosseratFit or a Material, got {type(fit).__name__}")
+
+
+def measure(run, thresholds=THRESHOLDS, width: float = 10.0, skip: float = 5.0) -> dict:
+    """The contrast's observables of one run (module doc); velocities in d_max ω*, time in t0."""
+    coh, inc = obs.rotation_parts(run)
+    return {
+        "arrival": {f"{r:g}": obs.tof_velocity(run, rel=r, skip=skip) for r in thresholds},
+        "first_signal": obs.first_signal_velocity(run, rel=0.01, skip=skip),
+        "energy_velocity": obs.energy_velocity(run, skip=skip),
+        "fraction_time": np.asarray(run.time, float),
+        "fraction": obs.energy_fraction_near_wall(run, width),
+        "rotation_coherent_max": float(np.max(coh)) if len(coh) else float("nan"),
+        "rotation_incoherent_max": float(np.max(inc)) if inc is not None and len(inc) else float("nan"),
+    }
+
+
+def _rel(a, b):
+    return a / b - 1 if (math.isfinite(a) and math.isfinite(b) and b != 0) else float("nan")
+
+
+def _l2(t_ref, f_ref, t, f):
+    ok = np.isfinite(f)
+    okr = np.isfinite(f_ref)
+    if ok.sum() < 2 or okr.sum() < 2:
+        return float("nan")
+    fm = np.interp(t_ref[okr], t[ok], f[ok])
+    return float(np.sqrt(np.mean((fm - f_ref[okr]) ** 2)))
+
+
+class Contrast:
+    """The reference (DEM) waves against continuum models (module doc).
+
+    ``Contrast(thresholds, width, skip, order).compute(waves, moduli, fit=None, models=None)``:
+    ``waves`` a waves file (or runs); ``moduli`` the moduli JSON/dict (C11, G, alpha, rho, J,
+    area) — needed to build the default models; ``fit`` adds the fitted medium; ``models``
+    ({name: Material | waves path | runs}) replaces the defaults. Sets ``rows`` (one per
+    reference run: polarization, omega, C (static C_p or C_s), ``dem`` and ``models``
+    observables, per-run ``errors``), ``errors`` ({model: {observable: summary}}),
+    ``materials``, ``runs`` ({model: [WaveRun]}); ``as_dict()``, ``plot(ax=None)`` (the
+    arrival velocity against threshold), ``save_figures(dir)``, ``table_text()``.
+    """
+
+    def __init__(self, thresholds=THRESHOLDS, width: float = 10.0, skip: float = 5.0, order: int = 1):
+        th = [float(r) for r in thresholds]
+        if not th or any(not (0 < r < 1) for r in th):
+            raise InputError(f"thresholds must be fractions in (0, 1), got {thresholds!r}")
+        if not (width > 0):
+            raise InputError(f"width must be positive, got {width!r}")
+        self.thresholds = tuple(th)
+        self.width = float(width)
+        self.skip = float(skip)
+        self.order = int(order)
+
+    # ---- the continuum runs ----------------------------------------------------------
+    def _simulate(self, mat: Material, ref, height: float):
+        from cosserat.fem1d import Model1D
+        from cosserat.waves import default_resolution, run_waves
+
+        if not (ref.length > 2):
+            raise InputError(f"reference run has no usable sample length ({ref.length!r} d_max)")
+        nps = default_resolution(mat, ref.omega, self.order)
+        model = Model1D(mat, ref.length, order=self.order, n_per_slice=nps, height=height)
+        t = np.asarray(ref.time, float)
+        dt_out = float(np.median(np.diff(t))) if t.size > 1 else None
+        # a quarter interval past the last recorded time, so that rounding cannot drop the last frame
+        t_end = float(t[-1]) + (0.25 * dt_out if dt_out else 0.0)
+        run, info = run_waves(model, ref.polarization, ref.omega, amplitude=ref.amplitude, t_end=t_end, dt_out=dt_out)
+        return run
+
+    def compute(self, waves, moduli=None, fit=None, models=None):
+        attrs, ref_runs = _runs_of(waves)
+        if not ref_runs:
+            raise InputError("the reference waves file has no run")
+        mod = None
+        if moduli is not None:
+            from .fit import load_moduli
+
+            mod = load_moduli(moduli)
+        if models is None:
+            if mod is None:
+                raise InputError("moduli are needed to build the continuum models")
+            G = float(mod.get("G", mod.get("mu")))
+            base = dict(C11=float(mod["C11"]), G=G, rho=float(mod["rho"]), J=float(mod["J"]))
+            models = {"classical": make_material(alpha=1e-9 * G, **base),
+                      "static": make_material(alpha=float(mod["alpha"]), **base)}
+            if fit is not None:
+                models["fitted"] = _fitted_material(fit)
+        elif fit is not None:
+            models = {**models, "fitted": _fitted_material(fit)}
+        self.materials = {n: (m.to_dict() if isinstance(m, Material) else None) for n, m in models.items()}
+        given = {}
+        for name, m in models.items():
+            if not isinstance(m, Material):
+                _, rr = _runs_of(m)
+                given[name] = {(r.polarization, round(float(r.omega), 12)): r for r in rr}
+        Cp = Cs = None
+        if mod is not None:
+            Cp = float(mod.get("Cp") or math.sqrt(mod["C11"] / mod["rho"]))
+            Cs = float(mod.get("Cs") or math.sqrt(float(mod.get("G", mod.get("mu"))) / mod["rho"]))
+        self.Cp, self.Cs = Cp, Cs
+        self.runs = {n: [] for n in models}
+        rows = []
+        for ref in ref_runs:
+            height = 1.0
+            if mod is not None and mod.get("area") and math.isfinite(ref.length):
+                height = float(mod["area"]) / (ref.length + 2 * ref.wall_x)
+            row = {"polarization": ref.polarization, "omega": float(ref.omega),
+                   "C": (Cp if ref.polarization == "P" else Cs), "length": float(ref.length),
+                   "dem": measure(ref, self.thresholds, self.width, self.skip), "models": {}, "errors": {}}
+            for name, m in models.items():
+                if isinstance(m, Material):
+                    run = self._simulate(m, ref, height)
+                else:
+                    run = given[name].get((ref.polarization, round(float(ref.omega), 12)))
+                    if run is None:
+                        raise InputError(f"model {name!r} has no run at {ref.polarization} omega={ref.omega:g}")
+                self.runs[name].append(run)
+                o = measure(run, self.thresholds, self.width, self.skip)
+                row["models"][name] = o
+                d = row["dem"]
+                e = {f"arrival_{r}": _rel(o["arrival"][r], d["arrival"][r]) for r in o["arrival"]}
+                e["first_signal"] = _rel(o["first_signal"], d["first_signal"])
+                e["energy_velocity"] = _rel(o["energy_velocity"], d["energy_velocity"])
+                e["energy_fraction"] = _l2(d["fraction_time"], d["fraction"], o["fraction_time"], o["fraction"])
+                e["_missing"] = {q: (math.isfinite(o[q]) != math.isfinite(d[q])) for q in ("first_signal",
+                                                                                      "energy_velocity")}
+                e["_missing"].update({f"arrival_{r}": (math.isfinite(o["arrival"][r]) != math.isfinite(d["arrival"][r]))
+                                      for r in o["arrival"]})
+                row["errors"][name] = e
+            rows.append(row)
+        self.rows = rows
+        self.reference_model = attrs.get("model") if isinstance(attrs, dict) else None
+        self.errors = self._summarize()
+        return self
+
+    def _summarize(self) -> dict:
+        out = {}
+        names = list(self.runs)
+        keys = [f"arrival_{r:g}" for r in self.thresholds] + ["first_signal", "energy_velocity"]
+        for name in names:
+            s = {}
+            for pol in ("P", "S", "all"):
+                rows = [r for r in self.rows if pol == "all" or r["polarization"] == pol]
+                if not rows:
+                    continue
+                d = {}
+                for q in keys:
+                    v = np.array([r["errors"][name][q] for r in rows], float)
+                    ok = np.isfinite(v)
+                    d[q] = {"rms_relative_error": float(np.sqrt(np.mean(v[ok] ** 2))) if ok.any() else float("nan"),
+                            "n": int(ok.sum()),
+                            "n_missing": int(sum(r["errors"][name]["_missing"][q] for r in rows))}
+                v = np.array([r["errors"][name]["energy_fraction"] for r in rows], float)
+                ok = np.isfinite(v)
+                d["energy_fraction"] = {"rms_l2": float(np.sqrt(np.mean(v[ok] ** 2))) if ok.any() else float("nan"),
+                                        "n": int(ok.sum())}
+                s[pol] = d
+            out[name] = s
+        return out
+
+    # ---- output ------------------------------------------------------------------------
+    def as_dict(self) -> dict:
+        def clean(o):
+            return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in o.items()}
+
+        rows = []
+        for r in self.rows:
+            rows.append({**{k: r[k] for k in ("polarization", "omega", "C", "length")},
+                         "dem": clean(r["dem"]), "models": {n: clean(o) for n, o in r["models"].items()},
+                         "errors": {n: {k: v for k, v in e.items() if k != "_missing"} for n, e in r["errors"].items()}})
+        return {"thresholds": list(self.thresholds), "width": self.width, "skip": self.skip,
+                "reference_model": self.reference_model, "Cp_static": self.Cp, "Cs_static": self.Cs,
+                "models": self.materials, "errors": self.errors, "runs": rows,
+                "metric": {"velocities": "relative error v_model/v_DEM - 1; summary: rms over runs where both finite, "
+                                         "n_missing = runs where exactly one is NaN",
+                           "energy_fraction": "rms over the DEM's times of f_model - f_DEM (dimensionless)"},
+                "units": {"omega": "omega*", "velocity": "d_max omega*", "time": "t0", "width": "d_max",
+                          "rotation": "rad"}}
+
+    def _norm(self, row):
+        return row["C"] if row["C"] else 1.0
+
+    def plot(self, ax=None, polarization: str = "S", omega: float | None = None):
+        """Arrival velocity (÷ static C_p or C_s when known) against threshold for one run
+        (default: the lowest ω of ``polarization``); missing points (no arrival) drawn as
+        open triangles on the lower axis. Returns the axes."""
+        from powderwaves.style import pyplot
+
+        plt = pyplot()
+        if ax is None:
+            _, ax = plt.subplots(figsize=(4.5, 3.5))
+        rows = [r for r in self.rows if r["polarization"] == polarization.upper()]
+        if not rows:
+            raise InputError(f"no {polarization} run in the contrast")
+        row = rows[0] if omega is None else min(rows, key=lambda r: abs(r["omega"] - omega))
+        self._plot_arrival(ax, row)
+        ax.legend(fontsize=7)
+        return ax
+
+    def _plot_arrival(self, ax, row):
+        C = self._norm(row)
+        th = np.array(self.thresholds)
+        series = [("dem", row["dem"])] + list(row["models"].items())
+        for name, o in series:
+            v = np.array([o["arrival"][f"{r:g}"] for r in th], float) / C
+            c = COLORS.get(name, None)
+            style = dict(marker="o", ms=4, ls="-" if name != "dem" else "none")
+            ax.plot(th, v, color=c, label="DEM" if name == "dem" else name, **style)
+            miss = ~np.isfinite(v)
+            if miss.any():
+                ax.plot(th[miss], np.zeros(miss.sum()), marker="v", mfc="none", ls="none", color=c,
+                        transform=ax.get_xaxis_transform(), clip_on=False)
+        ax.set_xscale("log")
+        ax.set_xlabel(r"threshold / drive amplitude")
+        lab = r"$C_p$" if row["polarization"] == "P" else r"$C_s$"
+        ax.set_ylabel(r"$v_{\rm arrival}$ / " + lab if row["C"] else r"$v_{\rm arrival}$ [$d_{\max}\omega^*$]")
+        ax.set_title(rf"{row['polarization']}, $\omega = {row['omega']:g}\,\omega^*$", fontsize=9)
+
+    def save_figures(self, outdir) -> list[str]:
+        """arrival_{P,S}, velocities, energy_fraction_{P,S} (PNG and PDF) in ``outdir``."""
+        from powderwaves.style import figure_style, savefig
+
+        files = []
+        os.makedirs(outdir, exist_ok=True)
+        with figure_style() as plt:
+            def save(fig, stem):
+                for ext in ("png", "pdf"):
+                    p = os.path.join(outdir, f"{stem}.{ext}")
+                    savefig(fig, p)
+                    files.append(p)
+                plt.close(fig)
+
+            for pol in ("P", "S"):
+                rows = [r for r in self.rows if r["polarization"] == pol]
+                if not rows:
+                    continue
+                n = len(rows)
+                nc = min(3, n)
+                nr = int(math.ceil(n / nc))
+                fig, axs = plt.subplots(nr, nc, figsize=(3.6 * nc, 3.0 * nr), squeeze=False)
+                for a, r in zip(axs.flat, rows):
+                    self._plot_arrival(a, r)
+                for a in list(axs.flat)[n:]:
+                    a.axis("off")
+                axs.flat[0].plot([], [], "kv", mfc="none", label="no arrival (NaN)")
+                axs.flat[0].legend(fontsize=7)
+                fig.tight_layout()
+                save(fig, f"arrival_{pol}")
+                fig, axs = plt.subplots(nr, nc, figsize=(3.6 * nc, 3.0 * nr), squeeze=False)
+                for a, r in zip(axs.flat, rows):
+                    a.plot(r["dem"]["fraction_time"], r["dem"]["fraction"], "k-", lw=2, label="DEM")
+                    for name, o in r["models"].items():
+                        a.plot(o["fraction_time"], o["fraction"], color=COLORS.get(name), lw=1, label=name)
+                    a.set_xlabel(r"$t$ [$t_0$]")
+                    a.set_ylabel(rf"$E(x < {self.width:g}\,d_{{\max}})/E$")
+                    a.set_title(rf"{pol}, $\omega = {r['omega']:g}\,\omega^*$", fontsize=9)
+                    a.set_ylim(-0.02, 1.02)
+                for a in list(axs.flat)[n:]:
+                    a.axis("off")
+                axs.flat[0].legend(fontsize=7)
+                fig.tight_layout()
+                save(fig, f"energy_fraction_{pol}")
+            fig, axs = plt.subplots(2, 2, figsize=(8, 6), squeeze=False)
+            for j, pol in enumerate(("P", "S")):
+                rows = [r for r in self.rows if r["polarization"] == pol]
+                if not rows:
+                    axs[0, j].axis("off")
+                    axs[1, j].axis("off")
+                    continue
+                w = np.array([r["omega"] for r in rows])
+                C = np.array([self._norm(r) for r in rows])
+                for i, (q, lab) in enumerate((("first_signal", "first-signal"), ("energy_velocity", "energy"))):
+                    a = axs[i, j]
+                    for name in ["dem"] + list(rows[0]["models"]):
+                        v = np.array([(r["dem"] if name == "dem" else r["models"][name])[q] for r in rows]) / C
+                        c = COLORS.get(name)
+                        a.plot(w, v, marker="o", ms=4, color=c, ls="none" if name == "dem" else "-",
+                               label="DEM" if name == "dem" else name)
+                        miss = ~np.isfinite(v)
+                        if miss.any():
+                            a.plot(w[miss], np.zeros(miss.sum()), marker="v", mfc="none", ls="none", color=c,
+                                   transform=a.get_xaxis_transform(), clip_on=False)
+                    a.set_xscale("log")
+                    a.set_xlabel(r"$\omega$ [$\omega^*$]")
+                    cl = r"$C_p$" if pol == "P" else r"$C_s$"
+                    a.set_ylabel(rf"$v_{{\rm {lab.split('-')[0]}}}$ / {cl}" if rows[0]["C"] else
+                                 r"$v$ [$d_{\max}\omega^*$]")
+                    a.set_title(f"{pol}: {lab} velocity", fontsize=9)
+            axs[0, 0].plot([], [], "kv", mfc="none", label="missing (NaN)")
+            axs[0, 0].legend(fontsize=7)
+            fig.tight_layout()
+            save(fig, "velocities")
+        return files
+
+    def table_text(self) -> str:
+        """The arrival velocity at 1 % and 30 % (÷ C_p or C_s) for the DEM and each model."""
+        names = list(self.runs)
+        head = f"{'pol':>3} {'omega':>6} | " + " | ".join(f"{n:>17}" for n in ["dem"] + names)
+        lines = [head, " " * 11 + "| " + " | ".join(f"{'v1%/C  v30%/C':>17}" for _ in range(len(names) + 1))]
+        k1, k30 = "0.01", "0.3"
+        for r in self.rows:
+            C = self._norm(r)
+            cells = []
+            for o in [r["dem"]] + [r["models"][n] for n in names]:
+                a = o["arrival"].get(k1, float("nan")) / C
+                b = o["arrival"].get(k30, float("nan")) / C
+                cells.append(f"{a:7.3f} {b:8.3f} ")
+            lines.append(f"{r['polarization']:>3} {r['omega']:6.3g} | " + " | ".join(f"{c:>17}" for c in cells))
+        return "\n".join(lines)
