@@ -284,14 +284,15 @@ class Contrast:
         C = self._norm(row)
         th = np.array(self.thresholds)
         series = [("dem", row["dem"])] + list(row["models"].items())
-        for name, o in series:
+        for i, (name, o) in enumerate(series):
             v = np.array([o["arrival"][f"{r:g}"] for r in th], float) / C
             c = COLORS.get(name, None)
             style = dict(marker="o", ms=4, ls="-" if name != "dem" else "none")
             ax.plot(th, v, color=c, label="DEM" if name == "dem" else name, **style)
             miss = ~np.isfinite(v)
             if miss.any():
-                ax.plot(th[miss], np.zeros(miss.sum()), marker="v", mfc="none", ls="none", color=c,
+                # one row per series on the lower axis, so that coinciding misses stay visible
+                ax.plot(th[miss], np.full(miss.sum(), 0.03 + 0.05 * i), marker="v", mfc="none", ls="none", color=c,
                         transform=ax.get_xaxis_transform(), clip_on=False)
         ax.set_xscale("log")
         ax.set_xlabel(r"threshold / drive amplitude")
@@ -354,14 +355,14 @@ class Contrast:
                 C = np.array([self._norm(r) for r in rows])
                 for i, (q, lab) in enumerate((("first_signal", "first-signal"), ("energy_velocity", "energy"))):
                     a = axs[i, j]
-                    for name in ["dem"] + list(rows[0]["models"]):
+                    for n_s, name in enumerate(["dem"] + list(rows[0]["models"])):
                         v = np.array([(r["dem"] if name == "dem" else r["models"][name])[q] for r in rows]) / C
                         c = COLORS.get(name)
                         a.plot(w, v, marker="o", ms=4, color=c, ls="none" if name == "dem" else "-",
                                label="DEM" if name == "dem" else name)
                         miss = ~np.isfinite(v)
                         if miss.any():
-                            a.plot(w[miss], np.zeros(miss.sum()), marker="v", mfc="none", ls="none", color=c,
+                            a.plot(w[miss], np.full(miss.sum(), 0.03 + 0.05 * n_s), marker="v", mfc="none", ls="none", color=c,
                                    transform=a.get_xaxis_transform(), clip_on=False)
                     a.set_xscale("log")
                     a.set_xlabel(r"$\omega$ [$\omega^*$]")

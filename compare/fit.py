@@ -200,7 +200,8 @@ class CosseratFit:
     ``covariance`` (p×p, order ``free``), ``chi2``, ``dof``, ``chi2_red``, ``n_points``,
     ``bootstrap`` (dict: method, n, std and mean per free parameter, the samples),
     ``material`` (:class:`cosserat.material.Material`), ``static_material`` (the moduli's),
-    ``alphas`` (α comparison in both conventions), ``positive_definite``; ``as_dict()``,
+    ``alphas`` (α comparison in both conventions), ``positive_definite``, ``at_bound`` (free
+    parameters that ended on their bound, e.g. β = 0: their stderr is not meaningful); ``as_dict()``,
     ``plot(ax=None)``.
     """
 
@@ -307,6 +308,9 @@ class CosseratFit:
         self.covariance = cov
         self.chi2, self.dof, self.chi2_red, self.n_points = chi2, dof, chi2 / dof, n
         self.success = bool(sol.success)
+        # a parameter on its bound (β = 0 in particular, a stationary point of χ²) has no
+        # meaningful covariance: its stderr is then a bound on nothing, flagged here
+        self.at_bound = [q for q, a in zip(self.free, sol.active_mask) if a != 0]
         self._data = {"k": k, "omega": w, "sigma": sig, "branch": br, "sample": sm}
         self.bootstrap = self._bootstrap((k, w, sig, br, sm), x, len(disps))
         mp = {q: self.params[q] for q in ("C11", "G", "alpha", "rho", "J", "beta", "gamma")}
@@ -367,7 +371,7 @@ class CosseratFit:
                 "covariance": np.asarray(self.covariance).tolist(), "chi2": self.chi2, "dof": self.dof,
                 "chi2_red": self.chi2_red, "n_points": self.n_points, "n_samples": len(self.dispersions),
                 "branches": list(self.branches), "branch_map": {b: BRANCH_MAP[b] for b in self.branches},
-                "floor": self.floor, "success": self.success, "bootstrap": bs,
+                "floor": self.floor, "success": self.success, "at_bound": self.at_bound, "bootstrap": bs,
                 "material": {q: getattr(self.material, q) for q in ("C11", "G", "alpha", "rho", "J", "beta", "gamma")},
                 "omega0": self.material.omega0, "positive_definite": self.positive_definite,
                 "alphas": self.alphas, "units": UNITS}
