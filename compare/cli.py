@@ -32,6 +32,10 @@ def _add_fit_contrast(sub):
     f.add_argument("--kmax", type=float, default=None, help="fit only k <= KMAX [1/d_max]")
     f.add_argument("--n-boot", type=int, default=200, help="bootstrap refits (default 200, 0 = none)")
     f.add_argument("--seed", type=int, default=0, help="bootstrap random seed (default 0)")
+    f.add_argument("--waves", default=None, help="DEM waves HDF5: also fit alpha to its wave observables "
+                   "(compare.fit_waves; J, C11, G from the moduli)")
+    f.add_argument("--waves-pol", default="S", help="polarizations of that fit (default S: with beta = 0 the "
+                   "continuum's P wave does not depend on alpha)")
     f.add_argument("--out", required=True, help="output folder (fit.json, fit.png, fit.pdf)")
     f.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     c = sub.add_parser("contrast", help="DEM waves against classical, static-moduli and fitted continua")
@@ -72,6 +76,20 @@ def _fit(args) -> int:
             figs.append(path)
         plt.close(fig)
     out = fit.as_dict()
+    if args.waves:
+        from .fit_waves import WaveObservableFit
+
+        wf = WaveObservableFit(polarizations=[s.strip() for s in args.waves_pol.split(",") if s.strip()])
+        wf.compute(args.waves, args.moduli)
+        out["wave_observables"] = wf.as_dict()
+        with figure_style() as plt:
+            fig, ax = plt.subplots(figsize=(4.5, 3.5))
+            wf.plot(ax)
+            for ext in ("png", "pdf"):
+                path = os.path.join(args.out, f"fit_waves.{ext}")
+                savefig(fig, path)
+                figs.append(path)
+            plt.close(fig)
     out.update(dispersions=list(args.dispersions), moduli=args.moduli, figures=figs)
     path = os.path.join(args.out, "fit.json")
     write_text_atomic(path, dumps(out) + "\n")
@@ -82,6 +100,8 @@ def _fit(args) -> int:
         for q in fit.free:
             print(f"{q} = {fit.params[q]:.5g} +- {fit.stderr[q]:.2g} (bootstrap "
                   f"{fit.bootstrap.get('std', {}).get(q, float('nan')):.2g})")
+        if "wave_observables" in out:
+            print(f"alpha from the wave observables = {out['wave_observables']['alpha']:.4g}")
         print(f"chi2_red = {fit.chi2_red:.3g} ({fit.n_points} points); wrote {path}")
     return 0
 
