@@ -129,3 +129,28 @@ def test_alpha_report_both_conventions():
     for key in ("fitted", "static", "affine", "from_omega0"):
         assert abs(seed[key] - 4 * proj[key]) < 1e-12
     assert abs(fit.alphas["omega0_fitted"] - mat.omega0) < 1e-3 * mat.omega0
+
+
+def test_cli_fit_json_and_bad_input(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    mat = _material()
+    d = tmp_path / "d.json"
+    d.write_text(json.dumps(_synthetic(mat)))
+    m = tmp_path / "m.json"
+    m.write_text("some log line\n" + json.dumps(_moduli(mat)) + "\n")
+    env = {**os.environ, "PYTHONPATH": root, "MPLBACKEND": "Agg"}
+    cmd = [sys.executable, "-m", "compare", "fit", str(d), "--moduli", str(m), "--n-boot", "5",
+           "--out", str(tmp_path / "out"), "--json"]
+    p = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=root)
+    assert p.returncode == 0, p.stderr
+    res = json.loads(p.stdout.strip().splitlines()[-1])
+    assert abs(res["params"]["alpha"] / mat.alpha - 1) < 0.01
+    assert json.loads((tmp_path / "out" / "fit.json").read_text())["material"]["J"] == res["material"]["J"]
+    assert all(os.path.getsize(f) > 0 for f in res["figures"])
+    bad = subprocess.run(cmd[:7] + ["--free", "alpha,omega", "--out", str(tmp_path / "o2")], capture_output=True,
+                         text=True, env=env, cwd=root)
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
