@@ -102,6 +102,8 @@ def _fit(args) -> int:
                   f"{fit.bootstrap.get('std', {}).get(q, float('nan')):.2g})")
         if "wave_observables" in out:
             print(f"alpha from the wave observables = {out['wave_observables']['alpha']:.4g}")
+        if not fit.success:
+            print("warning: the least-squares fit did not converge (a degenerate direction? see stderr)")
         print(f"chi2_red = {fit.chi2_red:.3g} ({fit.n_points} points); wrote {path}")
     return 0
 

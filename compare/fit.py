@@ -243,7 +243,7 @@ class CosseratFit:
         full.update(zip(self.free, x))
         return full
 
-    def _fit_once(self, data, x0):
+    def _fit_once(self, data, x0, tol: float = 1e-12, max_nfev: int = 500):
         from scipy.optimize import least_squares
 
         k, w, sig, br = data
@@ -253,7 +253,7 @@ class CosseratFit:
 
         # every parameter is non-negative (|β| is fitted: the branches depend on β² only)
         sol = least_squares(res, x0, bounds=(np.zeros(len(x0)), np.full(len(x0), np.inf)), x_scale="jac", method="trf",
-                            xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=2000)
+                            xtol=tol, ftol=tol, gtol=tol, max_nfev=max_nfev)
         return sol
 
     # ---- public ------------------------------------------------------------------------
@@ -344,7 +344,9 @@ class CosseratFit:
                 idx = rng.integers(0, w.size, w.size)
             if idx.size <= len(self.free):
                 continue
-            sol = self._fit_once((k[idx], w[idx], sig[idx], br[idx]), x_best)
+            # refits start at the optimum; looser tolerances keep a degenerate valley (α and J
+            # both free, only 4α/J fixed) from costing the full evaluation budget each time
+            sol = self._fit_once((k[idx], w[idx], sig[idx], br[idx]), x_best, tol=1e-9, max_nfev=50 * (len(x_best) + 1))
             xs.append(sol.x)
         xs = np.array(xs)
         return {"method": method, "n": int(len(xs)),
