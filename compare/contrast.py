@@ -164,6 +164,8 @@ class Contrast:
                 raise InputError("moduli are needed to build the continuum models")
             G = float(mod.get("G", mod.get("mu")))
             base = dict(C11=float(mod["C11"]), G=G, rho=float(mod["rho"]), J=float(mod["J"]))
+            if mod.get("alpha") is None:
+                raise InputError("moduli lack the static couple modulus 'alpha'")
             models = {"classical": make_material(alpha=1e-9 * G, **base),
                       "static": make_material(alpha=float(mod["alpha"]), **base)}
             if fit is not None:
