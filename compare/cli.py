@@ -36,7 +36,7 @@ def _add_fit_contrast(sub):
                    "(compare.fit_waves; J, C11, G from the moduli)")
     f.add_argument("--waves-pol", default="S", help="polarizations of that fit (default S: with beta = 0 the "
                    "continuum's P wave does not depend on alpha)")
-    f.add_argument("--out", required=True, help="output folder (fit.json, fit.png, fit.pdf)")
+    f.add_argument("--out", required=True, help="output folder (fit.json, fit.png, fit.pdf; created if missing, its parent must exist)")
     f.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     c = sub.add_parser("contrast", help="DEM waves against classical, static-moduli and fitted continua")
     c.add_argument("waves", help="DEM waves HDF5 (dem waves)")
@@ -45,7 +45,7 @@ def _add_fit_contrast(sub):
     c.add_argument("--thresholds", default="0.01,0.02,0.05,0.1,0.3,0.5",
                    help="arrival thresholds, fractions of the drive amplitude (default 0.01,0.02,0.05,0.1,0.3,0.5)")
     c.add_argument("--width", type=float, default=10.0, help="near-wall width [d_max] (default 10)")
-    c.add_argument("--out", required=True, help="output folder (contrast.json, figures PNG + PDF)")
+    c.add_argument("--out", required=True, help="output folder (contrast.json, figures PNG + PDF; created if missing, its parent must exist)")
     c.add_argument("--json", action="store_true", help="print one JSON object as the last line")
 
 
@@ -56,8 +56,15 @@ def _fit(args) -> int:
     from powderwaves.errors import InputError
     from powderwaves.style import figure_style, savefig
 
+    from powderwaves.cli import check_out
+    from powderwaves.inputs import expect
+
     from .fit import CosseratFit
 
+    check_out(args.out, folder=True)
+    expect(args.moduli, "moduli-json", option="--moduli")
+    if args.waves:
+        expect(args.waves, "waves", option="--waves")
     fit = CosseratFit(free=[s.strip() for s in args.free.split(",") if s.strip()],
                       branches=[s.strip().upper() for s in args.branches.split(",") if s.strip()],
                       floor=args.floor, n_boot=args.n_boot, seed=args.seed, kmax=args.kmax)
@@ -114,8 +121,16 @@ def _contrast(args) -> int:
     from powderwaves.cli import dumps, emit_json, write_text_atomic
     from powderwaves.errors import InputError, float_list
 
+    from powderwaves.cli import check_out
+    from powderwaves.inputs import expect
+
     from .contrast import Contrast
 
+    check_out(args.out, folder=True)
+    expect(args.waves, "waves")
+    expect(args.moduli, "moduli-json", option="--moduli")
+    if args.fit:
+        expect(args.fit, "text", option="--fit")
     con = Contrast(thresholds=float_list(args.thresholds, "--thresholds"), width=args.width)
     con.compute(args.waves, args.moduli, fit=args.fit)
     try:

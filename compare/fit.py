@@ -42,8 +42,9 @@ import os
 
 import numpy as np
 
-from cosserat.material import Material, make_material, read_moduli_json
+from cosserat.material import Material, make_material
 from powderwaves.errors import InputError
+from powderwaves.moduli import ModuliRecord, read_moduli
 
 KEYS = ("L", "T", "R")
 BRANCH_MAP = {"L": "L", "T": "T_acoustic", "R": "T_optical"}
@@ -120,13 +121,17 @@ def load_dispersion(src) -> dict:
 
 
 def load_moduli(src) -> dict:
-    """The DEM moduli dict (``dem moduli --json`` output or file), or a dict passed through."""
-    if isinstance(src, dict):
+    """The DEM moduli as a plain dict: from a moduli record (``dem moduli --out``, its
+    ``area`` = L_x L_y added), the JSON line of ``dem moduli --json`` (a path), a
+    :class:`powderwaves.moduli.ModuliRecord`, or a dict passed through."""
+    if isinstance(src, (str, os.PathLike)):
+        src = read_moduli(src)
+    if isinstance(src, ModuliRecord):
+        d = {**(src.extra or {}), **src.to_dict(), "area": src.area}
+    elif isinstance(src, dict):
         d = src
-    elif isinstance(src, (str, os.PathLike)):
-        d = read_moduli_json(src)
     else:
-        raise InputError(f"moduli must be a JSON path or a dict, got {type(src).__name__}")
+        raise InputError(f"moduli must be a JSON path, a record or a dict, got {type(src).__name__}")
     for key in ("C11", "rho", "J"):
         if d.get(key) is None:
             raise InputError(f"moduli lack {key!r}")
