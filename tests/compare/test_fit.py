@@ -154,3 +154,19 @@ def test_cli_fit_json_and_bad_input(tmp_path):
     bad = subprocess.run(cmd[:7] + ["--free", "alpha,omega", "--out", str(tmp_path / "o2")], capture_output=True,
                          text=True, env=env, cwd=root)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_reads_the_moduli_record(tmp_path):
+    from compare.fit import load_moduli
+    from powderwaves.moduli import ModuliRecord
+
+    mat = _material()
+    d = {**_moduli(mat), "C22": mat.C11, "C12": mat.C11 - 2 * mat.G, "B": mat.C11 - mat.G, "Cp": mat.Cp,
+         "Cs": mat.Cs, "n_grains": 100, "phi": 0.8, "z": 3.1}
+    rec = ModuliRecord.from_moduli(d, (20.0, 10.0), source="x.h5")
+    p = tmp_path / "moduli.json"
+    rec.write(p)
+    m = load_moduli(str(p))
+    assert m["area"] == 200.0 and m["J"] == mat.J and m["z"] == 3.1
+    fit = CosseratFit(n_boot=0).compute(_synthetic(mat), str(p))
+    assert abs(fit.params["alpha"] / mat.alpha - 1) < 0.01
