@@ -10,7 +10,9 @@ free length (``run.length``, distances from the driven wall's face), drive ampli
   amplitude; :func:`~powderwaves.observables.tof_velocity`) [d_max ω*];
 * first-signal velocity (each slice timed at 1 % of its own maximum) [d_max ω*];
 * energy(-front) velocity [d_max ω*];
-* the energy fraction within ``width`` (10 d_max) of the driven wall against time;
+* the energy fraction within ``width`` (10 d_max) of the driven wall against time (the DEM's
+  wall grains count in it, the continuum has no wall mass: the two differ by the wall's
+  kinetic energy while it is driven, t < 2π/ω, and not after, when the wall is at rest);
 * the largest coherent (slice-mean) and incoherent (within-slice, DEM only) rotation [rad].
 
 Models (``models`` overrides): ``classical``: isotropic elasticity with the moduli's C11 and
