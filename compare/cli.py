@@ -140,6 +140,8 @@ def _fit(args) -> int:
     from .fit import CosseratFit
 
     check_out(args.out, folder=True)
+    for f in args.dispersions:
+        expect(f, "dispersion-json")
     expect(args.moduli, "moduli-json", option="--moduli")
     if args.waves:
         expect(args.waves, "waves", option="--waves")

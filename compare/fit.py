@@ -137,6 +137,17 @@ def load_moduli(src) -> dict:
             raise InputError(f"moduli lack {key!r}")
     if d.get("G") is None and d.get("mu") is None:
         raise InputError("moduli lack 'G'")
+    d = dict(d)
+    for key in ("C11", "G", "mu", "rho", "J"):
+        if d.get(key) is None:
+            continue
+        try:
+            v = float(d[key])
+        except (TypeError, ValueError):
+            raise InputError(f"moduli: {key!r} must be a number, got {d[key]!r}")
+        if not (math.isfinite(v) and v > 0):
+            raise InputError(f"moduli: {key!r} must be a positive number, got {d[key]!r}")
+        d[key] = v
     return d
 
 

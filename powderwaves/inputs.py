@@ -35,6 +35,7 @@ MADE_BY = {
     "waves": "make one with: python -m dem waves PACK.h5 ... --out WAVES.h5 or python -m cosserat waves ... --out WAVES.h5",
     "moduli-json": "make one with: python -m dem moduli PACK.h5 --out MODULI.json",
     "moduli-grid": "expected: datasets x, y, C11, G, alpha, rho, J on the (nx, ny) grid at the file's root",
+    "dispersion-json": "make one with: python -m compare dispersion PACK.h5 --out DIR (writes DIR/dispersion.json)",
     "toml": "see scenes/small.toml",
     "text": "expected: a text file",
 }
@@ -43,6 +44,7 @@ NAMES = {
     "packing": "a packing (HDF5, format 'powderwaves-packing')",
     "waves": "a waves file (HDF5, format 'powderwaves-waves')",
     "moduli-json": "a moduli JSON object",
+    "dispersion-json": "a dispersion JSON object",
     "moduli-grid": "a moduli grid (HDF5 or NPZ)",
     "toml": "a TOML scene",
     "text": "a text file",
@@ -53,6 +55,7 @@ ACCEPTS = {
     "packing": ("hdf5-packing",),
     "waves": ("hdf5-waves",),
     "moduli-json": ("json-object",),
+    "dispersion-json": ("json-object",),
     "moduli-grid": ("hdf5-other", "npz"),
     "toml": ("text", "json-object", "json-other"),
     "text": ("text", "json-object", "json-other"),

@@ -234,6 +234,25 @@ case("compare plot-waves --out a file", "compare", "plot-waves", "{i}/waves.h5",
 for v in ["0", "-1", "nan", "inf"]:
     case(f"compare observables --width={v}", "compare", "observables", "{i}/waves.h5", "--width", v)
 
+# compare: dispersion (a packing), fit (dispersion JSON + moduli), contrast (DEM waves + moduli)
+for f in BAD_FILES + ["waves.h5", "moduli.json"]:
+    case(f"compare dispersion {f}", "compare", "dispersion", f"{{i}}/{f}", "--out", "{o}/d")
+    case(f"compare contrast {f}", "compare", "contrast", f"{{i}}/{f}", "--moduli", "{i}/moduli.json", "--out", "{o}/c")
+for f in BAD_FILES + ["pack.h5", "nokeys.json", "strvals.json", "garbage.json"]:
+    case(f"compare contrast --moduli {f}", "compare", "contrast", "{i}/waves.h5", "--moduli", f"{{i}}/{f}",
+         "--out", "{o}/c")
+    case(f"compare dispersion --moduli {f}", "compare", "dispersion", "{i}/pack.h5", "--moduli", f"{{i}}/{f}",
+         "--out", "{o}/d")
+for f in BAD_FILES + ["pack.h5", "waves.h5", "nokeys.json"]:
+    case(f"compare fit {f}", "compare", "fit", f"{{i}}/{f}", "--moduli", "{i}/moduli.json", "--out", "{o}/f")
+for v in ["0", "-1", "nan", "inf"]:
+    case(f"compare dispersion --kmax={v}", "compare", "dispersion", "{i}/pack.h5", "--kmax", v, "--out", "{o}/d")
+    case(f"compare dispersion --broadening={v}", "compare", "dispersion", "{i}/pack.h5", "--broadening", v,
+         "--out", "{o}/d")
+case("compare dispersion --out missing parent", "compare", "dispersion", "{i}/pack.h5", "--out", "{o}/no/d")
+case("compare contrast --out a file", "compare", "contrast", "{i}/waves.h5", "--moduli", "{i}/moduli.json",
+     "--out", "{i}/afile.txt")
+
 SUBPROCESS_CASES = ["pack --config pack.h5", "cosserat dispersion --from-moduli pack.h5",
                     "compare observables pack.h5"]
 
