@@ -364,16 +364,20 @@ class WaveSetup:
                                 + np.bincount(s[net.cj], weights=ec, minlength=ns))
         return out
 
-    def default_t_end(self, omega: float, cp: float) -> float:
-        """max(L_free/C_p, 1.2 × 2π/ω) [t0]: until the C_p front reaches the right wall, and at
-        least 20 % of a drive period after the drive ended (so the energy drift is measured)."""
+    def default_t_end(self, omega: float, cp: float, cs: float | None = None, polarization: str = "P") -> float:
+        """max(L_free/C, 1.2 × 2π/ω) [t0] with C the static velocity of the driven polarization
+        (C_p for P; C_s for S when given, else C_p): until the front of the driven wave reaches
+        the right wall, and at least 20 % of a drive period after the drive ended (so the energy
+        drift is measured). A transverse run timed by C_p would stop when its front has crossed
+        only C_s/C_p of the sample, before its energy has left the wall region."""
         lfree = self.Lx - 2 * self.wall_width
-        return max(lfree / cp, 1.2 * 2 * np.pi / omega)
+        c = cs if (str(polarization).upper() == "S" and cs) else cp
+        return max(lfree / c, 1.2 * 2 * np.pi / omega)
 
 
 def run_wave(setup: WaveSetup, polarization: str, omega: float, amplitude: float = 1e-6,
              t_end: float | None = None, cp: float | None = None, dt: float | None = None,
-             safety: float = SAFETY, force: bool = False, n_records: int = 200):
+             safety: float = SAFETY, force: bool = False, n_records: int = 200, cs: float | None = None):
     """One wall-driven run; returns a :class:`powderwaves.wavefile.WaveRun` (extra: dt, steps, ...).
 
     The BLAS thread pool is limited to one thread for the run: OpenBLAS workers left spinning
@@ -385,12 +389,12 @@ def run_wave(setup: WaveSetup, polarization: str, omega: float, amplitude: float
 
     with threadpool_limits(limits=1, user_api="blas"):
         return _run_wave(setup, polarization, omega, amplitude=amplitude, t_end=t_end, cp=cp, dt=dt,
-                         safety=safety, force=force, n_records=n_records)
+                         safety=safety, force=force, n_records=n_records, cs=cs)
 
 
 def _run_wave(setup: WaveSetup, polarization: str, omega: float, amplitude: float = 1e-6,
               t_end: float | None = None, cp: float | None = None, dt: float | None = None,
-              safety: float = SAFETY, force: bool = False, n_records: int = 200):
+              safety: float = SAFETY, force: bool = False, n_records: int = 200, cs: float | None = None):
     from powderwaves.wavefile import WaveRun
 
     pol = str(polarization).upper()
@@ -408,7 +412,7 @@ def _run_wave(setup: WaveSetup, polarization: str, omega: float, amplitude: floa
     if t_end is None:
         if cp is None:
             raise InputError("t_end or the longitudinal velocity cp is needed")
-        t_end = setup.default_t_end(omega, cp)
+        t_end = setup.default_t_end(omega, cp, cs, pol)
     t_end = float(t_end)
     if not (t_end > 0):
         raise InputError(f"t_end must be positive, got {t_end}")
