@@ -624,7 +624,9 @@ class Dispersion:
         peaks, and, with a cosserat ``material``, its branches (L on S_L; the transverse
         acoustic and optical ones and the band gap on S_T and S_R); ``omega_lim`` [ω*] the top
         of the ω axis (default: the whole grid); ``per_k``: each column divided by its maximum
-        over ω (the sharp low-k lines would otherwise set the colour scale). Returns the axes."""
+        over ω (the sharp low-k lines would otherwise set the colour scale). One legend for the
+        three panels, below them (it would hide the map inside an axis). Returns the axes."""
+        from powderwaves import style as sty
         from powderwaves.style import pyplot
 
         plt = pyplot()
@@ -654,9 +656,8 @@ class Dispersion:
             vmax = float(np.nanmax(Z)) if np.isfinite(np.nanmax(Z)) else 1.0
             norm = LogNorm(vmin=max(vmax * 1e-4, 1e-12), vmax=vmax) if log else None
             m = a.pcolormesh(kedges, wedges, np.maximum(Z, 1e-300), norm=norm, cmap="magma_r", shading="flat", rasterized=True)
-            cb = a.figure.colorbar(m, ax=a, pad=0.01)
-            cb.set_label(rf"${names[p]}(k,\omega)\,/\,\max_\omega {names[p]}$" if per_k
-                         else rf"${names[p]}(k,\omega)$ [$1/\omega^*$]")
+            sty.colorbar(m, a, rf"${names[p]}(k,\omega)\,/\,\max_\omega {names[p]}$" if per_k
+                         else sty.label(rf"{names[p]}(k,\omega)", r"\omega^{*-1}"), pad=0.01)
             a.plot(k, self.omega[p], "o", ms=3, mfc="none", mec="tab:cyan", label="peak of $S$")
             if br is not None:
                 kk = br["k"]
@@ -668,14 +669,20 @@ class Dispersion:
                     gap = material.band_gap
                     if gap[1] > gap[0]:
                         a.axhspan(gap[0], gap[1], color="tab:gray", alpha=0.3, lw=0, label="band gap")
-                a.legend(loc="upper left", fontsize="x-small")
-            a.set_xlabel(r"$k$ [$1/d_{\max}$]")
+            a.set_xlabel(sty.K)
             a.set_title(rf"${names[p]}$, $\hat{{k}}={self.direction}$ ({self.method})")
             a.set_xlim(0.0, float(kedges[-1]))
             a.set_ylim(0.0, float(w[-1]))
-        ax[0].set_ylabel(r"$\omega$ [$\omega^*$]")
+        ax[0].set_ylabel(sty.OMEGA)
         if omega_lim is not None:
             ax[0].set_ylim(0.0, float(omega_lim))
+        seen = {}
+        for a in ax:
+            for h, lab in zip(*a.get_legend_handles_labels()):
+                seen.setdefault(lab, h)
+        fig = ax[0].figure
+        loc = "outside lower center" if fig.get_layout_engine() is not None else "lower center"
+        fig.legend(list(seen.values()), list(seen), loc=loc, ncol=min(len(seen), 5))
         return ax
 
     def plot_dos(self, ax=None):
@@ -693,13 +700,17 @@ class Dispersion:
         ax.plot(w, self.dos_rot, "-", color="tab:red", lw=1.0, label=r"$g_R(\omega)$ (rotational)")
         if np.isfinite(self.omega0_shoulder):
             ax.axvline(self.omega0_shoulder, color="tab:red", ls=":", lw=0.9,
-                       label=rf"$\omega_0$ shoulder = {self.omega0_shoulder:.3g}")
-        ax.set_xlabel(r"$\omega$ [$\omega^*$]")
-        ax.set_ylabel(r"DOS [$1/\omega^*$]")
+                       label=rf"$\omega_0$ shoulder $= {self.omega0_shoulder:.3g}\,\omega^*$")
+        from powderwaves import style as sty
+
+        ax.set_xlabel(sty.OMEGA)
+        ax.set_ylabel(sty.label(r"g", r"\omega^{*-1}"))
         ax.set_xlim(0, float(w[-1]))
         ax2 = ax.twinx()
         ax2.plot(self.mode_omega, self.participation, ".", ms=1.5, color="tab:blue", alpha=0.4)
-        ax2.set_ylabel("participation ratio $P_n$", color="tab:blue")
+        ax2.set_ylabel("participation ratio $P_n$ (dots)", color="tab:blue")
         ax2.set_ylim(0, 1)
-        ax.legend(loc="upper left", fontsize="x-small")
+        ax2.grid(False)
+        ax.plot([], [], ".", ms=4, color="tab:blue", label="$P_n$ of each mode")
+        sty.legend_outside(ax, side="below")
         return ax

@@ -1,17 +1,21 @@
 """Force-network figure (seed Fig. 1): one segment per contact between the grain centres,
 line width ∝ |N|, red compressive (N > 0), green tensile (N < 0), blue ≈ 0 (|N| below
 ``zero_frac`` of max |N|). Contacts across the periodic boundary are drawn from both
-sides (the segment and its periodic image), clipped to the cell."""
+sides (the segment and its periodic image), clipped to the cell. The colour code is a legend
+below the cell (powderwaves.style), the state in the title in mathtext."""
 from __future__ import annotations
 
 import numpy as np
 
 
 def force_network(pk, ax=None, width_max=3.0, zero_frac=0.05, show_grains=True):
-    import matplotlib.pyplot as plt
     from matplotlib.collections import LineCollection, PatchCollection
+    from matplotlib.lines import Line2D
     from matplotlib.patches import Circle
 
+    from powderwaves.style import pyplot
+
+    plt = pyplot()
     if ax is None:
         fig, ax = plt.subplots(figsize=(10, 10 * pk.lengths[1] / pk.lengths[0] + 0.5))
     L = np.asarray(pk.lengths)
@@ -39,6 +43,19 @@ def force_network(pk, ax=None, width_max=3.0, zero_frac=0.05, show_grains=True):
     ax.set_aspect("equal")
     ax.set_xticks([])
     ax.set_yticks([])
-    ax.set_title(f"N = {pk.n}, P* = {pk.pressure:.3g}, Φ = {pk.phi:.3f}, z = {pk.z:.2f} "
-                 "(red: compressive, green: tensile, blue: ≈ 0)", fontsize=9)
+    ax.grid(False)
+    for sp in ax.spines.values():
+        sp.set_visible(True)
+    ax.set_title(rf"$N = {pk.n}$, $P^* = {pk.pressure:.3g}$, $\Phi = {pk.phi:.3f}$, $z = {pk.z:.2f}$, "
+                 rf"cell ${L[0]:.3g} \times {L[1]:.3g}\,d_{{\max}}$", fontsize=9)
+    keys = [Line2D([], [], color="red", lw=2.0, label=r"compressive, $N > 0$"),
+            Line2D([], [], color="green", lw=2.0, label=r"tensile, $N < 0$"),
+            Line2D([], [], color="blue", lw=1.0, label=rf"$|N| < {zero_frac:g}\,\max|N|$"),
+            Line2D([], [], color="0.3", lw=width_max, label=rf"width $\propto |N|$, $\max|N| = {nmax_or_0(pk):.3g}\,F_0$")]
+    ax.legend(handles=keys, loc="upper center", bbox_to_anchor=(0.5, -0.01), ncol=4, frameon=False)
     return ax
+
+
+def nmax_or_0(pk) -> float:
+    """The largest |N| of the packing's contacts [F0] (0 without contacts)."""
+    return float(np.abs(np.asarray(pk.normal_force)).max()) if pk.n_contacts else 0.0

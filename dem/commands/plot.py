@@ -10,12 +10,7 @@ def add_arguments(p):
 
 
 def run(args):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from powderwaves.cli import atomic_path
+    from powderwaves.style import figure_style, savefig
     from dem.io import read_packing
     from dem.plot import force_network
 
@@ -25,10 +20,9 @@ def run(args):
     check_out(args.out)
     expect(args.file, "packing")
     pk = read_packing(args.file, rung=args.rung)
-    ax = force_network(pk, show_grains=not args.no_grains)
-    ext = "." + args.out.rsplit(".", 1)[-1] if "." in args.out else ".png"
-    with atomic_path(args.out, suffix=ext) as tmp:
-        ax.figure.savefig(tmp, dpi=150, bbox_inches="tight")
-    plt.close(ax.figure)
+    with figure_style() as plt:
+        ax = force_network(pk, show_grains=not args.no_grains)
+        savefig(ax.figure, args.out)
+        plt.close(ax.figure)
     print(args.out)
     return 0
