@@ -110,7 +110,7 @@ def plot_energy_fraction(runs, ax, width=10.0, velocity=None):
         tt = transit_time(rs[0], velocity)
         if np.isfinite(tt):
             ax.axvline(tt, color="0.4", ls=":", lw=0.9, label=r"front at far wall")
-    ax.set(xlabel=st.T, ylabel=rf"energy fraction within ${width:g}\,d_{{\max}}$ of the wall")
+    ax.set(xlabel=st.T, ylabel=rf"energy fraction within ${width:.3g}\,d_{{\max}}$ of the wall")
     ax.set_ylim(0, 1.05)
     ax.set_xlim(0, max((float(r.time[-1]) for r in rs if len(r.time)), default=1.0))
     st.legend_outside(ax, title=st.OMEGA)
