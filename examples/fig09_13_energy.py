@@ -12,8 +12,9 @@ common time. Fig. 13: the fraction of the energy within a distance w of the driv
 against time: at low ω the energy travels (f drops once the front has passed w), at high ω
 it stays localized near the wall (f stays near 1). The seed's w = 10 d_max is an eighth of its
 85 d_max sample; the default here is a quarter of the free length, at most 10 d_max, so that
-the small default sample (23 d_max between the walls) still has a "far" part. The runs last until the front
-of the driven polarization (C_s for S) reaches the far wall (dem.waves default t_end).
+the small default sample (23 d_max between the walls) still has a "far" part. The runs last
+until the front of the driven polarization (C_s for S) reaches the far wall (dem.waves
+default t_end).
 """
 from __future__ import annotations
 

@@ -1,10 +1,11 @@
 """The sample every paired script starts from, and its wall-driven runs (seed §2.1, §2.3).
 
 A script takes the path of a packing file (``python -m dem pack``); without one it makes a
-small one here once (200 grains at P* = 1 by a two-rung ladder P* = 0.1, 1, in a cell of
-aspect 4 so that the waves have some length to travel: about 27 × 4 d_max, the cell shape following the stress; some 20 s) and
-keeps it in the temporary folder for the next script. The seed's sample is ``python -m dem pack --n 6300``: pass that file to reproduce its
-figures at full size.
+small one here once (200 grains at P* = 1 by a two-rung ladder P* = 0.1, 1, in a cell started
+at aspect 4 so that the waves have some length to travel: about 27 × 4 d_max, the cell shape
+following the stress; some 20 s) and keeps it in the temporary folder for the next script.
+The seed's sample is ``python -m dem pack --n 6300``: pass that file to reproduce its figures
+at full size.
 
     from sample import load, waves
     pk = load()                                  # or load("pack.h5")
