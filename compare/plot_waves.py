@@ -8,7 +8,8 @@ energy within 10 d_max of the driven wall against time, all frequencies (Fig. 13
 the front of the polarization's static velocity reaches the far wall marked;
 ``<pol>_energy_map.png`` — energy per slice in the (x, t) plane for the lowest and highest ω;
 ``velocities.png`` — time-of-flight and energy-front velocities against ω for P and S with the
-static C_p, C_s when the file records them (Figs. 14, 15); a frequency without a measured
+static C_p, C_s when the file records them (a DEM file's ``Cp_static``, ``Cs_static``, a
+continuum file's material) (Figs. 14, 15); a frequency without a measured
 arrival is drawn as a hollow marker on the lower edge ("no arrival").
 Units: x in d_max, t in t0, energies in K_N d_max², velocities in d_max ω*.
 """
@@ -199,7 +200,11 @@ def plot_file(path, outdir) -> list[str]:
 
     attrs, runs = read_waves(path)
     os.makedirs(outdir, exist_ok=True)
-    cfg = attrs.get("config") if isinstance(attrs.get("config"), dict) else {}
+    cfg = dict(attrs.get("config")) if isinstance(attrs.get("config"), dict) else {}
+    mat = cfg.get("material") if isinstance(cfg.get("material"), dict) else {}
+    for key, name in (("Cp_static", "Cp"), ("Cs_static", "Cs")):  # a continuum file: its material's
+        if key not in cfg and isinstance(mat.get(name), (int, float)):
+            cfg[key] = float(mat[name])
     files = []
     for r in runs:
         if len(r.time):

@@ -56,8 +56,14 @@ def default_resolution(mat: Material, omega: float, order: int, per_wavelength: 
     return int(min(max(n, lo), hi))
 
 
-def default_t_end(mat: Material, length: float, omega: float) -> float:
-    return max(length / mat.front_speed, 1.25 * 2 * math.pi / omega)
+def default_t_end(mat: Material, length: float, omega: float, polarization: str = "P") -> float:
+    """max(L/c, 1.25 × 2π/ω) [t0]: c the fastest front (``front_speed``, C_p for β = 0) for a
+    P drive, the static C_s for an S drive (as ``dem waves``), so that the transverse energy,
+    which travels at about C_s, has left the wall region before the run ends. The transverse
+    discontinuity front, at √((μ+α)/ρ) > C_s, then reflects at the far wall before the end;
+    the observables time first arrivals, which come before it."""
+    c = mat.Cs if str(polarization).upper() == "S" and mat.Cs > 0 else mat.front_speed
+    return max(length / c, 1.25 * 2 * math.pi / omega)
 
 
 def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, scheme: str = "explicit",
@@ -83,7 +89,7 @@ def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, s
     mat = model.mat
     drive = Drive(omega=omega, amplitude=amplitude, cycles=cycles, ramp_cycles=ramp_cycles)
     if t_end is None:
-        t_end = default_t_end(mat, model.length, omega) if cycles == 1 else model.length / mat.front_speed
+        t_end = default_t_end(mat, model.length, omega, pol) if cycles == 1 else model.length / mat.front_speed
     Tdrive = drive.duration / cycles
     if dt_out is None:
         dt_out = min(0.5, Tdrive / 40)
