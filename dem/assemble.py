@@ -77,6 +77,7 @@ class Assembly:
             sim.par[CT] = ap.damping_t_agg
             sim.drag = ap.drag_settle if self.settling else ap.drag_agg
             sim.set_barostat(None)
+            sim.set_fire(False)
         else:
             sim.par[CN] = ap.damping_relax if self.relaxing else ap.damping
             sim.par[CT] = ap.damping_t
@@ -86,6 +87,7 @@ class Assembly:
                              damping_rate=ap.cell_damping, inertial_number=ap.inertial_number,
                              keep_aspect=ap.cell_shape == "aspect")
             sim.edot[:] = e
+            sim.set_fire(ap.fire, ap.fire_alpha0, ap.fire_f_alpha, ap.fire_n_min)
 
     def seconds(self) -> float:
         return self.seconds_before + _time.perf_counter() - self.t_start
@@ -101,7 +103,8 @@ class Assembly:
         info = {"stage": self.stage, "rung": self.rung, "stage_steps": self.stage_steps, "gain_state": self.gs,
                 "config": self.config, "seconds": self.seconds(), "settling": self.settling,
                 "history": self.history, "agg": self.agg, "mass_factor": self.mass_factor,
-                "relaxing": self.relaxing, "relax_at": self.relax_at, "creep": self.creep}
+                "relaxing": self.relaxing, "relax_at": self.relax_at, "creep": self.creep,
+                "fire": self.sim.fire.tolist()}
         write_checkpoint(self.ckpt, pk, self.ladder, info)
 
     def next_stage(self) -> None:
@@ -159,7 +162,10 @@ def from_checkpoint(ap: AssemblyParams, cp: ContactParams | None = None, sp: Siz
                  relax_at=info.get("relax_at"), creep=dict(info.get("creep", ladder_stage.creep_state())),
                  history=list(info.get("history", [])), agg=dict(info.get("agg", {})), ladder=rungs,
                  gs=info.get("gain_state"), seconds_before=info.get("seconds", 0.0))
-    return _begin(a)
+    _begin(a)
+    if "fire" in info:  # the FIRE rule's running state, as it was (install only sets its parameters)
+        a.sim.fire[:] = info["fire"]
+    return a
 
 
 STAGES = {"aggregate": (lambda a: a.sim.step(a.ap.check_every), clusters.aggregation_check),

@@ -32,6 +32,17 @@ MODE_FIXED = 0.0  # fixed cell
 MODE_PR = 1.0  # Parrinello-Rahman-like, second order
 MODE_GAIN = 2.0  # overdamped limit, first order
 
+# slots of the FIRE state vector ``fire`` (Bitzek et al., PRL 97, 170201, 2006; fire_step)
+FIRE_ON = 0  # 1.0: the velocity rule runs after every step
+FIRE_ALPHA = 1  # current mixing coefficient a
+FIRE_NPOS = 2  # steps since the last reset (P > 0 all along)
+FIRE_ALPHA0 = 3  # a after a reset
+FIRE_FALPHA = 4  # a *= f_alpha per step once more than n_min steps went uphill-free
+FIRE_NMIN = 5  # n_min
+FIRE_RESETS = 6  # number of resets (P < 0) so far (diagnostic)
+FIRE_SLOTS = 8
+FIRE_BLOCK = 256  # grains per block of the power reduction (fixed: the sum order is thread-independent)
+
 
 @njit(cache=True, inline="always")
 def _kick_drift_one(i, pos, vel, omega, theta, force, torque, minv, iinv, dt, h, keep, sx, sy, pos_ref, rx, ry,
@@ -254,8 +265,107 @@ def _baro_half(edot, L, stress, baro, dt, area):
         edot[a] = e
 
 
+@njit(cache=True, inline="always")
+def _fire_block(b, vel, omega, force, torque, part):
+    """Sums over the grains of block b that touch something (force or torque not exactly zero):
+    power F·v + τ ω, |v|², |F|², ω², τ²."""
+    n = vel.shape[0]
+    p = 0.0
+    vv = 0.0
+    ff = 0.0
+    ww = 0.0
+    tt = 0.0
+    for i in range(b * FIRE_BLOCK, min((b + 1) * FIRE_BLOCK, n)):
+        fx = force[i, 0]
+        fy = force[i, 1]
+        tq = torque[i]
+        if fx == 0.0 and fy == 0.0 and tq == 0.0:
+            continue
+        vx = vel[i, 0]
+        vy = vel[i, 1]
+        w = omega[i]
+        p += fx * vx + fy * vy + tq * w
+        vv += vx * vx + vy * vy
+        ff += fx * fx + fy * fy
+        ww += w * w
+        tt += tq * tq
+    part[b, 0] = p
+    part[b, 1] = vv
+    part[b, 2] = ff
+    part[b, 3] = ww
+    part[b, 4] = tt
+
+
+@njit(cache=True, inline="always")
+def _fire_mix_block(b, vel, omega, force, torque, keep, cv, cw):
+    n = vel.shape[0]
+    for i in range(b * FIRE_BLOCK, min((b + 1) * FIRE_BLOCK, n)):
+        fx = force[i, 0]
+        fy = force[i, 1]
+        tq = torque[i]
+        if fx == 0.0 and fy == 0.0 and tq == 0.0:
+            continue
+        vel[i, 0] = keep * vel[i, 0] + cv * fx
+        vel[i, 1] = keep * vel[i, 1] + cv * fy
+        omega[i] = keep * omega[i] + cw * tq
+
+
+@njit(parallel=True, cache=True)
+def fire_step(vel, omega, force, torque, fire, part, serial):
+    """FIRE velocity rule after a full step (velocities and forces at the same time), on the
+    grains that touch something; a grain with no contact (force and torque exactly zero) keeps
+    its velocity, so it flies on until a collision, where only the contact law dissipates.
+    P = Σ F·v + τ ω > 0: v ← (1 − a) v + a (|v|/|F|) F and ω ← (1 − a) ω + a (|ω|/|τ|) τ
+    (norms over those grains; translations and rotations mixed separately, each in its own
+    units), a *= f_alpha after n_min such steps; P ≤ 0: v = ω = 0 on those grains, a = a0.
+    The time step is not adapted (the ladder's step is already near the damped stability
+    limit). Sums per block of FIRE_BLOCK grains, then over blocks in order: bitwise the same
+    for any thread count and for ``serial``."""
+    nb = part.shape[0]
+    if serial:
+        for b in range(nb):
+            _fire_block(b, vel, omega, force, torque, part)
+    else:
+        for b in prange(nb):
+            _fire_block(b, vel, omega, force, torque, part)
+    p = 0.0
+    vv = 0.0
+    ff = 0.0
+    ww = 0.0
+    tt = 0.0
+    for b in range(nb):
+        p += part[b, 0]
+        vv += part[b, 1]
+        ff += part[b, 2]
+        ww += part[b, 3]
+        tt += part[b, 4]
+    a = fire[FIRE_ALPHA]
+    if p > 0.0:
+        cv = a * math.sqrt(vv / ff) if ff > 0.0 else 0.0
+        cw = a * math.sqrt(ww / tt) if tt > 0.0 else 0.0
+        keep = 1.0 - a
+    else:
+        cv = 0.0
+        cw = 0.0
+        keep = 0.0
+    if serial:
+        for b in range(nb):
+            _fire_mix_block(b, vel, omega, force, torque, keep, cv, cw)
+    else:
+        for b in prange(nb):
+            _fire_mix_block(b, vel, omega, force, torque, keep, cv, cw)
+    if p > 0.0:
+        fire[FIRE_NPOS] += 1.0
+        if fire[FIRE_NPOS] > fire[FIRE_NMIN]:
+            fire[FIRE_ALPHA] = a * fire[FIRE_FALPHA]
+    else:
+        fire[FIRE_NPOS] = 0.0
+        fire[FIRE_ALPHA] = fire[FIRE_ALPHA0]
+        fire[FIRE_RESETS] += 1.0
+
+
 @njit(cache=True)
-def advance(nsteps, dt, drag, grains, cell, geometry, nlist, serial):
+def advance(nsteps, dt, drag, grains, cell, geometry, nlist, serial, fire):
     """n steps of velocity Verlet (translation, rotation, cell strain rates); rebuilds the
     neighbour list when the largest peculiar displacement since the last build plus the
     affine strain could bring an unlisted pair into contact. Returns the (possibly new)
@@ -266,12 +376,16 @@ def advance(nsteps, dt, drag, grains, cell, geometry, nlist, serial):
     ``grains`` = (pos, vel, omega, theta, force, torque, minv, iinv, radius, mass, srow, disp2),
     ``cell`` = (L, edot, stress, baro, par), the list geometry ``geometry`` = (extra,
     cell_size, skin, cutmax, pos_ref, L_ref) and the list ``nlist`` = (start, nbr, shx, shy,
-    act, xi, psi, cm, sstart, srows, nstripes), as :func:`rebuild` returns it."""
+    act, xi, psi, cm, sstart, srows, nstripes), as :func:`rebuild` returns it. ``fire``: the FIRE
+    state (slots FIRE_*); when on, every step ends with its closing half kick and
+    :func:`fire_step` (the closing kick is then not fused into the next step's pass)."""
     pos, vel, omega, theta, force, torque, minv, iinv, radius, mass, srow, disp2 = grains
     L, edot, stress, baro, par = cell
     extra, cell_size, skin, cutmax, pos_ref, L_ref = geometry
     start, nbr, shx, shy, act, xi, psi, cm, sstart, srows, nstripes = nlist
     nreb = 0
+    fire_on = fire[FIRE_ON] == 1.0
+    part = np.zeros(((pos.shape[0] + FIRE_BLOCK - 1) // FIRE_BLOCK, 5)) if fire_on else np.zeros((1, 5))
     for s in range(nsteps):
         _baro_half(edot, L, stress, baro, dt, L[0] * L[1])
         sx = math.exp(edot[0] * dt)
@@ -283,7 +397,7 @@ def advance(nsteps, dt, drag, grains, cell, geometry, nlist, serial):
         # the closing half kick of the previous step is fused into this pass (it does not
         # depend on the cell update above)
         kick_drift(pos, vel, omega, theta, force, torque, minv, iinv, dt, drag, sx, sy, pos_ref, rx, ry, disp2,
-                   s > 0, serial)
+                   s > 0 and not fire_on, serial)
         dmax = 0.0
         for i in range(disp2.shape[0]):
             if disp2[i] > dmax:
@@ -297,7 +411,10 @@ def advance(nsteps, dt, drag, grains, cell, geometry, nlist, serial):
             nreb += 1
         scatter_forces(pos, vel, omega, radius, L, edot, start, nbr, shx, shy, act, xi, psi, cm, par, dt, True,
                        sstart, srows, nstripes, force, torque, srow, stress, serial)
-        if s == nsteps - 1:
+        if fire_on:
+            kick(force, torque, vel, omega, minv, iinv, dt, drag, serial)
+            fire_step(vel, omega, force, torque, fire, part, serial)
+        elif s == nsteps - 1:
             kick(force, torque, vel, omega, minv, iinv, dt, drag, serial)
         _baro_half(edot, L, stress, baro, dt, L[0] * L[1])
     return start, nbr, shx, shy, act, xi, psi, cm, sstart, srows, nstripes, nreb

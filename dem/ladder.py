@@ -176,6 +176,7 @@ def next_rung(a) -> None:
     a.relaxing = False
     a.relax_at = None
     a.creep = creep_state()
+    a.sim.set_fire(False)  # each rung's FIRE rule starts afresh (install switches it on again)
     a.install()
     if ap.barostat == "adaptive":
         set_gain(a)

@@ -49,6 +49,16 @@ def coordination(n: int, ci, cj) -> dict:
     }
 
 
+def contact_counts(n: int, ci, cj) -> dict:
+    """Fractions of grains with no contact at all and with exactly one (before any peeling).
+    In a cohesive packing under pressure a contactless grain is one the protocol left in a
+    pore: nothing holds it, and any motion would carry it to a wall where it sticks."""
+    deg = (np.bincount(np.asarray(ci, np.int64), minlength=n)
+           + np.bincount(np.asarray(cj, np.int64), minlength=n)) if n else np.zeros(0, np.int64)
+    return {"contactless_fraction": float(np.mean(deg == 0)) if n else 0.0,
+            "single_contact_fraction": float(np.mean(deg == 1)) if n else 0.0}
+
+
 def equilibrium(pk) -> dict:
     """Force/torque imbalance [F0, F0 d_max] and stress [F0/d_max] of the state, history frozen."""
     from dem.simulate import evaluate
@@ -76,12 +86,15 @@ def summary(pk, eq: dict | None = None) -> dict:
         "z": co["z"],
         "z_nonrattler": co["z_nonrattler"],
         "rattler_fraction": co["rattler_fraction"],
+        **contact_counts(pk.n, pk.ci, pk.cj),
         "pressure": eq["pressure"],
         "pressure_target": target,
         "pressure_error": abs(eq["pressure"] - target) / target if np.isfinite(target) and target > 0 else None,
         "stress_xx": float(s[0, 0]),
         "stress_yy": float(s[1, 1]),
         "stress_xy": float(0.5 * (s[0, 1] + s[1, 0])),
+        "shear_stress_ratio": (abs(float(0.5 * (s[0, 1] + s[1, 0]))) / eq["pressure"]
+                               if eq["pressure"] > 0 else None),
         "max_force_imbalance": eq["max_force_imbalance"],
         "max_torque_imbalance": eq["max_torque_imbalance"],
         "n_contacts": int(pk.n_contacts),

@@ -159,6 +159,11 @@ class AssemblyParams:
     drag_relax: float = param(0.005, "drag once the stress is near its target", "1/t0")
     relax_patience: int = param(100000, "steps of relaxation without the static force imbalance halving: "
                                         "creep, back to densifying", "steps", "count")
+    fire: bool = param(False, "FIRE velocity rule on the ladder's grains that touch something (contactless "
+                              "grains fly on; dem.integrate.fire_step)", "1", "bool")
+    fire_alpha0: float = param(0.0, "FIRE: mixing coefficient after a reset (0: velocity reset only)", "1", "nonneg")
+    fire_f_alpha: float = param(0.99, "FIRE: factor on the mixing coefficient per uphill-free step", "1", "positive")
+    fire_n_min: int = param(5, "FIRE: uphill-free steps before the mixing coefficient shrinks", "steps", "count")
     barostat: str = param("pr", "pr: Parrinello-Rahman-like (Sim.set_barostat); adaptive: first order",
                           choices=("pr", "adaptive"))
     cell_shape: str = param("free", "free: each normal stress driven to P, the aspect drifts; aspect: L_x/L_y "

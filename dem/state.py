@@ -13,7 +13,8 @@ import numpy as np
 
 from dem import contact, integrate
 from dem.integrate import (BARO_DAMPING, BARO_GAIN_X, BARO_GAIN_Y, BARO_KEEP_ASPECT, BARO_MASS, BARO_MODE,
-                           BARO_P, BARO_RATE_MAX, BARO_SLOTS, MODE_GAIN, MODE_PR)
+                           BARO_P, BARO_RATE_MAX, BARO_SLOTS, FIRE_ALPHA, FIRE_ALPHA0, FIRE_FALPHA, FIRE_NMIN,
+                           FIRE_NPOS, FIRE_ON, FIRE_SLOTS, MODE_GAIN, MODE_PR)
 from dem.params import DT_SAFETY, ContactParams
 
 # Below this many grains the step runs as plain loops even with several numba threads: the
@@ -62,6 +63,7 @@ class Sim:
         rmax = float(self.radius.max())
         self.skin = 0.1 * 2 * rmax if skin is None else float(skin)
         self.baro = np.zeros(BARO_SLOTS)  # the barostat's state, slots dem.integrate.BARO_*
+        self.fire = np.zeros(FIRE_SLOTS)  # the FIRE velocity rule's state (off), slots dem.integrate.FIRE_*
         self.serial = None  # None: plain loops on one thread or small N (see _serial)
         self._set_cut()
         self.disp2 = np.zeros(n)
@@ -135,6 +137,20 @@ class Sim:
         self.baro[BARO_MODE] = MODE_GAIN
         self.baro[BARO_GAIN_X] = float(gx)
         self.baro[BARO_GAIN_Y] = float(gy)
+
+    def set_fire(self, on: bool, alpha0: float = 0.0, f_alpha: float = 0.99, n_min: int = 5, restart=False):
+        """FIRE velocity rule after every step (dem.integrate.fire_step) on or off. Its running
+        state (a, steps since the last reset) starts afresh when it is switched on or with
+        ``restart``, and is kept otherwise (so that a change of the other settings within a
+        rung does not reset it)."""
+        was = self.fire[FIRE_ON] == 1.0
+        self.fire[FIRE_ON] = 1.0 if on else 0.0
+        self.fire[FIRE_ALPHA0] = float(alpha0)
+        self.fire[FIRE_FALPHA] = float(f_alpha)
+        self.fire[FIRE_NMIN] = float(n_min)
+        if on and (restart or not was):
+            self.fire[FIRE_ALPHA] = float(alpha0)
+            self.fire[FIRE_NPOS] = 0.0
 
     # ---- neighbour list ---------------------------------------------------------------
     # the list, its contact history and the stripes of the scatter, in the order the kernels
@@ -216,7 +232,7 @@ class Sim:
         cell = (self.L, self.edot, self.stress, self.baro, self.par)
         geometry = (self.extra, self.cell_size, self.skin, self.cutmax, self.pos_ref, self.L_ref)
         nlist = tuple(getattr(self, name) for name in self.LIST_ARRAYS)
-        out = integrate.advance(int(n), self.dt, self.drag, grains, cell, geometry, nlist, self._serial())
+        out = integrate.advance(int(n), self.dt, self.drag, grains, cell, geometry, nlist, self._serial(), self.fire)
         self._set_list(out[:-1])
         nreb = out[-1]
         self.rebuilds += int(nreb)

@@ -61,6 +61,9 @@ def run(args):
     write_packing(args.out, final, ladder)
     summary.update(steps=int(info["steps"]), seconds=float(info["seconds"]), seed=ap.seed,
                    **_history_summary(info["history"]))
+    warning = contactless_warning(summary, cp)
+    if warning:
+        print(f"warning: {warning}", file=sys.stderr)
     if args.json:
         emit_json(summary)
     else:
@@ -68,6 +71,18 @@ def run(args):
               f"P*={summary['pressure']:.4g} max|F|={summary['max_force_imbalance']:.2e} "
               f"steps={summary['steps']} {summary['seconds']:.1f}s", file=sys.stdout)
     return 0
+
+
+def contactless_warning(summary: dict, cp) -> str | None:
+    """The warning for a cohesive final state (F0 > 0) at P* >= 0.1 with grains that touch
+    nothing (None when there is none to give)."""
+    frac = summary.get("contactless_fraction", 0.0)
+    if cp.F0 > 0 and summary["pressure_target"] >= 0.1 and frac > 0:
+        k = round(frac * summary["n"])
+        return (f"{k} of {summary['n']} grains ({100 * frac:.1f} %) touch nothing in a cohesive packing at "
+                f"P* = {summary['pressure_target']:g}: held in their pores by the protocol (lab-frame drag?), "
+                "not by a contact")
+    return None
 
 
 def _history_summary(history) -> dict:
