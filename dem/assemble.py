@@ -36,6 +36,7 @@ from dem import clusters
 from dem import ladder as ladder_stage
 from dem.contact import CN, CT
 from dem.gas import make_gas
+from dem.integrate import FIRE_LOCAL
 from dem.io import checkpoint_path, read_checkpoint, write_checkpoint
 from dem.params import AssemblyParams, ContactParams, SizeParams
 from dem.state import Sim
@@ -78,6 +79,7 @@ class Assembly:
             sim.drag = ap.drag_settle if self.settling else ap.drag_agg
             sim.set_barostat(None)
             sim.set_fire(False)
+            sim.fire[FIRE_LOCAL] = 0.0
         else:
             sim.par[CN] = ap.damping_relax if self.relaxing else ap.damping
             sim.par[CT] = ap.damping_t
@@ -88,6 +90,7 @@ class Assembly:
                              keep_aspect=ap.cell_shape == "aspect")
             sim.edot[:] = e
             sim.set_fire(ap.fire, ap.fire_alpha0, ap.fire_f_alpha, ap.fire_n_min)
+            sim.fire[FIRE_LOCAL] = ap.local_damping
 
     def seconds(self) -> float:
         return self.seconds_before + _time.perf_counter() - self.t_start

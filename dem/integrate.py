@@ -40,6 +40,7 @@ FIRE_ALPHA0 = 3  # a after a reset
 FIRE_FALPHA = 4  # a *= f_alpha per step once more than n_min steps went uphill-free
 FIRE_NMIN = 5  # n_min
 FIRE_RESETS = 6  # number of resets (P < 0) so far (diagnostic)
+FIRE_LOCAL = 7  # coefficient of the local (Cundall) damping, local_damping; 0: off (independent of FIRE_ON)
 FIRE_SLOTS = 8
 FIRE_BLOCK = 256  # grains per block of the power reduction (fixed: the sum order is thread-independent)
 
@@ -364,6 +365,46 @@ def fire_step(vel, omega, force, torque, fire, part, serial):
         fire[FIRE_RESETS] += 1.0
 
 
+@njit(cache=True, inline="always")
+def _local_damping_one(i, vel, omega, force, torque, c):
+    # each component of the net force and the torque loses c times its magnitude, against the
+    # velocity at which the forces were evaluated (half step); a force-free grain is untouched
+    fx = force[i, 0]
+    fy = force[i, 1]
+    tq = torque[i]
+    vx = vel[i, 0]
+    vy = vel[i, 1]
+    w = omega[i]
+    if vx > 0.0:
+        force[i, 0] = fx - c * abs(fx)
+    elif vx < 0.0:
+        force[i, 0] = fx + c * abs(fx)
+    if vy > 0.0:
+        force[i, 1] = fy - c * abs(fy)
+    elif vy < 0.0:
+        force[i, 1] = fy + c * abs(fy)
+    if w > 0.0:
+        torque[i] = tq - c * abs(tq)
+    elif w < 0.0:
+        torque[i] = tq + c * abs(tq)
+
+
+@njit(parallel=True, cache=True)
+def local_damping(vel, omega, force, torque, c, serial):
+    """Local non-viscous damping (Cundall & Strack's "local damping" of PFC): F_a ← F_a −
+    c |F_a| sign(v_a) per component, τ ← τ − c |τ| sign(ω), 0 ≤ c < 1. It takes a fraction
+    c of the work of the net force in each oscillation, whatever its frequency, acts on no
+    grain moving without a net force (a grain with no contact flies on, and a steady motion is
+    not braked, unlike a lab-frame drag), and vanishes with the force in equilibrium.
+    Per grain, race-free; ``serial``: plain loop, same results."""
+    if serial:
+        for i in range(vel.shape[0]):
+            _local_damping_one(i, vel, omega, force, torque, c)
+    else:
+        for i in prange(vel.shape[0]):
+            _local_damping_one(i, vel, omega, force, torque, c)
+
+
 @njit(cache=True)
 def advance(nsteps, dt, drag, grains, cell, geometry, nlist, serial, fire):
     """n steps of velocity Verlet (translation, rotation, cell strain rates); rebuilds the
@@ -377,7 +418,8 @@ def advance(nsteps, dt, drag, grains, cell, geometry, nlist, serial, fire):
     ``cell`` = (L, edot, stress, baro, par), the list geometry ``geometry`` = (extra,
     cell_size, skin, cutmax, pos_ref, L_ref) and the list ``nlist`` = (start, nbr, shx, shy,
     act, xi, psi, cm, sstart, srows, nstripes), as :func:`rebuild` returns it. ``fire``: the FIRE
-    state (slots FIRE_*); when on, every step ends with its closing half kick and
+    state (slots FIRE_*; its slot FIRE_LOCAL > 0: :func:`local_damping` on the forces of each
+    step, before its kicks); when FIRE is on, every step ends with its closing half kick and
     :func:`fire_step` (the closing kick is then not fused into the next step's pass)."""
     pos, vel, omega, theta, force, torque, minv, iinv, radius, mass, srow, disp2 = grains
     L, edot, stress, baro, par = cell
@@ -385,6 +427,7 @@ def advance(nsteps, dt, drag, grains, cell, geometry, nlist, serial, fire):
     start, nbr, shx, shy, act, xi, psi, cm, sstart, srows, nstripes = nlist
     nreb = 0
     fire_on = fire[FIRE_ON] == 1.0
+    ldamp = fire[FIRE_LOCAL]
     part = np.zeros(((pos.shape[0] + FIRE_BLOCK - 1) // FIRE_BLOCK, 5)) if fire_on else np.zeros((1, 5))
     for s in range(nsteps):
         _baro_half(edot, L, stress, baro, dt, L[0] * L[1])
@@ -411,6 +454,8 @@ def advance(nsteps, dt, drag, grains, cell, geometry, nlist, serial, fire):
             nreb += 1
         scatter_forces(pos, vel, omega, radius, L, edot, start, nbr, shx, shy, act, xi, psi, cm, par, dt, True,
                        sstart, srows, nstripes, force, torque, srow, stress, serial)
+        if ldamp > 0.0:
+            local_damping(vel, omega, force, torque, ldamp, serial)
         if fire_on:
             kick(force, torque, vel, omega, minv, iinv, dt, drag, serial)
             fire_step(vel, omega, force, torque, fire, part, serial)

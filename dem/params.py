@@ -159,6 +159,9 @@ class AssemblyParams:
     drag_relax: float = param(0.005, "drag once the stress is near its target", "1/t0")
     relax_patience: int = param(100000, "steps of relaxation without the static force imbalance halving: "
                                         "creep, back to densifying", "steps", "count")
+    local_damping: float = param(0.0, "local (Cundall) damping on the ladder: each component of a grain's net "
+                                      "force reduced by this fraction of its magnitude against the grain's "
+                                      "velocity (dem.integrate.local_damping; below 1)")
     fire: bool = param(False, "FIRE velocity rule on the ladder's grains that touch something (contactless "
                               "grains fly on; dem.integrate.fire_step)", "1", "bool")
     fire_alpha0: float = param(0.0, "FIRE: mixing coefficient after a reset (0: velocity reset only)", "1", "nonneg")
@@ -200,6 +203,8 @@ class AssemblyParams:
         if not self.pressures or any(not (math.isfinite(p) and p > 0) for p in self.pressures):
             raise InputError(f"pressures must be positive, got {self.pressures}")
         _validate(self)
+        if self.local_damping >= 1.0:
+            raise InputError(f"local_damping must be below 1, got {self.local_damping}")
         if self.n < 2:
             raise InputError(f"n must be at least 2, got {self.n}")
         if self.phi_gas >= 0.6:

@@ -75,6 +75,21 @@ def test_undamped_pair_relaxes_to_the_bond():
     assert 0.5 * np.sum(fire.mass[:2] * (fire.vel[:2] ** 2).sum(1)) < 1e-20
 
 
+def test_local_damping_spares_free_grains_and_stops_the_pair():
+    """Local (Cundall) damping 0.7 and no contact damping: the free grain flies on at its speed
+    (no net force, no damping), the bonded pair comes to rest at F0/K_n."""
+    from dem.integrate import FIRE_LOCAL
+
+    v = 1e-4
+    sim = _pair_and_free(v)
+    sim.fire[FIRE_LOCAL] = 0.7
+    sim.step(3000)
+    assert np.array_equal(sim.vel[2], [v, -0.5 * v])
+    f, _ = sim.static_forces()
+    assert float(np.abs(f[:2]).max()) < 1e-6  # [F0]
+    assert abs(1.0 - (sim.pos[1, 0] - sim.pos[0, 0]) - 1.0 / KN) < 1e-11
+
+
 def test_serial_and_parallel_bitwise():
     """The block sums of the rule are in a fixed order: the same trajectory either way."""
     rng = np.random.default_rng(2)
@@ -88,7 +103,39 @@ def test_serial_and_parallel_bitwise():
         s = _sim(pos + 0.01, vel, L=L)
         s.serial = serial
         s.set_fire(True)
+        s.fire[7] = 0.3  # local damping as well
         s.step(300)
         out.append((s.pos.copy(), s.vel.copy(), s.omega.copy(), s.fire.copy()))
     for x, y in zip(*out):
         assert np.array_equal(x, y)
+
+
+def test_default_cohesive_pack_has_no_contactless_grain(tmp_path):
+    """The default ladder (FIRE rule, no lab-frame drag) in the aspect-holding cell of the seed
+    scenes, N = 160 at P* = 1: every rung converged, every grain touches at least one other
+    (the drag-held ladder left 9 of these 160 grains, 5.6 %, touching nothing), L_x/L_y = 2
+    to round-off, and the JSON reports the fractions and |sigma_xy|/P. The residual shear stress
+    of so small a rectangular cell (a few % of P) is not bounded here: removing it needs a shear
+    degree of freedom of the cell, which the engine does not have."""
+    from dem import measure
+    from dem.assemble import assemble
+    from dem.commands.pack import contactless_warning
+    from dem.params import AssemblyParams, ContactParams
+
+    ap = AssemblyParams(n=160, seed=3, cell_shape="aspect")
+    final, ladder, info = assemble(ap)
+    rungs = [h for h in info["history"] if h.get("stage") == "ladder"]
+    assert len(rungs) == len(ap.pressures) and all(h["converged"] for h in rungs)
+    s = measure.summary(final)
+    deg = np.bincount(final.ci, minlength=final.n) + np.bincount(final.cj, minlength=final.n)
+    assert deg.min() >= 1
+    assert s["contactless_fraction"] == 0.0
+    assert s["single_contact_fraction"] == np.mean(deg == 1)
+    assert abs(s["aspect"] - 2.0) < 1e-9
+    assert abs(s["pressure"] - 1.0) < 1e-3
+    assert s["shear_stress_ratio"] == pytest.approx(abs(s["stress_xy"]) / s["pressure"])
+    assert contactless_warning(s, ContactParams()) is None
+    # the warning itself: the same summary with one grain touching nothing
+    bad = dict(s, contactless_fraction=1.0 / s["n"])
+    assert "1 of 160 grains" in contactless_warning(bad, ContactParams())
+    assert contactless_warning(bad, ContactParams(F0=0.0)) is None
