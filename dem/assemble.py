@@ -36,7 +36,7 @@ from dem import clusters
 from dem import ladder as ladder_stage
 from dem.contact import CN, CT
 from dem.gas import make_gas
-from dem.integrate import FIRE_LOCAL
+from dem.integrate import FIRE_LOCAL, FIRE_NETWORK_DRAG
 from dem.io import checkpoint_path, read_checkpoint, write_checkpoint
 from dem.params import AssemblyParams, ContactParams, SizeParams
 from dem.state import Sim
@@ -80,10 +80,14 @@ class Assembly:
             sim.set_barostat(None)
             sim.set_fire(False)
             sim.fire[FIRE_LOCAL] = 0.0
+            sim.fire[FIRE_NETWORK_DRAG] = 0.0
         else:
             sim.par[CN] = ap.damping_relax if self.relaxing else ap.damping
             sim.par[CT] = ap.damping_t
             sim.drag = ap.drag_relax if self.relaxing else ap.drag
+            sim.fire[FIRE_NETWORK_DRAG] = 0.0
+            if ap.drag_spares_free:
+                sim.drag, sim.fire[FIRE_NETWORK_DRAG] = 0.0, sim.drag
             e = sim.edot.copy()
             sim.set_barostat(ap.pressures[self.rung], cell_mass=ap.cell_mass * self.mass_factor,
                              damping_rate=ap.cell_damping, inertial_number=ap.inertial_number,

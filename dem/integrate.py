@@ -41,7 +41,8 @@ FIRE_FALPHA = 4  # a *= f_alpha per step once more than n_min steps went uphill-
 FIRE_NMIN = 5  # n_min
 FIRE_RESETS = 6  # number of resets (P < 0) so far (diagnostic)
 FIRE_LOCAL = 7  # coefficient of the local (Cundall) damping, local_damping; 0: off (independent of FIRE_ON)
-FIRE_SLOTS = 8
+FIRE_NETWORK_DRAG = 8  # rate [1/t0] of the drag on the grains that touch something (network_drag); 0: off
+FIRE_SLOTS = 9
 FIRE_BLOCK = 256  # grains per block of the power reduction (fixed: the sum order is thread-independent)
 
 
@@ -405,6 +406,28 @@ def local_damping(vel, omega, force, torque, c, serial):
             _local_damping_one(i, vel, omega, force, torque, c)
 
 
+@njit(cache=True, inline="always")
+def _network_drag_one(i, vel, omega, force, torque, keep):
+    if force[i, 0] == 0.0 and force[i, 1] == 0.0 and torque[i] == 0.0:
+        return
+    vel[i, 0] *= keep
+    vel[i, 1] *= keep
+    omega[i] *= keep
+
+
+@njit(parallel=True, cache=True)
+def network_drag(vel, omega, force, torque, keep, serial):
+    """The background drag on the grains that touch something (net force or torque not exactly
+    zero): v, ω ← keep × (v, ω) once per step. A grain with no contact is spared: it flies on
+    to the next collision instead of being held in its pore. Per grain, race-free."""
+    if serial:
+        for i in range(vel.shape[0]):
+            _network_drag_one(i, vel, omega, force, torque, keep)
+    else:
+        for i in prange(vel.shape[0]):
+            _network_drag_one(i, vel, omega, force, torque, keep)
+
+
 @njit(cache=True)
 def advance(nsteps, dt, drag, grains, cell, geometry, nlist, serial, fire):
     """n steps of velocity Verlet (translation, rotation, cell strain rates); rebuilds the
@@ -419,7 +442,7 @@ def advance(nsteps, dt, drag, grains, cell, geometry, nlist, serial, fire):
     cell_size, skin, cutmax, pos_ref, L_ref) and the list ``nlist`` = (start, nbr, shx, shy,
     act, xi, psi, cm, sstart, srows, nstripes), as :func:`rebuild` returns it. ``fire``: the FIRE
     state (slots FIRE_*; its slot FIRE_LOCAL > 0: :func:`local_damping` on the forces of each
-    step, before its kicks); when FIRE is on, every step ends with its closing half kick and
+    step, before its kicks; FIRE_NETWORK_DRAG > 0: :func:`network_drag` there too); when FIRE is on, every step ends with its closing half kick and
     :func:`fire_step` (the closing kick is then not fused into the next step's pass)."""
     pos, vel, omega, theta, force, torque, minv, iinv, radius, mass, srow, disp2 = grains
     L, edot, stress, baro, par = cell
@@ -428,6 +451,7 @@ def advance(nsteps, dt, drag, grains, cell, geometry, nlist, serial, fire):
     nreb = 0
     fire_on = fire[FIRE_ON] == 1.0
     ldamp = fire[FIRE_LOCAL]
+    ndrag = fire[FIRE_NETWORK_DRAG]
     part = np.zeros(((pos.shape[0] + FIRE_BLOCK - 1) // FIRE_BLOCK, 5)) if fire_on else np.zeros((1, 5))
     for s in range(nsteps):
         _baro_half(edot, L, stress, baro, dt, L[0] * L[1])
@@ -456,6 +480,8 @@ def advance(nsteps, dt, drag, grains, cell, geometry, nlist, serial, fire):
                        sstart, srows, nstripes, force, torque, srow, stress, serial)
         if ldamp > 0.0:
             local_damping(vel, omega, force, torque, ldamp, serial)
+        if ndrag > 0.0:
+            network_drag(vel, omega, force, torque, 1.0 - dt * ndrag, serial)
         if fire_on:
             kick(force, torque, vel, omega, minv, iinv, dt, drag, serial)
             fire_step(vel, omega, force, torque, fire, part, serial)

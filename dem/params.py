@@ -159,6 +159,9 @@ class AssemblyParams:
     drag_relax: float = param(0.005, "drag once the stress is near its target", "1/t0")
     relax_patience: int = param(100000, "steps of relaxation without the static force imbalance halving: "
                                         "creep, back to densifying", "steps", "count")
+    drag_spares_free: bool = param(False, "the ladder's drag (drag, drag_relax) acts only on grains that touch "
+                                          "something: a grain that loses its last contact flies on "
+                                          "(dem.integrate.network_drag)", "1", "bool")
     local_damping: float = param(0.0, "local (Cundall) damping on the ladder: each component of a grain's net "
                                       "force reduced by this fraction of its magnitude against the grain's "
                                       "velocity (dem.integrate.local_damping; below 1)")

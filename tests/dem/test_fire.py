@@ -90,6 +90,32 @@ def test_local_damping_spares_free_grains_and_stops_the_pair():
     assert abs(1.0 - (sim.pos[1, 0] - sim.pos[0, 0]) - 1.0 / KN) < 1e-11
 
 
+def test_network_drag_spares_free_grains():
+    """The drag of the ladder restricted to grains that touch something: the free grain keeps
+    its velocity exactly, while the plain lab-frame drag slows it by (1 - dt drag) per step;
+    the bonded pair's relative motion decays under both."""
+    from dem.integrate import FIRE_NETWORK_DRAG
+
+    v, rate, n = 1e-4, 0.005, 2000
+    net = _pair_and_free(v)
+    net.fire[FIRE_NETWORK_DRAG] = rate
+    net.step(n)
+    lab = _pair_and_free(v)
+    lab.drag = rate
+    lab.step(n)
+    plain = _pair_and_free(v)
+    plain.step(n)
+    assert np.array_equal(net.vel[2], [v, -0.5 * v])
+    assert abs(lab.vel[2, 0]) < 0.5 * v  # exp(-rate n dt) = exp(-2) of it is left
+
+    def pair_energy(s):  # engine units (K_n = 1): kinetic + elastic about the bond's overlap
+        h = 1.0 - (s.pos[1, 0] - s.pos[0, 0])
+        return 0.5 * float(np.sum(s.mass[:2] * (s.vel[:2] ** 2).sum(1))) + 0.5 * (h - 1.0 / KN) ** 2
+
+    for s in (net, lab):  # a drag on v takes the oscillation energy at its own rate: exp(-2) = 0.135
+        assert 0.1 < pair_energy(s) / pair_energy(plain) < 0.17
+
+
 def test_serial_and_parallel_bitwise():
     """The block sums of the rule are in a fixed order: the same trajectory either way."""
     rng = np.random.default_rng(2)
@@ -104,6 +130,7 @@ def test_serial_and_parallel_bitwise():
         s.serial = serial
         s.set_fire(True)
         s.fire[7] = 0.3  # local damping as well
+        s.fire[8] = 0.005  # and the network drag
         s.step(300)
         out.append((s.pos.copy(), s.vel.copy(), s.omega.copy(), s.fire.copy()))
     for x, y in zip(*out):

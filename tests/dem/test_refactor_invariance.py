@@ -5,7 +5,11 @@ The fingerprint below was made by the code as it stood before dem/ was split by 
 It pins the engine's arithmetic: any change to it (an operation reordered, a kernel fused
 differently, a default changed) moves the fingerprint, and must update it deliberately,
 with the reason in the commit message. The moduli of that packing are pinned the same way
-(to 1e-12 relative: the linear algebra may round differently with another BLAS)."""
+(to 1e-12 relative: the linear algebra may round differently with another BLAS).
+
+The protocol is pinned by explicit parameters (OLD_PROTOCOL: the drag-held ladder with the
+cell damping of that code), so that a change of the default protocol does not move the
+fingerprint: the test guards the engine's arithmetic, not the choice of defaults."""
 import hashlib
 
 import numpy as np
@@ -18,6 +22,8 @@ pytestmark = pytest.mark.usefixtures("one_thread")
 
 FINGERPRINT = "b8499cbb0b7c92b84ec98c0e6f079826afe5ed3c7dabd7cd4967abff1070b84d"
 PHI, Z, STEPS = 0.7878339007744471, 2.85, 1149000
+OLD_PROTOCOL = dict(drag=0.0005, drag_relax=0.005, damping=0.01, damping_relax=0.5, cell_damping=2.0,
+                    cell_mass=0.5, local_damping=0.0, fire=False, cell_shape="free", inertial_number=0.03)
 MODULI = {"C11": 0.2742281265935923, "C22": 0.28251285640384044, "C12": 0.21468858505278146,
           "G": 0.03741827839660934, "alpha": 0.0018042143240261828, "omega0": 5.154015655893308}
 
@@ -37,7 +43,7 @@ def fingerprint(pk) -> str:
 def pack160(one_thread, tmp_path_factory):
     from dem.io import read_packing, write_packing
 
-    final, ladder, info = assemble(AssemblyParams(n=160, seed=3))
+    final, ladder, info = assemble(AssemblyParams(n=160, seed=3, **OLD_PROTOCOL))
     path = tmp_path_factory.mktemp("inv") / "n160_s3.h5"
     write_packing(path, final, ladder)
     return read_packing(path)
