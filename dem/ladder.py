@@ -4,8 +4,9 @@ ladder of P* = ``pressures``.
 Time step ``dt_safety_compress`` × sqrt(m_min/K_n). At each rung the barostat
 (dem.state.Sim.set_barostat; cell mass ×4 for the rest of the rung when the cell oscillates
 at the Nyquist frequency, :func:`advance`) drives the cell, with normal damping ``damping`` ×
-critical, tangential damping ``damping_t`` and background drag ``drag`` while the packing
-densifies, ``damping_relax`` and ``drag_relax`` once the stress is within ``relax_switch`` of
+critical, tangential damping ``damping_t`` and background drag ``drag`` (on the grains that
+touch something when ``drag_spares_free``: a grain that loses its last contact flies on) while
+the packing densifies, ``damping_relax`` and ``drag_relax`` once the stress is within ``relax_switch`` of
 its target (back above 3 × ``relax_switch``, or when the static force imbalance has not
 halved in ``relax_patience`` steps: the packing creeps, and stays densifying for at least
 ``relax_patience`` steps), until: largest net force < ``force_tol`` F0, largest torque / R <

@@ -159,7 +159,7 @@ class AssemblyParams:
     drag_relax: float = param(0.005, "drag once the stress is near its target", "1/t0")
     relax_patience: int = param(100000, "steps of relaxation without the static force imbalance halving: "
                                         "creep, back to densifying", "steps", "count")
-    drag_spares_free: bool = param(False, "the ladder's drag (drag, drag_relax) acts only on grains that touch "
+    drag_spares_free: bool = param(True, "the ladder's drag (drag, drag_relax) acts only on grains that touch "
                                           "something: a grain that loses its last contact flies on "
                                           "(dem.integrate.network_drag)", "1", "bool")
     local_damping: float = param(0.0, "local (Cundall) damping on the ladder: each component of a grain's net "
@@ -177,7 +177,7 @@ class AssemblyParams:
                             choices=("free", "aspect"))
     cell_mass: float = param(0.5, "barostat cell mass factor (Sim.set_barostat); x4 on a detected Nyquist "
                                   "oscillation", "1", "positive")
-    cell_damping: float = param(2.0, "barostat cell damping rate", "1/t0", "positive")
+    cell_damping: float = param(0.5, "barostat cell damping rate", "1/t0", "positive")
     final_rung_max_steps: int = param(2000000, "step cap of the last rung", "steps", "count")
     barostat_rate: float = param(0.02, "adaptive barostat: target relaxation rate of the stress error", "1/t0",
                                  "positive")

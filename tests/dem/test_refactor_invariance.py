@@ -23,7 +23,7 @@ pytestmark = pytest.mark.usefixtures("one_thread")
 FINGERPRINT = "b8499cbb0b7c92b84ec98c0e6f079826afe5ed3c7dabd7cd4967abff1070b84d"
 PHI, Z, STEPS = 0.7878339007744471, 2.85, 1149000
 OLD_PROTOCOL = dict(drag=0.0005, drag_relax=0.005, damping=0.01, damping_relax=0.5, cell_damping=2.0,
-                    cell_mass=0.5, local_damping=0.0, fire=False, cell_shape="free", inertial_number=0.03)
+                    cell_mass=0.5, local_damping=0.0, fire=False, drag_spares_free=False, cell_shape="free", inertial_number=0.03)
 MODULI = {"C11": 0.2742281265935923, "C22": 0.28251285640384044, "C12": 0.21468858505278146,
           "G": 0.03741827839660934, "alpha": 0.0018042143240261828, "omega0": 5.154015655893308}
 
