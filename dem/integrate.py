@@ -32,7 +32,9 @@ MODE_FIXED = 0.0  # fixed cell
 MODE_PR = 1.0  # Parrinello-Rahman-like, second order
 MODE_GAIN = 2.0  # overdamped limit, first order
 
-# slots of the FIRE state vector ``fire`` (Bitzek et al., PRL 97, 170201, 2006; fire_step)
+# slots of the ladder's relaxation vector ``fire`` (dem.state.Sim.fire): the FIRE rule's state
+# (Bitzek et al., PRL 97, 170201, 2006; fire_step) and the rates of the two other per-grain
+# rules, local_damping and network_drag, each off at 0
 FIRE_ON = 0  # 1.0: the velocity rule runs after every step
 FIRE_ALPHA = 1  # current mixing coefficient a
 FIRE_NPOS = 2  # steps since the last reset (P > 0 all along)

@@ -63,7 +63,9 @@ class Sim:
         rmax = float(self.radius.max())
         self.skin = 0.1 * 2 * rmax if skin is None else float(skin)
         self.baro = np.zeros(BARO_SLOTS)  # the barostat's state, slots dem.integrate.BARO_*
-        self.fire = np.zeros(FIRE_SLOTS)  # the FIRE velocity rule's state (off), slots dem.integrate.FIRE_*
+        # the ladder's relaxation rules (FIRE state, local damping, network drag; all off),
+        # slots dem.integrate.FIRE_*
+        self.fire = np.zeros(FIRE_SLOTS)
         self.serial = None  # None: plain loops on one thread or small N (see _serial)
         self._set_cut()
         self.disp2 = np.zeros(n)
