@@ -175,6 +175,17 @@ class AssemblyParams:
     drag_relax: float = param(0.005, "drag once the stress is near its target", "1/t0")
     relax_patience: int = param(100000, "steps of relaxation without the static force imbalance halving: "
                                         "creep, back to densifying", "steps", "count")
+    drag_spares_free: bool = param(True, "the ladder's drag (drag, drag_relax) acts only on grains that touch "
+                                          "something: a grain that loses its last contact flies on "
+                                          "(dem.integrate.network_drag)", "1", "bool")
+    local_damping: float = param(0.0, "local (Cundall) damping on the ladder: each component of a grain's net "
+                                      "force reduced by this fraction of its magnitude against the grain's "
+                                      "velocity (dem.integrate.local_damping; below 1)")
+    fire: bool = param(False, "FIRE velocity rule on the ladder's grains that touch something (contactless "
+                              "grains fly on; dem.integrate.fire_step)", "1", "bool")
+    fire_alpha0: float = param(0.0, "FIRE: mixing coefficient after a reset (0: velocity reset only)", "1", "nonneg")
+    fire_f_alpha: float = param(0.99, "FIRE: factor on the mixing coefficient per uphill-free step", "1", "positive")
+    fire_n_min: int = param(5, "FIRE: uphill-free steps before the mixing coefficient shrinks", "steps", "count")
     barostat: str = param("pr", "pr: Parrinello-Rahman-like (Sim.set_barostat); adaptive: first order",
                           choices=("pr", "adaptive"))
     cell_shape: str = param("free", "free: each normal stress driven to P, the aspect drifts; aspect: L_x/L_y "
@@ -182,7 +193,7 @@ class AssemblyParams:
                             choices=("free", "aspect"))
     cell_mass: float = param(0.5, "barostat cell mass factor (Sim.set_barostat); x4 on a detected Nyquist "
                                   "oscillation", "1", "positive")
-    cell_damping: float = param(2.0, "barostat cell damping rate", "1/t0", "positive")
+    cell_damping: float = param(0.5, "barostat cell damping rate", "1/t0", "positive")
     final_rung_max_steps: int = param(2000000, "step cap of the last rung", "steps", "count")
     barostat_rate: float = param(0.02, "adaptive barostat: target relaxation rate of the stress error", "1/t0",
                                  "positive")
@@ -211,6 +222,8 @@ class AssemblyParams:
         if not self.pressures or any(not (math.isfinite(p) and p > 0) for p in self.pressures):
             raise InputError(f"pressures must be positive, got {self.pressures}")
         _validate(self)
+        if self.local_damping >= 1.0:
+            raise InputError(f"local_damping must be below 1, got {self.local_damping}")
         if self.n < 2:
             raise InputError(f"n must be at least 2, got {self.n}")
         if self.phi_gas >= 0.6:
