@@ -1,0 +1,129 @@
+"""Model choice: the cheapest level that answers a question within the tolerance, and why."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from compare import select
+from compare.select import Question, choose
+from cosserat import dispersion
+from cosserat.material import seed_material
+from powderwaves.errors import InputError
+
+MAT = seed_material()
+GAP = dispersion.band_gap(MAT)  # (ω_g, ω0) = (1.94, 2.73) ω* for the seed's moduli
+
+
+def branch_group_velocity(omega):
+    """dω/dk of the transverse branch through ω, by central differences of the closed-form
+    branches at the closed-form k(ω) (independent of select's eigenvector formula)."""
+    k = math.sqrt(dispersion.transverse_k2(MAT, omega))
+    name = "T_acoustic" if omega < GAP[0] else "T_optical"
+    h = 1e-6 * k
+    w = dispersion.branches(MAT, [k - h, k + h])[name]
+    return (w[1] - w[0]) / (2 * h)
+
+
+@pytest.mark.parametrize("omega", [0.05, 0.5, 1.5, 3.5])
+def test_cosserat_velocity_is_the_branch_group_velocity(omega):
+    assert select.cosserat_velocity(MAT, "S", omega) == pytest.approx(branch_group_velocity(omega), rel=1e-6)
+    # the longitudinal wave of the reduced medium (β = 0) is not dispersive
+    assert select.cosserat_velocity(MAT, "P", omega) == pytest.approx(MAT.Cp, rel=1e-12)
+
+
+def test_no_propagating_transverse_wave_in_the_gap():
+    assert math.isnan(select.cosserat_velocity(MAT, "S", 0.5 * (GAP[0] + GAP[1])))
+
+
+def test_far_below_the_gap_classical_is_chosen_and_agrees_with_cosserat():
+    tol = 0.01
+    q = Question("S", 0.05)
+    c = choose(q, MAT, tol)
+    assert c.model == "classical"
+    assert c.estimate["error"] <= tol
+    assert "below the band gap" in c.reason and "C_s" in c.reason
+    v = select.cosserat_velocity(MAT, "S", 0.05)
+    assert abs(MAT.Cs - v) / v <= tol
+    assert choose(Question("P", 0.05), MAT, tol).model == "classical"
+
+
+def test_near_and_inside_the_gap_a_cosserat_or_fe_model_is_chosen():
+    for omega in (0.9 * GAP[0], 0.5 * (GAP[0] + GAP[1])):
+        c = choose(Question("S", omega), MAT, 0.05)
+        assert c.model in ("cosserat", "fem1d", "fem2d"), (omega, c)
+        assert c.estimate["levels"]["classical"]["error"] > 0.05
+    # a moderate frequency where the dispersion is weak across the drive's band: the analytic Cosserat
+    # (classical 3 %, the Cosserat group velocity's spread over [ω/2, 3ω/2] 1.6 % at ω = 0.25)
+    c = choose(Question("S", 0.25), MAT, 0.02)
+    assert c.model == "cosserat", c.reason
+    # inside the gap the analytic levels cannot answer at all
+    c = choose(Question("S", 0.5 * (GAP[0] + GAP[1])), MAT, 0.5)
+    assert c.model == "fem1d" and "band gap" in c.reason
+
+
+def test_a_tighter_tolerance_never_picks_a_cheaper_model():
+    for omega in (0.05, 0.2, 0.5, 1.0, 1.5):
+        q = Question("S", omega)
+        picks = [select.LEVELS.index(choose(q, MAT, tol).model) for tol in (0.5, 0.1, 0.03, 0.01, 0.001)]
+        assert picks == sorted(picks), (omega, picks)
+
+
+def test_energy_fraction_and_heterogeneity_need_fe():
+    assert choose(Question("S", 0.05, "energy_fraction"), MAT, 0.05).model == "fem1d"
+    c = choose(Question("S", 0.05, "energy_fraction", heterogeneous=True), MAT, 0.05)
+    assert c.model == "fem2d" and "heterogeneous" in c.reason
+
+
+def test_force():
+    c = choose(Question("S", 0.05), MAT, 0.01, force="dem")
+    assert c.model == "dem" and "forced" in c.reason and c.estimate["forced"]
+    assert choose(Question("S", 0.05), MAT, 0.01, force="fem2d").model == "fem2d"
+    with pytest.raises(InputError, match="force_model"):
+        choose(Question("S", 0.05), MAT, 0.01, force="fem3d")
+
+
+def _chart(classical_error, omega_over_gap):
+    """A measured chart on a material whose gap starts at 1.0 ω*."""
+    rows = [{"model": m, "polarization": "P", "omega": omega_over_gap, "cost_s": c,
+             "errors": {"velocity_0.3": e}}
+            for m, c, e in (("classical", 1e-5, classical_error), ("cosserat", 1e-3, classical_error),
+                            ("fem1d", 0.2, 0.004), ("fem2d", 3.0, 0.004))]
+    return {"gap_edge": 1.0, "rows": rows}
+
+
+def test_a_measured_chart_raises_the_level_where_the_dem_departs():
+    q = Question("P", 0.1 * GAP[0])  # read at ω/ω_g = 0.1 in the chart
+    assert choose(q, MAT, 0.05).model == "classical"  # the continuum alone says: classical
+    c = choose(q, MAT, 0.05, chart=_chart(0.2, 0.1))
+    assert c.model == "fem1d" and "measured" in c.reason
+    assert c.estimate["cost_s"] == 0.2
+    assert c.estimate["levels"]["classical"]["basis"] == "measured against the DEM"
+    # nothing answers within 0.1 %: the DEM
+    assert choose(q, MAT, 0.001, chart=_chart(0.2, 0.1)).model == "dem"
+    # a chart that agrees keeps classical; a row at another ω/ω_g is the nearest one only
+    assert choose(q, MAT, 0.05, chart=_chart(0.01, 0.1)).model == "classical"
+    chart = _chart(0.01, 0.1)
+    chart["rows"] += [dict(r, omega=1.2, errors={"velocity_0.3": None}) for r in _chart(0, 1.2)["rows"][:2]]
+    assert choose(q, MAT, 0.05, chart=chart).model == "classical"
+    assert choose(Question("P", 1.2 * GAP[0]), MAT, 0.05, chart=chart).model == "fem1d"
+
+
+def test_bad_questions():
+    for kw in ({"polarization": "X", "omega": 1}, {"polarization": "P", "omega": -1},
+               {"polarization": "P", "omega": 1, "observable": "speed"},
+               {"polarization": "P", "omega": 1, "threshold": 1.5}):
+        with pytest.raises(InputError):
+            Question(**kw)
+    with pytest.raises(InputError, match="tolerance"):
+        choose(Question("P", 1.0), MAT, 0)
+
+
+def test_choices_for_is_json_ready():
+    import json
+
+    out = select.choices_for([Question("P", 0.05), Question("S", 2.2)], MAT, 0.05)
+    json.dumps(out, allow_nan=True)
+    assert [o["model"] for o in out] == ["classical", "fem1d"]
+    assert np.all([o["label"] for o in out])
