@@ -35,7 +35,9 @@ Error estimate of a level (relative, or absolute for the energy fraction) — th
   observable: the disorder of the packing, which no continuum has, shows up only there.
 
 :func:`choose` returns the first level whose estimate is within the tolerance (the DEM when none
-is) and why; ``force`` picks a level regardless (a scene's ``force_model``).
+is) and why; ``force`` picks a level regardless (a scene's ``force_model``). The levels are tried
+in the order above, or, when a chart gives every level's measured cost for the question, from the
+cheapest measured up (on a small packing the Numba DEM can cost less than an FE run).
 """
 from __future__ import annotations
 
@@ -228,9 +230,11 @@ def choose(question: Question, material, tolerance: float, force: str | None = N
     levels = {}
     for lev in LEVELS:
         e, why = est[lev]
-        m = measured(chart, question, material, lev) if lev != "dem" else None
+        m = measured(chart, question, material, lev)
         entry = {"model_error": e, "why": why, "error": e, "basis": "model"}
-        if m is not None:
+        if m is not None and lev == "dem":
+            entry["cost_s"] = m["cost_s"]
+        elif m is not None:
             entry.update(measured_error=m["error"], measured_at=m["omega"], cost_s=m["cost_s"])
             if m["error"] > e or not math.isfinite(m["error"]):
                 entry.update(error=m["error"], basis="measured against the DEM")
@@ -244,17 +248,31 @@ def choose(question: Question, material, tolerance: float, force: str | None = N
                       {"error": e["error"], "basis": e["basis"], "cost_s": e.get("cost_s"), "levels": levels,
                        "forced": True})
     tol_s = _pct(tolerance) if question.observable != "energy_fraction" else f"{tolerance:g}"
-    for lev in LEVELS:
+    order = list(LEVELS)
+    costs = [levels[lev].get("cost_s") for lev in LEVELS]
+    by_cost = all(isinstance(c, (int, float)) and math.isfinite(c) for c in costs)
+    if by_cost:  # the chart's measured costs rank the levels (stable: ties keep the nominal order)
+        order = sorted(LEVELS, key=lambda lev: levels[lev]["cost_s"])
+    for lev in order:
         e = levels[lev]
         if e["error"] <= tolerance:
-            skipped = [f"{LABELS[s]} ({_why_not(levels[s])})" for s in LEVELS[:LEVELS.index(lev)]]
+            skipped = []  # one entry per distinct reason, levels that share it named together
+            for s in order[:order.index(lev)]:
+                why = _why_not(levels[s])
+                if skipped and skipped[-1][1] == why:
+                    skipped[-1][0].append(LABELS[s])
+                else:
+                    skipped.append(([LABELS[s]], why))
+            skipped = [f"{' nor '.join(names)} ({why})" for names, why in skipped]
             reason = f"{where}: {LABELS[lev]} answers within {tol_s}: {e['why']}"
             if "measured_error" in e:
                 reason += f"; measured against the DEM at omega = {e['measured_at']:g}: {_pct(e['measured_error'])}"
             if skipped:
                 reason += "; not " + ", ".join(skipped)
+            if by_cost:
+                reason += f"; levels ranked by their measured cost ({', '.join(order)})"
             return Choice(lev, reason, {"error": e["error"], "basis": e["basis"], "cost_s": e.get("cost_s"),
-                                        "levels": levels})
+                                        "levels": levels, "order": order})
     raise AssertionError("the DEM level always answers")  # pragma: no cover
 
 

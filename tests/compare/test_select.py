@@ -84,12 +84,14 @@ def test_force():
         choose(Question("S", 0.05), MAT, 0.01, force="fem3d")
 
 
-def _chart(classical_error, omega_over_gap):
-    """A measured chart on a material whose gap starts at 1.0 ω*."""
+def _chart(classical_error, omega_over_gap, dem_cost=None):
+    """A measured chart on a material whose gap starts at 1.0 ω* (the DEM's cost if given)."""
+    levels = [("classical", 1e-5, classical_error), ("cosserat", 1e-3, classical_error),
+              ("fem1d", 0.2, 0.004), ("fem2d", 3.0, 0.004)]
+    if dem_cost is not None:
+        levels.append(("dem", dem_cost, 0.0))
     rows = [{"model": m, "polarization": "P", "omega": omega_over_gap, "cost_s": c,
-             "errors": {"velocity_0.3": e}}
-            for m, c, e in (("classical", 1e-5, classical_error), ("cosserat", 1e-3, classical_error),
-                            ("fem1d", 0.2, 0.004), ("fem2d", 3.0, 0.004))]
+             "errors": {"velocity_0.3": e}} for m, c, e in levels]
     return {"gap_edge": 1.0, "rows": rows}
 
 
@@ -108,6 +110,16 @@ def test_a_measured_chart_raises_the_level_where_the_dem_departs():
     chart["rows"] += [dict(r, omega=1.2, errors={"velocity_0.3": None}) for r in _chart(0, 1.2)["rows"][:2]]
     assert choose(q, MAT, 0.05, chart=chart).model == "classical"
     assert choose(Question("P", 1.2 * GAP[0]), MAT, 0.05, chart=chart).model == "fem1d"
+
+
+def test_measured_costs_rank_the_levels():
+    q = Question("P", 0.1 * GAP[0])
+    # a DEM cheaper than the 1D FE run (a small packing): the DEM itself answers
+    c = choose(q, MAT, 0.05, chart=_chart(0.2, 0.1, dem_cost=0.05))
+    assert c.model == "dem" and c.estimate["order"] == ["classical", "cosserat", "dem", "fem1d", "fem2d"]
+    assert "measured cost" in c.reason
+    assert choose(q, MAT, 0.05, chart=_chart(0.2, 0.1, dem_cost=10.0)).model == "fem1d"
+    assert choose(q, MAT, 0.05, chart=_chart(0.01, 0.1, dem_cost=0.05)).model == "classical"
 
 
 def test_bad_questions():
