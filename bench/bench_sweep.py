@@ -3,8 +3,9 @@
     python bench/bench_sweep.py [--workers 2] [--omega 0.25,0.5,1,2] [--length 40]
 
 Items: 1D FE continuum wave runs (cosserat.waves.run_waves, seed material, P and S at each ω,
-a sample of ``--length`` d_max). Prints the serial time, the LocalCluster time (cluster start
-included, and without it), and checks that the results are bitwise equal.
+a sample of ``--length`` d_max). Prints the serial time (after one warm-up item), the LocalCluster start, its task time on fresh
+workers (each imports and loads its Numba cache) and again on warm workers, and checks that all
+results are bitwise equal.
 """
 from __future__ import annotations
 
@@ -36,7 +37,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--omega", default="0.25,0.5,1,2")
-    ap.add_argument("--length", type=float, default=40.0)
+    ap.add_argument("--length", type=float, default=85.0)
     a = ap.parse_args(argv)
     items = [(p, float(w), a.length) for p in "PS" for w in a.omega.split(",")]
     wave_run(items[0])  # imports and first assembly out of the serial timing
@@ -49,10 +50,14 @@ def main(argv=None) -> int:
         t1 = time.perf_counter()
         par = sweep.run_on_client(client, wave_run, items, threads_per_worker=1, progress=False)
         t_run = time.perf_counter() - t1
+        t1 = time.perf_counter()  # again, on workers that have imported and compiled everything
+        par2 = sweep.run_on_client(client, wave_run, items, threads_per_worker=1, progress=False)
+        t_warm = time.perf_counter() - t1
     t_all = time.perf_counter() - t
-    same = all(np.array_equal(x, y) for x, y in zip(ser, par))
+    same = all(np.array_equal(x, y) and np.array_equal(x, z) for x, y, z in zip(ser, par, par2))
     print(f"{len(items)} items on {sweep.cores()} cores (load average {os.getloadavg()[0]:.1f}): serial {t_ser:.2f} s; "
-          f"LocalCluster {a.workers} workers {t_all:.2f} s (start {t_start:.2f} s, tasks {t_run:.2f} s); "
+          f"LocalCluster {a.workers} workers: start {t_start:.2f} s, tasks {t_run:.2f} s (first, workers importing), "
+          f"{t_warm:.2f} s (again, warm workers); "
           f"bitwise equal: {same}")
     return 0 if same else 1
 

@@ -52,6 +52,8 @@ from powderwaves.errors import InputError
 
 LEVELS = ("classical", "cosserat", "fem1d", "fem2d", "dem")
 OBSERVABLES = ("velocity", "energy_velocity", "energy_fraction")
+# the names of powderwaves.observables (and of a scene's [observables] which)
+ALIASES = {"tof_velocity": "velocity", "energy_fraction_near_wall": "energy_fraction"}
 LABELS = {"classical": "classical elasticity", "cosserat": "analytic reduced Cosserat", "fem1d": "1D FE",
           "fem2d": "2D FE", "dem": "DEM"}
 
@@ -74,10 +76,12 @@ class Question:
         if pol not in ("P", "S"):
             raise InputError(f"question: polarization must be P or S, got {self.polarization!r}")
         object.__setattr__(self, "polarization", pol)
+        object.__setattr__(self, "observable", ALIASES.get(self.observable, self.observable))
         if not (isinstance(self.omega, (int, float)) and math.isfinite(self.omega) and self.omega > 0):
             raise InputError(f"question: omega must be a positive number, got {self.omega!r}")
         if self.observable not in OBSERVABLES:
-            raise InputError(f"question: observable must be one of {', '.join(OBSERVABLES)}, got {self.observable!r}")
+            raise InputError(f"question: observable must be one of {', '.join(OBSERVABLES + tuple(ALIASES))}, "
+                             f"got {self.observable!r}")
         if not (0 < self.threshold < 1):
             raise InputError(f"question: threshold must be in (0, 1), got {self.threshold!r}")
 

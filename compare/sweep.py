@@ -92,10 +92,17 @@ def _bar(total, desc, progress):
     return make_bar(total=total, desc=desc, disable=None if progress else True, unit="item")
 
 
+def _label(item) -> str:
+    """What the bar shows of an item: its "label" if it is a dict with one, else str(item)."""
+    s = item.get("label", "") if isinstance(item, dict) else str(item)
+    return s if len(s) <= 60 else s[:57] + "..."
+
+
 def _serial(fn, items, threads, desc, progress):
     out = []
     with _bar(len(items), desc, progress) as bar:
         for it in items:
+            bar.set_postfix_str(_label(it))
             out.append(_call(fn, it, threads))
             bar.update(1)
     return out
@@ -168,9 +175,11 @@ def run_on_client(client, fn, items, threads_per_worker=None, retries: int = DEF
 
     futures = client.map(_call, [fn] * len(items), items, [threads_per_worker] * len(items),
                          pure=False, retries=retries)
+    index = {f.key: i for i, f in enumerate(futures)}
     try:
         with _bar(len(items), desc, progress) as bar:
-            for _ in as_completed(futures):
+            for f in as_completed(futures):
+                bar.set_postfix_str("done: " + _label(items[index[f.key]]), refresh=False)
                 bar.update(1)
         return client.gather(futures)
     finally:

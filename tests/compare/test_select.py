@@ -76,6 +76,11 @@ def test_energy_fraction_and_heterogeneity_need_fe():
     assert c.model == "fem2d" and "heterogeneous" in c.reason
 
 
+def test_observable_names_of_powderwaves_observables():
+    assert Question("P", 1.0, "tof_velocity", threshold=0.01).observable == "velocity"
+    assert Question("P", 1.0, "energy_fraction_near_wall").observable == "energy_fraction"
+
+
 def test_force():
     c = choose(Question("S", 0.05), MAT, 0.01, force="dem")
     assert c.model == "dem" and "forced" in c.reason and c.estimate["forced"]
