@@ -218,8 +218,9 @@ def measured(chart: dict | None, q: Question, mat, level: str) -> dict | None:
     rows.sort(key=lambda r: abs(math.log((r["omega"] / g_chart if math.isfinite(g_chart) else r["omega"]) / ratio)))
     r = rows[0]
     err = r["errors"][key]
+    vals = r.get("values") or {}
     return {"error": math.inf if err is None or not math.isfinite(err) else float(err), "omega": r["omega"],
-            "cost_s": r.get("cost_s")}
+            "cost_s": r.get("cost_s"), "no_arrival": key in vals and vals[key] is None and err == 0}
 
 
 def choose(question: Question, material, tolerance: float, force: str | None = None,
@@ -239,10 +240,15 @@ def choose(question: Question, material, tolerance: float, force: str | None = N
         if m is not None and lev == "dem":
             entry["cost_s"] = m["cost_s"]
         elif m is not None:
-            entry.update(measured_error=m["error"], measured_at=m["omega"], cost_s=m["cost_s"])
+            entry.update(measured_error=m["error"], measured_at=m["omega"], cost_s=m["cost_s"],
+                         no_arrival=m["no_arrival"])
             if m["error"] > e or not math.isfinite(m["error"]):
                 entry.update(error=m["error"], basis="measured against the DEM")
         levels[lev] = entry
+    f1, f2 = levels["fem1d"], levels["fem2d"]
+    if not question.heterogeneous and f1["error"] > f2["error"]:
+        # for a uniform material the 2D run solves the 1D problem: it cannot beat the 1D FE's error
+        f2.update(error=f1["error"], basis="the 1D FE's (a uniform material: the same solution)")
     where = _where(question.omega, material)
     if force is not None:
         if force not in LEVELS:
@@ -269,7 +275,10 @@ def choose(question: Question, material, tolerance: float, force: str | None = N
                     skipped.append(([LABELS[s]], why))
             skipped = [f"{' nor '.join(names)} ({why})" for names, why in skipped]
             reason = f"{where}: {LABELS[lev]} answers within {tol_s}: {e['why']}"
-            if "measured_error" in e:
+            if e.get("no_arrival"):
+                reason += (f"; at omega = {e['measured_at']:g} neither it nor the DEM finds an arrival at this "
+                           "threshold (measured)")
+            elif "measured_error" in e:
                 reason += f"; measured against the DEM at omega = {e['measured_at']:g}: {_pct(e['measured_error'])}"
             if skipped:
                 reason += "; not " + ", ".join(skipped)
@@ -302,7 +311,11 @@ def _pct(e: float) -> str:
 def _why_not(e: dict) -> str:
     if not math.isfinite(e["model_error"]):
         return e["why"]
+    if e["basis"].startswith("the 1D FE"):
+        return "as the 1D FE: the same solution for a uniform material"
     if e["basis"] != "model":
+        if not math.isfinite(e["error"]):
+            return f"no arrival where the DEM has one, or the reverse, at omega = {e['measured_at']:g}"
         return f"{_pct(e['error'])} off the DEM at omega = {e['measured_at']:g}"
     return f"{_pct(e['error'])}"
 

@@ -117,6 +117,17 @@ def test_a_measured_chart_raises_the_level_where_the_dem_departs():
     assert choose(Question("P", 1.2 * GAP[0]), MAT, 0.05, chart=chart).model == "fem1d"
 
 
+def test_uniform_2d_fe_inherits_the_1d_error():
+    chart = _chart(0.2, 0.1, dem_cost=10.0)
+    chart["rows"] = [r for r in chart["rows"] if r["model"] != "fem2d"]  # 2D not measured
+    for r in chart["rows"]:
+        if r["model"] == "fem1d":
+            r["errors"]["velocity_0.3"] = 0.3
+    c = choose(Question("P", 0.1 * GAP[0]), MAT, 0.05, chart=chart)
+    assert c.model == "dem", c.reason
+    assert c.estimate["levels"]["fem2d"]["error"] == 0.3
+
+
 def test_measured_costs_rank_the_levels():
     q = Question("P", 0.1 * GAP[0])
     # a DEM cheaper than the 1D FE run (a small packing): the DEM itself answers
@@ -144,3 +155,16 @@ def test_choices_for_is_json_ready():
     json.dumps(out, allow_nan=True)
     assert [o["model"] for o in out] == ["classical", "fem1d"]
     assert np.all([o["label"] for o in out])
+
+
+def test_load_chart(tmp_path):
+    import json
+
+    p = tmp_path / "chart.json"
+    p.write_text(json.dumps(_chart(0.2, 0.1)))
+    assert select.load_chart(p)["gap_edge"] == 1.0
+    p.write_text("{}")
+    with pytest.raises(InputError, match="not a model-level chart"):
+        select.load_chart(p)
+    with pytest.raises(InputError, match="cannot read"):
+        select.load_chart(tmp_path / "missing.json")
