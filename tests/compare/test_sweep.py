@@ -35,6 +35,15 @@ def wave_run_dies_once(item):
     return wave_run(item)
 
 
+def raises_once(item):
+    """Raises on the first attempt at the item flagged with a marker path (a transient failure)."""
+    value, marker = item
+    if marker is not None and not os.path.exists(marker):
+        open(marker, "w").close()
+        raise RuntimeError("transient")
+    return value * value
+
+
 def thread_report(_item):
     import numba
 
@@ -81,6 +90,16 @@ def test_killed_worker_is_replaced_and_nothing_lost(client, serial, tmp_path):
     assert os.path.exists(marker)  # the worker did die once
     for a, b in zip(got, serial):
         assert np.array_equal(a, b)
+
+
+def test_a_raising_task_is_retried(client, tmp_path):
+    marker = str(tmp_path / "raised")
+    items = [(v, marker if v == 3 else None) for v in range(6)]
+    assert sweep.run_on_client(client, raises_once, items, progress=False) == [v * v for v in range(6)]
+    assert os.path.exists(marker)
+    with pytest.raises(RuntimeError, match="transient"):  # no retries: the failure is the sweep's
+        os.remove(marker)
+        sweep.run_on_client(client, raises_once, items, retries=0, progress=False)
 
 
 def test_threads_sized_per_worker():
