@@ -193,7 +193,8 @@ def figure(rows, outdir):
             ax.set_xlabel("rms difference from the DEM" if key == "energy_fraction"
                           else r"error $|v-v_\mathrm{DEM}|/v_\mathrm{DEM}$")
         axes[0].set_ylabel("cost (wall time) [s]")
-        handles = [Line2D([], [], ls="", marker="o", color=colors[m], label=m) for m in LEVEL_ORDER[:4]]
+        present = {r["model"] for r in rows}
+        handles = [Line2D([], [], ls="", marker="o", color=colors[m], label=m) for m in LEVEL_ORDER[:4] if m in present]
         handles += [Line2D([], [], ls="", marker=markers[p], mfc="none", color="0.3", label=f"{p} wave") for p in "PS"]
         handles.append(plt.Rectangle((0, 0), 1, 1, color="0.85", label="DEM cost"))
         fig.legend(handles=handles, loc="lower center", ncol=7, frameon=False, bbox_to_anchor=(0.5, 0.0))
@@ -214,8 +215,13 @@ def main(argv=None) -> int:
     from compare import sweep
     from compare.select import gap_edge
 
+    ap.add_argument("--replot", action="store_true", help="redraw the figure of DIR/model_levels.json, run nothing")
     sweep.add_arguments(ap)
     args = ap.parse_args(argv)
+    if args.replot:
+        with open(os.path.join(args.out, "model_levels.json"), encoding="utf-8") as f:
+            figure(json.load(f)["rows"], args.out)
+        return 0
     omegas = [float(w) for w in args.omega.split(",")]
     levels = [lv for lv in args.levels.split(",") if lv]
     if "dem" not in levels:

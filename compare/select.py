@@ -199,6 +199,15 @@ def load_chart(path: str | os.PathLike) -> dict:
     return chart
 
 
+DEFAULT_CHART = os.path.join(os.path.dirname(os.path.abspath(__file__)), "model_levels.json")
+
+
+def default_chart() -> dict:
+    """The chart measured on the seed-sized packing (6300 grains, P* = 1, seed 1) that ships with
+    the package (``bench/bench_model_levels.py``; BENCHMARKS.md gives the command and the table)."""
+    return load_chart(DEFAULT_CHART)
+
+
 def _chart_key(q: Question) -> str:
     return "velocity_%g" % q.threshold if q.observable == "velocity" else q.observable
 

@@ -168,3 +168,17 @@ def test_load_chart(tmp_path):
         select.load_chart(p)
     with pytest.raises(InputError, match="cannot read"):
         select.load_chart(tmp_path / "missing.json")
+
+
+def test_the_shipped_chart_backs_the_rule():
+    """The chart measured on the seed-sized packing: classical far below the gap, not near it."""
+    chart = select.default_chart()
+    assert chart["rows"] and math.isfinite(chart["gap_edge"])
+    rec = {"C11": 0.317, "G": 0.061, "alpha": 0.0378, "rho": 1.009, "J": 0.084}  # that packing's moduli
+    from cosserat.material import material_from_record
+
+    mat = material_from_record(rec)
+    assert choose(Question("P", 0.05), mat, 0.05, chart=chart).model == "classical"
+    assert choose(Question("S", 0.05), mat, 0.05, chart=chart).model == "classical"
+    # at the gap edge the DEM's displacement does not arrive at 30 %: no continuum answers
+    assert choose(Question("P", 1.0), mat, 0.05, chart=chart).model == "dem"
