@@ -39,6 +39,9 @@ run's for a deterministic ``fn`` (Numba reductions that depend on the thread cou
 ``options(args)`` returns the three keys, None where an option is not given (``--workers N``
 alone means ``--scheduler local``), so a scene's
 value can fill them first: ``{**scene_sweep_options, **{k: v for k, v in sweep.options(args).items() if v is not None}}``.
+The study's serial ``run_items(fn, items, desc=...)`` takes the same first arguments, so it becomes
+``sweep.run_items(fn, items, desc=desc, **opts)``; its items (dicts with a ``"label"``, shown by
+the bar) each write their own cache entry atomically, so an item rerun after a lost worker is safe.
 """
 from __future__ import annotations
 
