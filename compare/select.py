@@ -30,7 +30,7 @@ Error estimate of a level (relative, or absolute for the energy fraction) — th
   propagating plane wave there, so no analytic level answers; the energy-fraction curve is not
   answered analytically at all;
 * its **measured error against the DEM** from a chart (``bench/bench_model_levels.py`` writes
-  one), read at the chart's frequency nearest to ω in ω/ω_g (ω_g the lower gap edge, so a chart
+  one), read at the chart's frequency nearest to ω in ω/ω_g, within a factor 2 (ω_g the lower gap edge, so a chart
   measured on one packing carries over to another material) for the same polarization and
   observable: the disorder of the packing, which no continuum has, shows up only there.
 
@@ -199,6 +199,7 @@ def load_chart(path: str | os.PathLike) -> dict:
     return chart
 
 
+MAX_CHART_FACTOR = 2.0  # a chart row stands for frequencies within this factor of its own (in ω/ω_g)
 DEFAULT_CHART = os.path.join(os.path.dirname(os.path.abspath(__file__)), "model_levels.json")
 
 
@@ -214,7 +215,8 @@ def _chart_key(q: Question) -> str:
 
 def measured(chart: dict | None, q: Question, mat, level: str) -> dict | None:
     """The chart's row for ``level`` at the chart frequency nearest to q.omega in ω/ω_g (same
-    polarization and observable), or None if the chart has none."""
+    polarization and observable), or None if the chart has none within a factor
+    :data:`MAX_CHART_FACTOR`."""
     if not chart:
         return None
     key = _chart_key(q)
@@ -224,8 +226,11 @@ def measured(chart: dict | None, q: Question, mat, level: str) -> dict | None:
         return None
     g_here, g_chart = gap_edge(mat), float(chart["gap_edge"])
     ratio = q.omega / g_here if math.isfinite(g_here) else q.omega
-    rows.sort(key=lambda r: abs(math.log((r["omega"] / g_chart if math.isfinite(g_chart) else r["omega"]) / ratio)))
-    r = rows[0]
+    dist = [abs(math.log((r["omega"] / g_chart if math.isfinite(g_chart) else r["omega"]) / ratio)) for r in rows]
+    i = int(np.argmin(dist))
+    if dist[i] > math.log(MAX_CHART_FACTOR) + 1e-12:
+        return None  # no row near enough: the level is unmeasured there
+    r = rows[i]
     err = r["errors"][key]
     vals = r.get("values") or {}
     return {"error": math.inf if err is None or not math.isfinite(err) else float(err), "omega": r["omega"],

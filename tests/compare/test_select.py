@@ -182,3 +182,6 @@ def test_the_shipped_chart_backs_the_rule():
     assert choose(Question("S", 0.05), mat, 0.05, chart=chart).model == "classical"
     # at the gap edge the DEM's displacement does not arrive at 30 %: no continuum answers
     assert choose(Question("P", 1.0), mat, 0.05, chart=chart).model == "dem"
+    # the 2D FE, measured at 0.05 and 0.25 only, is not read at 2 (it inherits the 1D FE's error)
+    c = choose(Question("P", 2.0), mat, 0.05, chart=chart)
+    assert c.model == "dem" and "measured_error" not in c.estimate["levels"]["fem2d"]
