@@ -123,32 +123,38 @@ def floats(s: str, name: str) -> list[float]:
 
 
 def chart(runs, path_base, title):
+    """CPU time against agreement: worst (left) and median (right) |Δω|/width over k and
+    L, T, R; time runs against the modes at the same b, modes runs against the finest b."""
+    from matplotlib.ticker import FuncFormatter
+
     from powderwaves.style import figure_style, savefig
 
     with figure_style() as plt:
-        fig, ax = plt.subplots(figsize=(6.0, 4.2))
+        fig, axes = plt.subplots(1, 2, figsize=(9.0, 3.8), sharex=True)
         bs = sorted({r["broadening"] for r in runs})
         colors = dict(zip(bs, plt.rcParams["axes.prop_cycle"].by_key()["color"]))
-        for b in bs:
-            t = sorted([r for r in runs if r["method"] == "time" and r["broadening"] == b], key=lambda r: r["decay"])
-            if t:
-                ax.plot([r["cpu_s"] for r in t], [max(r["agree_same_b"]["worst"], 1e-6) for r in t], "o-",
-                        color=colors[b], label=f"time, b = {b:g} (vs modes, same b)")
-                for r in t:
-                    ax.annotate(f"{r['decay']:g}", (r["cpu_s"], max(r["agree_same_b"]["worst"], 1e-6)),
-                                textcoords="offset points", xytext=(4, 3), fontsize=7, color=colors[b])
-            m = [r for r in runs if r["method"] == "modes" and r["broadening"] == b]
-            for r in m:
-                y = r["agree_fine"]["worst"]
-                if y > 0:
-                    ax.plot([r["cpu_s"]], [y], "s", color=colors[b], mfc="none", ms=8,
-                            label=f"modes, b = {b:g} (vs modes, finest b)")
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.set_xlabel("CPU time [s] (user + system)")
-        ax.set_ylabel(r"worst $|\Delta\omega|$ / width over $k$ and L, T, R")
-        ax.set_title(title, fontsize=9)
-        ax.legend(fontsize=7)
+        for ax, stat in zip(axes, ("worst", "median")):
+            for b in bs:
+                t = sorted([r for r in runs if r["method"] == "time" and r["broadening"] == b], key=lambda r: r["decay"])
+                if t:
+                    y = [max(r["agree_same_b"][stat], 1e-7) for r in t]
+                    ax.plot([r["cpu_s"] for r in t], y, "o-", color=colors[b], label=f"time, b = {b:g} (vs modes, same b)")
+                    for r, yy in zip(t, y):
+                        ax.annotate(f"{r['decay']:g}", (r["cpu_s"], yy), textcoords="offset points", xytext=(4, 3),
+                                    fontsize=7, color=colors[b])
+                for r in [r for r in runs if r["method"] == "modes" and r["broadening"] == b]:
+                    y = r["agree_fine"][stat]
+                    if y > 0:
+                        ax.plot([r["cpu_s"]], [y], "s", color=colors[b], mfc="none", ms=8,
+                                label=f"modes, b = {b:g} (vs modes, finest b)")
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+            ax.xaxis.set_minor_formatter(FuncFormatter(lambda v, _: ""))
+            ax.set_xlabel("CPU time [s] (user + system)")
+            ax.set_ylabel(rf"{stat} $|\Delta\omega|$ / width over $k$ and L, T, R")
+        axes[1].legend(fontsize=6.5, loc="lower left")
+        fig.suptitle(title + " (labels: decay)", fontsize=9)
         fig.tight_layout()
         savefig(fig, path_base + ".png")
         savefig(fig, path_base + ".pdf")
@@ -165,7 +171,14 @@ def main(argv=None):
     ap.add_argument("--decay", default=None, help="explicit decay list (overrides --n-decay)")
     ap.add_argument("--modes-max", type=int, default=3000, help="largest network for the dense modes reference")
     ap.add_argument("--out", default=None)
+    ap.add_argument("--replot", action="store_true", help="redraw the chart from PACKING = a saved bench_dispersion.json")
     a = ap.parse_args(argv)
+    if a.replot:
+        res = json.load(open(a.packing))
+        base = os.path.join(a.out or os.path.dirname(a.packing), "bench_dispersion")
+        chart(res["runs"], base, f"{os.path.basename(res['packing'])}, {res['n_network']} grains, k ∥ "
+              f"{res['direction']} ≤ {res['kmax']:g}; reference: {res['reference']}")
+        return
     if not os.path.isfile(a.packing):
         sys.exit(f"bench_dispersion: no packing file {a.packing!r}")
     bs = floats(a.broadening, "--broadening")
