@@ -229,7 +229,7 @@ def main(argv=None):
     load1 = os.getloadavg()
     print(f"load average at the end {load1[0]:.1f} {load1[1]:.1f} {load1[2]:.1f}")
     refname = "modes" if use_modes else f"time decay {max(decays):g}"
-    print(f"\n| method | b | decay | wall [s] | CPU [s] | worst/median |dω|/width vs {refname} same b | worst vs {refname} b={bfine:g} | worst L / T / R (same b) |")
+    print(f"\n| method | b | decay | wall [s] | CPU [s] | worst / median abs(Δω)/width vs {refname}, same b | worst vs {refname} b={bfine:g} | worst L / T / R (same b) |")
     print("|---|---|---|---|---|---|---|---|")
     for r in runs:
         s, f = r["agree_same_b"], r["agree_fine"]
