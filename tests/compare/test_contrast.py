@@ -60,9 +60,12 @@ def test_classical_and_cosserat_agree_far_below_the_gap_and_differ_in_it(cossera
             assert e["energy_fraction"] < 0.02
         elif row["polarization"] == "S":  # inside the transverse gap: the energy stays at the wall
             assert e["energy_fraction"] > 0.2
+            # at the end of the run, timed by C_s (the classical S front has crossed the
+            # sample): the gap keeps about a third of the energy at the wall (the part of the
+            # drive's spectrum outside the gap travels), the classical medium keeps none
             f_coss = row["dem"]["fraction"][-1]
             f_cl = row["models"]["classical"]["fraction"][-1]
-            assert f_coss > 0.5 > f_cl
+            assert f_coss > 0.25 and f_cl < 0.01 and f_coss > 30 * f_cl
     # the classical run travels at C_s = sqrt(G / rho) at 30 % of the amplitude
     s = [r for r in c.rows if r["polarization"] == "S" and r["omega"] == 0.05][0]
     assert abs(s["models"]["classical"]["arrival"]["0.3"] / mat.Cs - 1) < 0.02
