@@ -1,5 +1,14 @@
 """Side by side: this engine vs LAMMPS (pair_style granular, hooke normal + linear_history
-tangential, atom_style sphere, 2D) on the same dense packing, on one core and on two.
+tangential, atom_style sphere, 2D) on the same dense packing, on one core and on two, in three
+states measured in the same run:
+
+* ``sorted``: static (fixed cell), grains numbered along x (neighbours close in memory);
+* ``random``: the same grains in a random order (what a code gets that never sorts; the memory
+  access of the pair loop is then random);
+* ``compress``: a compression rung, sorted order: this engine's barostat drives the cell to
+  ``--compress-pressure`` × P (inertial-number cap 0.03), and LAMMPS gets ``fix deform`` with
+  the same total strain of each axis at a constant rate over the same steps, so that both
+  rebuild their neighbour lists many times (the rebuild counts are printed).
 
 Same grains, positions, stiffnesses K_n = K_t = 1e5, μ = 0.3, normal damping 0.5 of
 critical, time step 0.1 t0, fixed periodic cell; skin 0.1 d_max for both, and LAMMPS also
@@ -11,6 +20,7 @@ show the work is the same. Two cores: powderwaves on 2 numba threads against LAM
 MPI ranks (``mpirun``, if installed). Skips cleanly if ``lmp`` is not installed.
 
     python bench/bench_dem_lammps.py [--packing FILE.h5] [--steps 2000] [--repeats 2] [--cores 1,2]
+        [--compress-pressure 10]
 """
 from __future__ import annotations
 
@@ -42,18 +52,23 @@ fix 2 all enforce2d
 timestep {dt}
 thermo {steps}
 run {warm}
+{deform}
 run {steps}
 """
 
 
-def run_lammps(lmp, pk, nprocs, skin, steps, eta, Kn, dt):
+def run_lammps(lmp, pk, nprocs, skin, steps, eta, Kn, dt, scale=None):
+    """ns per particle-step of the timed run, Ave neighs/atom, neighbour list builds of the timed
+    run; ``scale``: (s_x, s_y), the cell scaled by fix deform over the timed run (remap x)."""
     from dem.lammps import write_lammps_data
 
     with tempfile.TemporaryDirectory() as d:
         data = os.path.join(d, "state.data")
         write_lammps_data(data, pk)
         with open(os.path.join(d, "in.bench"), "w") as f:
-            f.write(LMP_IN.format(data=data, kn=Kn, kt=Kn, eta=eta, skin=skin, dt=dt, steps=steps, warm=50))
+            deform = "" if scale is None else f"fix 3 all deform 1 x scale {scale[0]!r} y scale {scale[1]!r} remap x"
+            f.write(LMP_IN.format(data=data, kn=Kn, kt=Kn, eta=eta, skin=skin, dt=dt, steps=steps, warm=50,
+                                  deform=deform))
         cmd = [lmp, "-in", "in.bench", "-log", "log.lammps", "-screen", "none"]
         if nprocs > 1:
             cmd = [shutil.which("mpirun"), "--allow-run-as-root", "--oversubscribe", "-np", str(nprocs)] + cmd
@@ -65,7 +80,20 @@ def run_lammps(lmp, pk, nprocs, skin, steps, eta, Kn, dt):
     loops = re.findall(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", log)
     sec, procs, nsteps, atoms = loops[-1]
     aven = re.findall(r"Ave neighs/atom = ([0-9.eE+-]+)", log)
-    return float(sec) / int(nsteps) / int(atoms) * 1e9, (aven[-1] if aven else "?")
+    builds = re.findall(r"Neighbor list builds = (\d+)", log)
+    return (float(sec) / int(nsteps) / int(atoms) * 1e9, (aven[-1] if aven else "?"),
+            int(builds[-1]) if builds else -1)
+
+
+def reorder(pk, order):
+    """The grains of ``pk`` renumbered by ``order``, contacts refilled from the geometry (zero
+    springs), so that every state of the comparison is built the same way."""
+    from dem.io import Packing
+    from dem.lammps import fill_contacts
+
+    out = Packing(lengths=list(pk.lengths), position=pk.position[order].copy(), radius=pk.radius[order].copy(),
+                  params=dict(pk.params))
+    return fill_contacts(out)
 
 
 def main():
@@ -74,6 +102,8 @@ def main():
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--cores", default="1,2", help="core counts to compare (default 1,2)")
+    ap.add_argument("--compress-pressure", type=float, default=10.0,
+                    help="compress state: target pressure as a multiple of the state's (default 10)")
     a = ap.parse_args()
     lmp = shutil.which("lmp") or shutil.which("lmp_serial")
     if lmp is None:
@@ -104,23 +134,38 @@ def main():
     cores = [int(c) for c in a.cores.split(",")]
     if numba.config.NUMBA_NUM_THREADS < 2 or not shutil.which("mpirun"):
         cores = [1]
+    x = np.mod(pk.position[:, 0], pk.lengths[0])
+    states = {"sorted": reorder(pk, np.argsort(x, kind="stable")),
+              "random": reorder(pk, np.random.default_rng(1).permutation(pk.n))}
+    states["compress"] = states["sorted"]
     for rep in range(a.repeats):
         for nc in cores:
             numba.set_num_threads(nc)
-            sim = Sim.from_packing(pk, damping=0.5, skin=skin)
-            sim.dt = dt_t0
-            sim.serial = nc == 1
-            sim.step(50)
-            t = time.perf_counter()
-            sim.step(a.steps)
-            ours = (time.perf_counter() - t) / a.steps / pk.n * 1e9
-            print(f"[{rep}] {nc} core(s): powderwaves {ours:.1f} ns/particle-step ({nc} thread(s), {a.steps} steps, "
-                  f"rebuilds {sim.rebuilds}; half list {len(sim.nbr) / pk.n:.2f} pairs/grain, "
-                  f"{2 * int((sim.act != 0).sum()) / pk.n:.2f} contacts/grain)", flush=True)
-            for lskin in (skin, 0.3):
-                ns, aven = run_lammps(lmp, pk, nc, lskin, a.steps, eta, Kn, dt_t0 * t0)
-                print(f"[{rep}] {nc} core(s): LAMMPS skin {lskin}: {ns:.1f} ns/particle-step ({nc} MPI rank(s), "
-                      f"Ave neighs/atom {aven}); LAMMPS / powderwaves = {ns / ours:.2f}", flush=True)
+            for name, st in states.items():
+                sim = Sim.from_packing(st, damping=0.5, skin=skin)
+                sim.dt = dt_t0
+                sim.serial = nc == 1
+                sim.step(50)
+                scale = None
+                if name == "compress":
+                    sim.set_barostat(a.compress_pressure * max(sim.pressure(), 1e-3), inertial_number=0.03)
+                L0 = sim.L.copy()
+                r0 = sim.rebuilds
+                t = time.perf_counter()
+                sim.step(a.steps)
+                ours = (time.perf_counter() - t) / a.steps / pk.n * 1e9
+                if name == "compress":
+                    scale = tuple(float(v) for v in sim.L / L0)
+                print(f"[{rep}] {name:8s} {nc} core(s): powderwaves {ours:.1f} ns/particle-step ({nc} thread(s), "
+                      f"{a.steps} steps, rebuilds {sim.rebuilds - r0}"
+                      + (f", strain {1 - scale[0]:.2e} {1 - scale[1]:.2e}" if scale else "")
+                      + f"; half list {len(sim.nbr) / pk.n:.2f} pairs/grain, "
+                      f"{2 * int((sim.act != 0).sum()) / pk.n:.2f} contacts/grain)", flush=True)
+                for lskin in (skin, 0.3):
+                    ns, aven, builds = run_lammps(lmp, st, nc, lskin, a.steps, eta, Kn, dt_t0 * t0, scale)
+                    print(f"[{rep}] {name:8s} {nc} core(s): LAMMPS skin {lskin}: {ns:.1f} ns/particle-step "
+                          f"({nc} MPI rank(s), Ave neighs/atom {aven}, list builds {builds}); "
+                          f"LAMMPS / powderwaves = {ns / ours:.2f}", flush=True)
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     return 0
 
