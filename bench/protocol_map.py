@@ -43,6 +43,7 @@ POINTS = {
     "drag0": ("drag", "drag = drag_relax = 0", {"assembly": DRAG0}),
     "default_D0": ("D0", "default, D0 = 1e-3", {"contact": {"D0": 1e-3}}),
     "drag0_D0": ("D0", "drag 0, D0 = 1e-3", {"assembly": DRAG0, "contact": {"D0": 1e-3}}),
+    "drag0_D0.0003": ("D0", "drag 0, D0 = 3e-4", {"assembly": DRAG0, "contact": {"D0": 3e-4}}),
     "drag0_hot": ("agg_internal_damping", "drag 0, agg_internal_damping = 0",
                   {"assembly": dict(DRAG0, agg_internal_damping=0.0)}),
     "drag0_hot_D0": ("D0", "drag 0, hot clusters, D0 = 1e-3",

@@ -261,3 +261,89 @@ def long_wave_modes(pk, n_modes: int = 60, min_weight: float = 0.5) -> dict:
             "shear_velocity": [o / kx for o in shear[:2]], "compression_velocity": [o / kx for o in comp[:2]],
             "shear_centroid_velocity": cen["y"], "compression_centroid_velocity": cen["x"],
             "shear_weight": spec["y"][0], "compression_weight": spec["x"][0]}
+
+
+def christoffel_velocities(C, rho: float, n) -> tuple[np.ndarray, np.ndarray]:
+    """Plane-wave velocities [d_max ω*] and polarizations of the static tensor ``C`` (4×4 over
+    vec(E) = xx, xy, yx, yy, W = ½ E_ab C_abcd E_cd, E_ab = ∂u_a/∂x_b) along the unit vector
+    ``n``: the Christoffel matrix Γ_ac = C_abcd n_b n_d, ρ c² its eigenvalues (ascending: the
+    quasi-shear wave first), the columns of the second array their polarizations."""
+    C = np.asarray(C, float).reshape(2, 2, 2, 2)
+    n = np.asarray(n, float) / np.linalg.norm(n)
+    gam = np.einsum("abcd,b,d->ac", C, n, n)
+    gam = 0.5 * (gam + gam.T)
+    lam, vec = np.linalg.eigh(gam)
+    return np.sqrt(np.maximum(lam, 0.0) / rho), vec
+
+
+def bloch_spectrum(pk, harmonics=((1, 0), (2, 0), (0, 1), (1, 1), (1, -1)), n_modes: int = 250,
+                   moduli: dict | None = None) -> dict:
+    """The long-wave spectrum of the periodic packing over several wavevectors, a check of the
+    static moduli that disorder cannot fool by splitting one wave into several modes.
+
+    The lowest ``n_modes`` non-zero eigenpairs of K φ = ω² M φ (shift-invert Lanczos; grains
+    without a contact left out, as many more pairs asked for as the zero modes of the rest, as
+    in :func:`long_wave_modes`) are projected on the plane waves e^{i k·r} p of each
+    wavevector k = 2π (h/L_x, l/L_y) of ``harmonics`` and each polarization p of the static
+    tensor along k (:func:`christoffel_velocities`: quasi-shear ``T``, quasi-longitudinal
+    ``L``). The weight of mode n is W_n = |Σ_i m_i φ_n,i·p e^{i k·r_i}|² / Σ_i m_i (mass-normalized
+    modes: Σ_n W_n = 1 over the complete set; ``weight`` is the part the modes found hold).
+    For each (k, p): the spectral centroid Σ W_n ω_n / (|k| Σ W_n) and the weighted median
+    frequency over |k| [d_max ω*] against the static velocity along k. A wrong modulus moves
+    all of them together; disorder spreads each wave over modes on both sides of it.
+    Returns ``waves`` (one dict per (k, p)) and, per polarization, the mean over k of the
+    ratios centroid/static and median/static (``T_centroid_ratio``, ``T_median_ratio``, ...)
+    and the smallest captured weight (``T_weight_min``, ...).
+    """
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spl
+
+    mod = moduli if moduli is not None else compute_moduli(pk, with_omega0=False)
+    net = linear.network_from_packing(pk)
+    _, info = linear.backbone(net.n, net.ci, net.cj)
+    deg = np.bincount(net.ci, minlength=net.n) + np.bincount(net.cj, minlength=net.n)
+    net = net.subset(deg > 0)
+    n_zero = int(info["expected_zero_modes"]) - 3 * int(info["n_rattlers"])
+    K = linear.stiffness(net)
+    md = net.mass_diag()
+    s = 1.0 / np.sqrt(md)
+    A = (sp.diags(s) @ K @ sp.diags(s)).tocsc()
+    sig = -1e-6
+    lu = spl.splu((A - sig * sp.identity(A.shape[0])).tocsc())
+    op = spl.LinearOperator(A.shape, matvec=lu.solve, dtype=float)
+    w, V = spl.eigsh(A, k=min(n_modes + max(n_zero, 0) + 8, A.shape[0] - 2), sigma=sig, OPinv=op)
+    keep = w > 1e-8
+    om = np.sqrt(w[keep])
+    order = np.argsort(om)
+    om = om[order]
+    phi = (V[:, keep] * s[:, None])[:, order]
+    ux, uy = phi[0::3], phi[1::3]
+    m = net.mass
+    msum = float(m.sum())
+    L = np.asarray(net.lengths, float)
+    rho = float(mod["rho"])
+    waves = []
+    for h, l in harmonics:
+        k = 2 * np.pi * np.array([h / L[0], l / L[1]])
+        kn = float(np.linalg.norm(k))
+        c_static, pol = christoffel_velocities(mod["C_tensor"], rho, k)
+        ph = np.exp(1j * (net.position @ k))
+        for j, name in enumerate("TL"):
+            p = pol[:, j]
+            amp = (m * ph) @ (ux * p[0] + uy * p[1])
+            W = np.abs(amp) ** 2 / msum
+            tot = float(W.sum())
+            cen = float((W * om).sum() / tot / kn) if tot > 0 else float("nan")
+            cum = np.cumsum(W)
+            med = float(om[np.searchsorted(cum, 0.5 * tot)] / kn) if tot > 0 else float("nan")
+            waves.append({"harmonic": [int(h), int(l)], "k": kn, "polarization": name,
+                          "direction": (k / kn).tolist(), "static_velocity": float(c_static[j]),
+                          "centroid_velocity": cen, "median_velocity": med, "weight": tot,
+                          "omega_max_found": float(om[-1])})
+    out = {"waves": waves, "n_modes": int(len(om)), "n_zero": int(np.sum(~keep))}
+    for name in "TL":
+        ws = [x for x in waves if x["polarization"] == name]
+        out[f"{name}_centroid_ratio"] = float(np.mean([x["centroid_velocity"] / x["static_velocity"] for x in ws]))
+        out[f"{name}_median_ratio"] = float(np.mean([x["median_velocity"] / x["static_velocity"] for x in ws]))
+        out[f"{name}_weight_min"] = float(min(x["weight"] for x in ws))
+    return out

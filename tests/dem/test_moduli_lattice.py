@@ -86,3 +86,26 @@ def test_triangular_lattice_exact_moduli(tmp_path, kt):
     assert out["Cp"] == pytest.approx(np.sqrt((lam + 2 * mu) / rho), rel=1e-9)
     assert out["Cs"] == pytest.approx(np.sqrt(mu / rho), rel=1e-9)
     assert set(out["units"]) >= {"moduli", "omega", "velocity"}
+
+
+def test_bloch_spectrum_triangular_lattice(lattice):
+    """On the perfect lattice every plane wave is a Bloch eigenmode (or a pair of degenerate
+    ones): the weighted median and centroid frequencies of each (k, polarization) are that
+    mode, the weight is (almost) all in it, and its velocity is the static Christoffel velocity
+    up to the lattice dispersion, below it by less than (k a)²/12 (a nearest-neighbour chain:
+    ω = (2c/a) sin(ka/2), relative drop (ka)²/24). The wavevectors 2π/L_x, 4π/L_x, 2π/L_y and
+    the diagonals; the static velocities are √(C11/ρ) = √1.5 and √(G/ρ) = √0.75 d_max ω* in
+    every direction (the lattice is isotropic)."""
+    from dem.moduli import bloch_spectrum
+
+    pk = lattice(24, 14)
+    a = 1.0 - 1.0 / KN
+    b = bloch_spectrum(pk, n_modes=60)
+    assert len(b["waves"]) == 10
+    for w in b["waves"]:
+        static = np.sqrt(1.5 if w["polarization"] == "L" else 0.75)
+        assert w["static_velocity"] == pytest.approx(static, rel=1e-4)
+        assert w["weight"] > 0.98
+        assert w["median_velocity"] == pytest.approx(w["centroid_velocity"], rel=1e-6)
+        drop = 1 - w["median_velocity"] / w["static_velocity"]
+        assert 0 <= drop < (w["k"] * a) ** 2 / 12, w

@@ -1,5 +1,5 @@
 """Slow physics checks on a real cohesive packing (``dem pack``, seed protocol, P* = 1):
-the longest Bloch waves against √(C11/ρ) and √(G/ρ), the low-frequency time of flight, energy localized near the driven wall
+the spectrum of the longest Bloch waves against the static tensor, the low-frequency time of flight, energy localized near the driven wall
 at high frequency (seed Fig. 13), energy conserved after the drive. Set PW_PACKING to an
 existing packing file to skip the (long) packing stage."""
 import json
@@ -25,33 +25,34 @@ def test_real_packing_waves(tmp_path):
     f = os.environ.get("PW_PACKING")
     if not f:
         f = tmp_path / "p.h5"
-        # N = 1600: at N = 400 (seed 3) the longest compressional wave is shared by ~10 modes
-        # between 0.46 and 0.78 d_max ω* (none holds half of it), so the single-mode check
-        # below has nothing to compare; at N = 1600 and 6300 it has.
+        # N = 1600: the smallest cell whose longest waves (18-50 d_max) are long against the
+        # grain and the disorder's correlation length (measured ratios below)
         _dem("pack", "--n", "1600", "--seed", "1", "--out", f, "--json")
     m = _dem("moduli", f, "--json")
     assert 0 < m["alpha"] <= m["alpha_affine"]
-    # independent check of the static moduli: the phase velocities of the longest Bloch waves
-    # of the periodic packing agree with the static velocities within 15 % (measured: N = 6300
-    # −1 … +7 %; N = 1600 −12.4 … +6 %: at k = 2π/L_x the wave spans a few tens of grains, and
-    # the disorder splits the shear wave into a pair of modes, e.g. −12.4 % and +1.4 % on the
-    # seed-1 packing of 2026-12-15, which failed the earlier 12 % bound; a wrong modulus, e.g.
-    # G off by 1.5×, moves the velocity by 22 %)
+    # independent check of the static moduli by the longest Bloch waves of the periodic
+    # packing. One mode per wave is not an observable of a disordered packing: at N = 1600
+    # the shear wave at k = 2π/L_x splits into modes at −19.8 % and +31 % of C_s (seed 1). So
+    # each of five wavevectors (2π/L_x, 4π/L_x, 2π/L_y and the two diagonals) and each
+    # polarization of the static tensor along it is measured by the weighted median frequency
+    # of its spectral weight over the lowest modes (dem.moduli.bloch_spectrum), and the mean
+    # over the k of median/static is compared. The centroid is not: the shear weight has a
+    # high-frequency tail (centroid +10 % at N = 6300 where the median is +1 %).
+    # Measured (median/static, mean over the k): N = 1600 seed 1 T +12.4 % (per k +3 … +22 %),
+    # L +7.5 %; N = 6300 seed 1 T +1.4 %, L +1.1 %. The finite-k waves of the smaller cell
+    # are stiffer than the static response (the non-affine relaxation is not complete over a
+    # wavelength of 18-50 d_max in a backbone near isostaticity, z_bb 3.18): above 1 on both.
+    # A wrong modulus, G or C11 off by 1.5×, moves every ratio by the factor 1.22 or 0.82:
+    # bounds 0.95 … 1.15 reject it in both directions on both packings (1600: 1.37 or 0.92;
+    # 6300: 1.24 or 0.83).
     from dem.io import read_packing
-    from dem.moduli import long_wave_modes
+    from dem.moduli import bloch_spectrum
 
-    lw = long_wave_modes(read_packing(f))
-    # the shear wave keeps single modes; the compressional wave is spread by disorder over
-    # many modes in the looser packings (z ≈ 3.0, 10 % rattlers: no mode above half its
-    # weight), so its spectral centroid over the modes found is compared (measured on the
-    # N = 1600 seeds 1, 2 and N = 6300 seed 1 packings: +4.6, +2.9, 0.0 % against C_p)
-    assert len(lw["shear_velocity"]) >= 1
-    for v in lw["shear_velocity"]:
-        assert abs(v / m["Cs"] - 1) < 0.15
-    for v in lw["compression_velocity"]:
-        assert abs(v / m["Cp"] - 1) < 0.15
-    assert lw["compression_weight"] > 0.9  # the modes found hold the whole k_x wave
-    assert abs(lw["compression_centroid_velocity"] / m["Cp"] - 1) < 0.12
+    bs = bloch_spectrum(read_packing(f))
+    for wv in bs["waves"]:
+        assert wv["weight"] > 0.85, wv  # the modes found hold the wave
+    for pol in "TL":
+        assert 0.95 < bs[f"{pol}_median_ratio"] < 1.15, (pol, bs[f"{pol}_median_ratio"])
     out = tmp_path / "w.h5"
     w = _dem("waves", f, "--polarization", "P,S", "--omega", "0.1,8", "--out", out, "--json")
     res = {(r["polarization"], r["omega"]): r for r in w["results"]}
