@@ -6,7 +6,9 @@ parameters changed: the ladder drag (``drag``, ``drag_relax``), the aggregation 
 (``agg_internal_damping``: 0 = hot clusters, and its rate), the collision damping of the
 aggregation (``damping_agg``), the compression damping (``damping``), the inertial-number cap
 of the ladder (``inertial_number``) and the attraction range (``D0``). For each point and
-seed it packs (dem.assemble, the engine of ``dem pack``), then measures
+seed it packs (dem.assemble, the engine of ``dem pack``), then measures (a packing already in ``--workdir`` under the point's name,
+``<point>_n<N>_s<seed>.h5``, e.g. made by ``dem pack`` with the point's options, is measured
+as it is)
 
 * Φ, z, z of the backbone (grains left after peeling those with < 2 contacts), the fractions
   of grains with no contact and with exactly one;
@@ -90,16 +92,21 @@ def measure_point(point: str, n: int, seed: int, workdir: str, omega: float = 0.
     from dem import measure, waves
     from dem.assemble import assemble
     from dem.commands.pack import _history_summary
-    from dem.io import write_packing
+    from dem.io import read_packing, write_packing
     from dem.moduli import compute_moduli
 
     cp, sp, ap = params_of(point, n, seed)
     path = os.path.join(workdir, f"{point}_n{n}_s{seed}.h5")
-    t0 = time.perf_counter()
-    final, ladder, info = assemble(ap, cp, sp, out=path)
-    t_pack = time.perf_counter() - t0
-    final.config = dict(final.config, history=info["history"], rebuilds=info["rebuilds"])
-    write_packing(path, final, ladder)
+    if os.path.exists(path):  # made before, e.g. by `dem pack` with the point's options: measured as it is
+        final = read_packing(path)
+        info = {"history": final.config.get("history", []), "steps": final.steps}
+        t_pack = float("nan")
+    else:
+        t0 = time.perf_counter()
+        final, ladder, info = assemble(ap, cp, sp, out=path)
+        t_pack = time.perf_counter() - t0
+        final.config = dict(final.config, history=info["history"], rebuilds=info["rebuilds"])
+        write_packing(path, final, ladder)
     s = measure.summary(final)
     deg = np.bincount(final.ci, minlength=final.n) + np.bincount(final.cj, minlength=final.n)
     mod = compute_moduli(final)
