@@ -161,9 +161,9 @@ def aggregate(entries: dict) -> list[dict]:
 
 
 def table(rows: list[dict]) -> str:
-    head = ("| point | N | seeds | Φ | z | z_bb | f0 | f1 | C11 | G | α | ω0 | v_P 1 % | v_P 30 % | "
-            "v_S 1 % | v_S 30 % | conv |")
-    lines = [head, "|" + "---|" * 17]
+    head = ("| point | N | seeds | Φ | z | z_bb | f0 | f1 | C11 | G | α | ω0 | C_p | v_P 1 % | v_P 30 % | "
+            "C_s | v_S 1 % | v_S 30 % | conv |")
+    lines = [head, "|" + "---|" * 19]
     for r in rows:
         def c(f, fmt):
             sd = r[f + "_sd"]
@@ -171,11 +171,11 @@ def table(rows: list[dict]) -> str:
         lines.append(f"| {r['point']} | {r['n']} | {','.join(map(str, r['seeds']))} | {c('phi', '.3f')} | "
                      f"{c('z', '.2f')} | {c('z_backbone', '.2f')} | {r['contactless_fraction']:.3f} | "
                      f"{r['single_contact_fraction']:.3f} | {c('C11', '.3f')} | {c('G', '.3f')} | "
-                     f"{c('alpha', '.3f')} | {r['omega0']:.2f} | {r['vP_1']:.3f} | {r['vP_30']:.3f} | "
-                     f"{r['vS_1']:.3f} | {r['vS_30']:.3f} | {'yes' if r['converged'] else 'no'} |")
+                     f"{c('alpha', '.3f')} | {r['omega0']:.2f} | {r['Cp']:.3f} | {r['vP_1']:.3f} | {r['vP_30']:.3f} | "
+                     f"{r['Cs']:.3f} | {r['vS_1']:.3f} | {r['vS_30']:.3f} | {'yes' if r['converged'] else 'no'} |")
     t = SEED_TARGET
     lines.append(f"| seed paper | 6300 | | {t['phi']:.2f} | {t['z']:.1f} | | | | {t['C11']:.2f} | {t['G']:.2f} | "
-                 f"{t['alpha']:.3f} | {t['omega0']:.1f} | C_p {t['Cp']:.3f} | | C_s {t['Cs']:.3f} | | |")
+                 f"{t['alpha']:.3f} | {t['omega0']:.1f} | {t['Cp']:.3f} | | | {t['Cs']:.3f} | | | |")
     return "\n".join(lines)
 
 
