@@ -18,6 +18,10 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--out", required=True, help="output folder for the PNG figures (created if missing; its parent must exist)")
     w.add_argument("--json", action="store_true", help="print one JSON object (the figure list) as the last line")
     _add_dispersion(sub)
+    from .study import add_arguments as add_study
+
+    add_study(sub.add_parser("study", help="a whole study from a scene: packing, moduli, DEM waves, continuum, "
+                                           "dispersion, report (cached; a rerun reuses what is done)"))
     return p
 
 
@@ -136,7 +140,13 @@ def _plot_waves(args) -> int:
     return 0
 
 
-COMMANDS = {"observables": _observables, "plot-waves": _plot_waves, "dispersion": _dispersion}
+def _study(args) -> int:
+    from .study import run
+
+    return run(args)
+
+
+COMMANDS = {"observables": _observables, "plot-waves": _plot_waves, "dispersion": _dispersion, "study": _study}
 
 
 def main(argv=None) -> int:

@@ -1,0 +1,471 @@
+"""``python -m compare study SCENE.toml --out DIR``: a whole DEM-against-continuum study, cached.
+
+Stages, in order (each a function of this module)::
+
+    packing (per sample) ─► moduli (per sample) ─► waves (DEM; sample × polarization × ω)
+                       │                      └──► continuum (model × sample × polarization × ω)
+                       └─► dispersion (first or every sample)
+    all of them ─► report (DIR/report.html, DIR/results.json, DIR/figures/)
+
+Cache. Every stage result lives in ``DIR/cache/<stage>-<key>/``; ``key`` is a hash of the
+stage's resolved parameters, the keys of the entries it reads (so a changed parameter changes
+the key of its stage and of every stage downstream, and of nothing else) and the code version
+(the package version and a hash of the source files of the packages the stage runs). An entry
+is complete when its ``entry.json`` exists, written atomically last, after the entry's own
+files (also written atomically): a rerun reuses every complete entry, an interrupted study
+finds the entries done before the interruption and redoes only the rest; an interrupted
+packing resumes from the DEM's own checkpoint in its entry (``dem pack --resume``'s).
+
+Sweep items (the DEM waves and the continuum runs) go through :func:`run_items`, serial
+here; each item reads and writes its own cache entry, so a parallel runner with the same
+signature (``compare.sweep``) computes the same files.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import time
+from dataclasses import asdict, dataclass, field
+
+from powderwaves.cli import dumps, write_text_atomic
+from powderwaves.errors import InputError, Unconverged
+
+STAGES = ("packing", "moduli", "waves", "continuum", "dispersion", "report")
+# the packages (folders) whose source files make the code version of each stage
+STAGE_CODE = {"packing": ("dem", "powderwaves"), "moduli": ("dem", "powderwaves"),
+              "waves": ("dem", "powderwaves"), "continuum": ("cosserat", "powderwaves"),
+              "dispersion": ("dem", "powderwaves", "compare/dispersion.py"),
+              "report": ("compare", "dem", "cosserat", "powderwaves")}
+ENTRY = "entry.json"
+CLASSICAL_ALPHA = 1e-6  # "classical": the reduced Cosserat medium with α = 1e-6 G, rotations decoupled
+
+_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+_code_cache: dict = {}
+
+
+def code_version(stage: str) -> str:
+    """The package version and a hash of the source files the stage runs (module doc)."""
+    if stage in _code_cache:
+        return _code_cache[stage]
+    __version__ = package_version()
+    h = hashlib.sha256(str(__version__).encode())
+    for part in STAGE_CODE[stage]:
+        p = os.path.join(_ROOT, part)
+        files = [p] if p.endswith(".py") else sorted(
+            os.path.join(d, f) for d, _, fs in os.walk(p) for f in fs if f.endswith(".py"))
+        for f in files:
+            h.update(os.path.relpath(f, _ROOT).encode())
+            with open(f, "rb") as fh:
+                h.update(hashlib.sha256(fh.read()).digest())
+    _code_cache[stage] = f"{__version__}+{h.hexdigest()[:12]}"
+    return _code_cache[stage]
+
+
+def package_version() -> str:
+    """The installed powderwaves version ("unknown" when run from a checkout not installed)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("powderwaves")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def _key(stage: str, params: dict, deps: list) -> str:
+    text = json.dumps({"stage": stage, "params": params, "deps": list(deps), "code": code_version(stage)},
+                      sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclass
+class Entry:
+    """One cache entry: a stage's result for one set of inputs (module doc)."""
+
+    stage: str
+    params: dict
+    deps: list
+    root: str  # DIR/cache
+    key: str = ""
+
+    def __post_init__(self):
+        self.key = _key(self.stage, self.params, self.deps)
+
+    @property
+    def dir(self) -> str:
+        return os.path.join(self.root, f"{self.stage}-{self.key}")
+
+    def path(self, name: str) -> str:
+        return os.path.join(self.dir, name)
+
+    @property
+    def done(self) -> bool:
+        return os.path.exists(self.path(ENTRY))
+
+    def load(self) -> dict:
+        with open(self.path(ENTRY)) as f:
+            return json.load(f)["result"]
+
+    def save(self, result: dict, seconds: float) -> dict:
+        """Mark the entry complete (``entry.json``: its inputs, code version, result, time)."""
+        rec = {"stage": self.stage, "key": self.key, "params": self.params, "deps": self.deps,
+               "code": code_version(self.stage), "seconds": seconds, "result": result}
+        write_text_atomic(self.path(ENTRY), dumps(rec) + "\n")
+        return json.loads(dumps(result))
+
+    def seconds(self) -> float:
+        with open(self.path(ENTRY)) as f:
+            return float(json.load(f).get("seconds") or 0.0)
+
+
+def run_items(fn, items, desc: str = "items"):
+    """``[fn(item) for item in items]``, serial, with a progress bar (item k of n, the time
+    left). ``fn`` and the items are plain picklable objects (a module-level function and
+    dicts), so a distributed runner with the same signature can take its place."""
+    from powderwaves.cli import progress
+
+    out = []
+    with progress(total=len(items), desc=desc, unit="item") as bar:
+        for it in items:
+            bar.set_postfix_str(it.get("label", "") if isinstance(it, dict) else str(it))
+            out.append(fn(it))
+            bar.update(1)
+    return out
+
+
+def _cached(entry: Entry, compute) -> dict:
+    """The entry's result: loaded when complete, else ``compute(entry)`` then saved."""
+    if entry.done:
+        return entry.load()
+    os.makedirs(entry.dir, exist_ok=True)
+    t0 = time.perf_counter()
+    result = compute(entry)
+    return entry.save(result, time.perf_counter() - t0)
+
+
+# ------------------------------------------------------------------------------ stage work
+def compute_packing(entry: Entry) -> dict:
+    """The packing of one sample (dem.assemble), resumed from its checkpoint if one is there."""
+    from dem import measure
+    from dem.assemble import assemble
+    from dem.commands.pack import _history_summary
+    from dem.io import checkpoint_path, write_packing
+    from dem.params import SECTIONS
+    from powderwaves.cli import StageProgress
+
+    p = entry.params
+    cp, sp, ap = (SECTIONS[s](**p[s]) for s in ("contact", "sizes", "assembly"))
+    out = entry.path("packing.h5")
+    resume = os.path.exists(checkpoint_path(out))
+    with StageProgress(["aggregation"] + [f"P*={x:g}" for x in ap.pressures], desc=f"pack seed {ap.seed}") as bar:
+        final, ladder, info = assemble(ap, cp, sp, out=out, resume=resume, progress=bar,
+                                       log=lambda h: bar.stage_done(h.get("rung", -1) + 2), keep_checkpoint=True)
+    final.config = dict(final.config, history=info["history"], rebuilds=info["rebuilds"])
+    write_packing(out, final, ladder)
+    if os.path.exists(checkpoint_path(out)):
+        os.remove(checkpoint_path(out))
+    s = measure.summary(final)
+    s.update(seed=ap.seed, steps=int(info["steps"]), seconds=float(info["seconds"]), resumed=resume,
+             **_history_summary(info["history"]))
+    s["converged"] = bool(s["converged"] and s["aggregation_one_cluster"] and s["aggregation_static"])
+    return {"file": "packing.h5", "summary": s}
+
+
+def compute_moduli(entry: Entry, packing_file: str) -> dict:
+    from dem.io import read_packing
+    from dem.moduli import compute_moduli as moduli
+    from powderwaves.moduli import ModuliRecord
+
+    pk = read_packing(packing_file)
+    r = moduli(pk, omega0_duration=entry.params["omega0_duration"])
+    r["source"] = packing_file
+    ModuliRecord.from_moduli(r, pk.lengths, source=packing_file).write(entry.path("moduli.json"))
+    return {"file": "moduli.json", "moduli": r}
+
+
+_setups: dict = {}
+
+
+def _wave_setup(packing_file: str, wall_width: float):
+    from dem.io import read_packing
+    from dem.waves import WaveSetup
+
+    k = (packing_file, wall_width)
+    if k not in _setups:
+        _setups.clear()  # one packing at a time: the linear network of 6300 grains is large
+        _setups[k] = WaveSetup(read_packing(packing_file), wall_width=wall_width)
+    return _setups[k]
+
+
+def wave_item(item: dict) -> dict:
+    """One DEM wave run (sample, polarization, ω) into its cache entry; returns its result."""
+    entry = Entry(**item["entry"])
+
+    def compute(e):
+        from dem.waves import run_wave
+        from powderwaves.wavefile import write_waves
+
+        p = e.params
+        setup = _wave_setup(item["packing"], p["wall_width"])
+        r = run_wave(setup, p["polarization"], p["omega"], amplitude=p["amplitude"],
+                     t_end=p["t_end"] or None, cp=item["Cp"], safety=p["safety"], n_records=p["records"])
+        write_waves(e.path("waves.h5"), [r], model="dem-linear", config={"study": p, "packing": item["packing"]},
+                    source=item["packing"])
+        x = {k: r.extra[k] for k in ("dt", "steps", "t_end", "blew_up", "shadow_energy_drift") if k in r.extra}
+        return {"file": "waves.h5", "run": x}
+
+    return _cached(entry, compute)
+
+
+def continuum_material(model: str, rec):
+    """The Material of a continuum ``model`` for a moduli record (module doc of cosserat)."""
+    from cosserat.material import material_from_record
+
+    if model == "classical":
+        return material_from_record(rec, alpha=CLASSICAL_ALPHA * rec.G)
+    if model == "cosserat-static":
+        if rec.alpha is None or not rec.alpha > 0:
+            raise InputError(f"{rec.source}: the packing has no positive static couple modulus alpha "
+                             f"({rec.alpha!r}); model 'cosserat-static' cannot run")
+        return material_from_record(rec)
+    raise InputError(f"continuum model {model!r} is not available in this version")
+
+
+def continuum_item(item: dict) -> dict:
+    """One continuum run (model, sample, polarization, ω) into its cache entry."""
+    entry = Entry(**item["entry"])
+
+    def compute(e):
+        import math
+
+        from cosserat.cli import sample_size
+        from cosserat.waves import default_resolution, run_waves
+        from powderwaves.moduli import ModuliRecord
+        from powderwaves.wavefile import write_waves
+
+        p = e.params
+        rec = ModuliRecord.read(item["moduli"])
+        mat = continuum_material(p["model"], rec)
+        L, H, _ = sample_size(rec, p["length"] or None, None, p["wall_width"])
+        nps = default_resolution(mat, p["omega"], p["order"])
+        if p["dim"] == 1:
+            from cosserat.fem1d import Model1D
+
+            model = Model1D(mat, L, order=p["order"], n_per_slice=nps, height=H)
+        else:
+            from cosserat.fem2d import Model2D
+
+            model = Model2D(mat, L, H, order=p["order"], n_per_slice=nps, ny=max(1, int(math.ceil(H * nps))))
+        run, info = run_waves(model, p["polarization"], p["omega"], amplitude=p["amplitude"])
+        write_waves(e.path("waves.h5"), [run], model=f"{p['model']}-{p['dim']}d",
+                    config={"study": p, "material": mat.to_dict(), "length": L, "height": H},
+                    source=item["moduli"])
+        return {"file": "waves.h5", "material": mat.to_dict(), "length": L, "height": H,
+                "solver": {k: info[k] for k in ("dt", "steps", "blew_up", "t_end") if k in info}}
+
+    return _cached(entry, compute)
+
+
+def compute_dispersion(entry: Entry, packing_file: str) -> dict:
+    import pickle
+
+    from compare.dispersion import Dispersion
+    from dem.io import read_packing
+
+    p = entry.params
+    d = Dispersion(direction=p["direction"], kmax=p["kmax"], method=p["method"],
+                   broadening=p["broadening"]).compute(read_packing(packing_file))
+    tmp = entry.path("dispersion.pkl.tmp")
+    with open(tmp, "wb") as f:
+        pickle.dump(d, f)
+    os.replace(tmp, entry.path("dispersion.pkl"))
+    return {"file": "dispersion.pkl", "summary": d.as_dict(maps=False)}
+
+
+# ------------------------------------------------------------------------------ the study
+@dataclass
+class Plan:
+    """The entries of a study (keys from the parameters only, so a dry run knows them all)."""
+
+    packing: dict = field(default_factory=dict)  # seed -> Entry
+    moduli: dict = field(default_factory=dict)  # seed -> Entry
+    waves: dict = field(default_factory=dict)  # (seed, pol, ω) -> Entry
+    continuum: dict = field(default_factory=dict)  # (model, seed, pol, ω) -> Entry
+    dispersion: dict = field(default_factory=dict)  # seed -> Entry
+    report: Entry | None = None
+
+    def entries(self, stage: str) -> list:
+        return [self.report] if stage == "report" else list(getattr(self, stage).values())
+
+
+def plan(scene, out: str) -> Plan:
+    root = os.path.join(os.path.abspath(out), "cache")
+    ex, co = scene.experiment, scene.continuum
+    pl = Plan()
+    for seed in ex.samples:
+        cp, sp, ap = scene.packing_params(seed)
+        pe = Entry("packing", {"contact": asdict(cp), "sizes": asdict(sp), "assembly": asdict(ap)}, [], root)
+        pl.packing[seed] = pe
+        pl.moduli[seed] = me = Entry("moduli", asdict(scene.moduli), [pe.key], root)
+        for pol in ex.polarizations:
+            for w in ex.omegas:
+                pl.waves[(seed, pol, w)] = Entry(
+                    "waves", {"polarization": pol, "omega": w, "amplitude": ex.amplitude, "wall_width": ex.wall_width,
+                              "records": ex.records, "safety": ex.safety, "t_end": ex.t_end}, [pe.key, me.key], root)
+                for m in scene.models:
+                    pl.continuum[(m, seed, pol, w)] = Entry(
+                        "continuum", {"model": m, "dim": co.dim, "order": co.order, "length": co.length,
+                                      "polarization": pol, "omega": w, "amplitude": ex.amplitude,
+                                      "wall_width": ex.wall_width}, [me.key], root)
+        if scene.dispersion.enabled and (scene.dispersion.samples == "all" or seed == ex.samples[0]):
+            dp = {k: v for k, v in asdict(scene.dispersion).items() if k not in ("enabled", "samples")}
+            pl.dispersion[seed] = Entry("dispersion", dp, [pe.key], root)
+    deps = [e.key for s in STAGES[:-1] for e in pl.entries(s)]
+    rp = {"report": asdict(scene.report), "observables": asdict(scene.observables), "scene": scene.as_dict()}
+    pl.report = Entry("report", rp, deps, root)
+    return pl
+
+
+def describe(pl: Plan) -> dict:
+    """{stage: {"entries", "hits", "misses"}}: what a run would reuse and compute."""
+    out = {}
+    for s in STAGES:
+        es = pl.entries(s)
+        hits = sum(e.done for e in es)
+        out[s] = {"entries": len(es), "hits": hits, "misses": len(es) - hits}
+    return out
+
+
+REPORT_FILES = ("report.html", "results.json")
+
+
+def run_study(scene, out: str, runner=None, dry_run: bool = False, progress_disable: bool | None = None) -> dict:
+    """Run (or, ``dry_run``, only plan) the study of ``scene`` into the folder ``out``.
+
+    Returns {"stages": {stage: {entries, hits, misses, seconds}}, "report", "results", ...}:
+    the hits and misses found before the run (a miss is computed). ``runner``: the sweep
+    runner (signature of :func:`run_items`; default serial)."""
+    from powderwaves.cli import StageProgress, check_out, warn
+
+    check_out(out, folder=True)
+    pl = plan(scene, out)
+    before = describe(pl)
+    if dry_run:
+        return {"dry_run": True, "out": os.path.abspath(out), "stages": before,
+                "keys": {s: [e.key for e in pl.entries(s)] for s in STAGES}, "scene": scene.as_dict()}
+    os.makedirs(os.path.join(out, "cache"), exist_ok=True)
+    runner = runner or run_items
+    seconds = {}
+    ex = scene.experiment
+    with StageProgress(list(STAGES), desc="study", disable=progress_disable) as bar:
+        def stage(name, fn):
+            t0 = time.perf_counter()
+            r = fn()
+            seconds[name] = time.perf_counter() - t0
+            bar.stage_done()
+            return r
+
+        packs = stage("packing", lambda: {s: _cached(e, compute_packing) for s, e in pl.packing.items()})
+        bad = [s for s, r in packs.items() if not r["summary"]["converged"]]
+        if bad:
+            msg = f"packing of seed(s) {', '.join(map(str, bad))} ended unconverged at the step cap"
+            if not scene.study.accept_unconverged:
+                raise Unconverged(msg + " (kept in the cache; [study] accept_unconverged = true or "
+                                        "--accept-unconverged uses it)")
+            warn(msg + " (accepted)")
+        pfile = {s: pl.packing[s].path(packs[s]["file"]) for s in packs}
+        mods = stage("moduli", lambda: {s: _cached(e, lambda en, s=s: compute_moduli(en, pfile[s]))
+                                        for s, e in pl.moduli.items()})
+        mfile = {s: pl.moduli[s].path("moduli.json") for s in mods}
+        items = [{"entry": _spec(e), "packing": pfile[k[0]], "Cp": mods[k[0]]["moduli"]["Cp"],
+                  "label": f"seed {k[0]} {k[1]} ω={k[2]:g}"} for k, e in pl.waves.items()]
+        stage("waves", lambda: runner(wave_item, items, desc="DEM waves"))
+        citems = [{"entry": _spec(e), "moduli": mfile[k[1]], "label": f"{k[0]} seed {k[1]} {k[2]} ω={k[3]:g}"}
+                  for k, e in pl.continuum.items()]
+        stage("continuum", lambda: runner(continuum_item, citems, desc="continuum"))
+        stage("dispersion", lambda: {s: _cached(e, lambda en, s=s: compute_dispersion(en, pfile[s]))
+                                     for s, e in pl.dispersion.items()})
+
+        def report():
+            from compare.report import build_report
+
+            return _cached(pl.report, lambda en: build_report(scene, pl, en.dir))
+
+        stage("report", report)
+    _publish(pl.report, out)
+    stages = {s: dict(before[s], seconds=seconds.get(s, 0.0)) for s in STAGES}
+    return {"out": os.path.abspath(out), "report": os.path.join(os.path.abspath(out), "report.html"),
+            "results": os.path.join(os.path.abspath(out), "results.json"), "stages": stages,
+            "samples": ex.samples, "models": scene.models}
+
+
+def _spec(e: Entry) -> dict:
+    return {"stage": e.stage, "params": e.params, "deps": e.deps, "root": e.root}
+
+
+def _publish(entry: Entry, out: str) -> None:
+    """Copy the report entry's files to DIR (report.html, results.json, figures/), atomically each."""
+    for name in REPORT_FILES:
+        with open(entry.path(name), "rb") as f:
+            data = f.read()
+        from powderwaves.cli import atomic_path
+
+        with atomic_path(os.path.join(out, name)) as tmp:
+            with open(tmp, "wb") as g:
+                g.write(data)
+    src = entry.path("figures")
+    dst = os.path.join(out, "figures")
+    tmp = dst + ".tmp"
+    if os.path.exists(tmp):
+        shutil.rmtree(tmp)
+    shutil.copytree(src, tmp)
+    if os.path.exists(dst):
+        shutil.rmtree(dst)
+    os.replace(tmp, dst)
+
+
+# ------------------------------------------------------------------------------ command line
+def add_arguments(p) -> None:
+    from .scene import MODELS
+
+    p.add_argument("scene", help="study scene (TOML: [contact] [sizes] [assembly] of dem.params, [experiment], "
+                                 "[continuum], [observables], [dispersion], [moduli], [study], [report])")
+    p.add_argument("--out", required=True, help="study folder: report.html, results.json, figures/, cache/ "
+                                                "(created if missing; its parent must exist)")
+    p.add_argument("--json", action="store_true", help="print one JSON object (stages, cache hits) as the last line")
+    p.add_argument("--dry-run", action="store_true", help="print the stages and their cache hits/misses, run nothing")
+    p.add_argument("--force-model", choices=MODELS, default=None, help="run only this continuum model")
+    p.add_argument("--n", type=int, default=None, help="override [assembly] n (grains per sample)")
+    p.add_argument("--seeds", default=None, help="override [experiment] samples (comma-separated seeds)")
+    p.add_argument("--omega", default=None, help="override [experiment] omegas (comma-separated) [omega*]")
+    p.add_argument("--polarization", default=None, help="override [experiment] polarizations (P, S or P,S)")
+    p.add_argument("--dim", type=int, choices=(1, 2), default=None, help="override [continuum] dim")
+    p.add_argument("--accept-unconverged", action="store_true",
+                   help="use packings that ended unconverged at the step cap (warned; [study] accept_unconverged)")
+
+
+def run(args) -> int:
+    import sys
+
+    from powderwaves.cli import check_out, emit_json, interrupt_hint
+
+    from .scene import load_scene, overrides_from_args
+
+    check_out(args.out, folder=True)
+    scene = load_scene(args.scene, overrides_from_args(args))
+    import shlex
+
+    cmd = "python -m compare " + shlex.join(sys.argv[1:])
+    interrupt_hint(f"finished stages and sweep items are kept in {os.path.join(args.out, 'cache')}; "
+                   f"resume with: {cmd}")
+    res = run_study(scene, args.out, dry_run=args.dry_run)
+    if args.json:
+        emit_json(res)
+    else:
+        for s, v in res["stages"].items():
+            t = f"  {v['seconds']:.1f} s" if "seconds" in v else ""
+            print(f"{s:<11} {v['entries']:>4} entries  {v['hits']:>4} cached  {v['misses']:>4} to compute{t}")
+        if not args.dry_run:
+            print(f"wrote {res['report']} and {res['results']}")
+    return 0
