@@ -75,11 +75,12 @@ def _energy_drop(omegas, v):
     return None
 
 
-def build_report(scene, pl, outdir: str) -> dict:
-    """Write report.html, results.json and figures/ of the study planned as ``pl`` into ``outdir``."""
+def build_report(scene, pl, outdir: str, continuum_material) -> dict:
+    """Write report.html, results.json and figures/ of the study planned as ``pl`` into ``outdir``;
+    ``continuum_material(model, record)``: the Material of a continuum model."""
     from powderwaves.moduli import ModuliRecord
 
-    from .study import code_version, package_version
+    from .cache import code_version, package_version
 
     figdir = os.path.join(outdir, "figures")
     os.makedirs(figdir, exist_ok=True)
@@ -109,8 +110,6 @@ def build_report(scene, pl, outdir: str) -> dict:
             plt.close(fig)
 
     # ---- materials of the continuum models (first sample for the figures)
-    from .study import continuum_material
-
     rec0 = ModuliRecord.read(pl.moduli[seeds[0]].path("moduli.json"))
     materials = {}
     for m in scene.models:

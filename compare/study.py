@@ -22,101 +22,17 @@ signature (``compare.sweep``) computes the same files.
 """
 from __future__ import annotations
 
-import hashlib
-import json
 import os
 import shutil
 import time
 from dataclasses import asdict, dataclass, field
 
-from powderwaves.cli import dumps, write_text_atomic
 from powderwaves.errors import InputError, Unconverged
 
+from .cache import Entry, code_version, package_version  # noqa: F401 - the study's cache API
+
 STAGES = ("packing", "moduli", "waves", "continuum", "dispersion", "report")
-# the packages (folders) whose source files make the code version of each stage
-STAGE_CODE = {"packing": ("dem", "powderwaves"), "moduli": ("dem", "powderwaves"),
-              "waves": ("dem", "powderwaves"), "continuum": ("cosserat", "powderwaves"),
-              "dispersion": ("dem", "powderwaves", "compare/dispersion.py"),
-              "report": ("compare", "dem", "cosserat", "powderwaves")}
-ENTRY = "entry.json"
 CLASSICAL_ALPHA = 1e-6  # "classical": the reduced Cosserat medium with α = 1e-6 G, rotations decoupled
-
-_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-_code_cache: dict = {}
-
-
-def code_version(stage: str) -> str:
-    """The package version and a hash of the source files the stage runs (module doc)."""
-    if stage in _code_cache:
-        return _code_cache[stage]
-    __version__ = package_version()
-    h = hashlib.sha256(str(__version__).encode())
-    for part in STAGE_CODE[stage]:
-        p = os.path.join(_ROOT, part)
-        files = [p] if p.endswith(".py") else sorted(
-            os.path.join(d, f) for d, _, fs in os.walk(p) for f in fs if f.endswith(".py"))
-        for f in files:
-            h.update(os.path.relpath(f, _ROOT).encode())
-            with open(f, "rb") as fh:
-                h.update(hashlib.sha256(fh.read()).digest())
-    _code_cache[stage] = f"{__version__}+{h.hexdigest()[:12]}"
-    return _code_cache[stage]
-
-
-def package_version() -> str:
-    """The installed powderwaves version ("unknown" when run from a checkout not installed)."""
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version("powderwaves")
-    except PackageNotFoundError:
-        return "unknown"
-
-
-def _key(stage: str, params: dict, deps: list) -> str:
-    text = json.dumps({"stage": stage, "params": params, "deps": list(deps), "code": code_version(stage)},
-                      sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-@dataclass
-class Entry:
-    """One cache entry: a stage's result for one set of inputs (module doc)."""
-
-    stage: str
-    params: dict
-    deps: list
-    root: str  # DIR/cache
-    key: str = ""
-
-    def __post_init__(self):
-        self.key = _key(self.stage, self.params, self.deps)
-
-    @property
-    def dir(self) -> str:
-        return os.path.join(self.root, f"{self.stage}-{self.key}")
-
-    def path(self, name: str) -> str:
-        return os.path.join(self.dir, name)
-
-    @property
-    def done(self) -> bool:
-        return os.path.exists(self.path(ENTRY))
-
-    def load(self) -> dict:
-        with open(self.path(ENTRY)) as f:
-            return json.load(f)["result"]
-
-    def save(self, result: dict, seconds: float) -> dict:
-        """Mark the entry complete (``entry.json``: its inputs, code version, result, time)."""
-        rec = {"stage": self.stage, "key": self.key, "params": self.params, "deps": self.deps,
-               "code": code_version(self.stage), "seconds": seconds, "result": result}
-        write_text_atomic(self.path(ENTRY), dumps(rec) + "\n")
-        return json.loads(dumps(result))
-
-    def seconds(self) -> float:
-        with open(self.path(ENTRY)) as f:
-            return float(json.load(f).get("seconds") or 0.0)
 
 
 def run_items(fn, items, desc: str = "items"):
@@ -390,7 +306,7 @@ def run_study(scene, out: str, runner=None, dry_run: bool = False, progress_disa
         def report():
             from compare.report import build_report
 
-            return _cached(pl.report, lambda en: build_report(scene, pl, en.dir))
+            return _cached(pl.report, lambda en: build_report(scene, pl, en.dir, continuum_material))
 
         stage("report", report)
     _publish(pl.report, out)

@@ -1,0 +1,101 @@
+"""The cache of a study: entries keyed by a hash of a stage's inputs and code version.
+
+An entry is the folder ``DIR/cache/<stage>-<key>/``; ``key`` hashes the stage's resolved
+parameters, the keys of the entries it reads and :func:`code_version` (the package version
+and a hash of the source files of the packages the stage runs). It is complete when its
+``entry.json`` exists (written atomically, after the entry's own files).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import dataclass
+
+from powderwaves.cli import dumps, write_text_atomic
+
+# the packages (folders, or files) whose source files make the code version of each stage
+STAGE_CODE = {"packing": ("dem", "powderwaves"), "moduli": ("dem", "powderwaves"),
+              "waves": ("dem", "powderwaves"), "continuum": ("cosserat", "powderwaves", "compare/study.py"),
+              "dispersion": ("dem", "powderwaves", "compare/dispersion.py"),
+              "report": ("compare", "dem", "cosserat", "powderwaves")}
+ENTRY = "entry.json"
+
+_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+_code_cache: dict = {}
+
+
+def code_version(stage: str) -> str:
+    """The package version and a hash of the source files the stage runs (module doc)."""
+    if stage in _code_cache:
+        return _code_cache[stage]
+    __version__ = package_version()
+    h = hashlib.sha256(str(__version__).encode())
+    for part in STAGE_CODE[stage]:
+        p = os.path.join(_ROOT, part)
+        files = [p] if p.endswith(".py") else sorted(
+            os.path.join(d, f) for d, _, fs in os.walk(p) for f in fs if f.endswith(".py"))
+        for f in files:
+            h.update(os.path.relpath(f, _ROOT).encode())
+            with open(f, "rb") as fh:
+                h.update(hashlib.sha256(fh.read()).digest())
+    _code_cache[stage] = f"{__version__}+{h.hexdigest()[:12]}"
+    return _code_cache[stage]
+
+
+def package_version() -> str:
+    """The installed powderwaves version ("unknown" when run from a checkout not installed)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("powderwaves")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def _key(stage: str, params: dict, deps: list) -> str:
+    text = json.dumps({"stage": stage, "params": params, "deps": list(deps), "code": code_version(stage)},
+                      sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclass
+class Entry:
+    """One cache entry: a stage's result for one set of inputs (module doc)."""
+
+    stage: str
+    params: dict
+    deps: list
+    root: str  # DIR/cache
+    key: str = ""
+
+    def __post_init__(self):
+        self.key = _key(self.stage, self.params, self.deps)
+
+    @property
+    def dir(self) -> str:
+        return os.path.join(self.root, f"{self.stage}-{self.key}")
+
+    def path(self, name: str) -> str:
+        return os.path.join(self.dir, name)
+
+    @property
+    def done(self) -> bool:
+        return os.path.exists(self.path(ENTRY))
+
+    def load(self) -> dict:
+        with open(self.path(ENTRY)) as f:
+            return json.load(f)["result"]
+
+    def save(self, result: dict, seconds: float) -> dict:
+        """Mark the entry complete (``entry.json``: its inputs, code version, result, time)."""
+        rec = {"stage": self.stage, "key": self.key, "params": self.params, "deps": self.deps,
+               "code": code_version(self.stage), "seconds": seconds, "result": result}
+        write_text_atomic(self.path(ENTRY), dumps(rec) + "\n")
+        return json.loads(dumps(result))
+
+    def seconds(self) -> float:
+        with open(self.path(ENTRY)) as f:
+            return float(json.load(f).get("seconds") or 0.0)
+
+

@@ -1,0 +1,183 @@
+"""``compare study``: a tiny scene end to end, the cache (rerun, a changed parameter, an
+interrupted study) and the one-line refusal of bad scenes.
+
+The tiny scene: 100 grains, a one-rung ladder to P* = 1 with capped steps (the packing may end
+unconverged: accepted), one frequency, both polarizations, both continuum models.
+"""
+import json
+import math
+import shutil
+import time
+
+import pytest
+
+TINY = """
+[assembly]
+n = 100
+aspect = 4.0
+pressures = [1.0]
+agg_max_steps = 60000
+rung_max_steps = 60000
+final_rung_max_steps = 60000
+
+[experiment]
+samples = [3]
+omegas = [0.2]
+polarizations = ["P", "S"]
+records = 60
+
+[observables]
+skip = 2.0
+
+[dispersion]
+kmax = 1.5
+
+[study]
+accept_unconverged = true
+
+[report]
+title = "tiny test study"
+formats = ["png"]
+"""
+
+
+def _numbers(results: dict) -> dict:
+    """results.json without what may differ between equal studies (times, the version line)."""
+    r = dict(results)
+    r.pop("timings")
+    r["packing"] = json.loads(json.dumps(r["packing"]))
+    for s in r["packing"]["samples"].values():
+        s.pop("seconds")
+    return r
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory, one_thread):
+    from compare.scene import load_scene
+    from compare.study import run_study
+
+    d = tmp_path_factory.mktemp("study")
+    (d / "tiny.toml").write_text(TINY)
+    scene = load_scene(d / "tiny.toml")
+    t0 = time.perf_counter()
+    res = run_study(scene, d / "out", progress_disable=True)
+    first = time.perf_counter() - t0
+    results = json.loads((d / "out" / "results.json").read_text())
+    return {"dir": d, "scene": scene, "res": res, "first": first, "results": results}
+
+
+def test_end_to_end_writes_report_and_results(study):
+    out = study["dir"] / "out"
+    html = (out / "report.html").read_text()
+    assert html.count("data:image/png;base64,") >= 5  # force network, dispersion, fields, fractions, velocities
+    assert "provisional: these packings are not the seed's material state (z ≈ 3.0)" in html
+    assert (out / "figures" / "velocities.png").exists() and (out / "figures" / "force_network.png").exists()
+    r = study["results"]
+    assert r["packing"]["samples"]["3"]["n"] == 100
+    assert r["scene"]["experiment"]["omegas"] == [0.2]
+    assert all(v["misses"] == v["entries"] for v in study["res"]["stages"].values())
+    # the classical continuum far below the band gap: its P front travels at the packing's C_p
+    cp = r["moduli"]["Cp"]["mean"]
+    v = r["waves"]["summary"]["classical"]["P|0.2"]["tof_velocity"]["mean"]
+    assert v is not None and abs(v / cp - 1) < 0.1, (v, cp)
+    # the model choice names a model for every observable asked for, with its reason
+    ch = r["model_choice"]["S|0.2"]
+    assert set(ch) == set(study["scene"].observables.which)
+    assert all(c["choice"] in ("classical", "cosserat-static", "dem") and c["why"] for c in ch.values())
+
+
+def test_rerun_is_all_cache_hits_and_ten_times_faster(study):
+    from compare.study import run_study
+
+    t0 = time.perf_counter()
+    res = run_study(study["scene"], study["dir"] / "out", progress_disable=True)
+    again = time.perf_counter() - t0
+    assert all(v["hits"] == v["entries"] and v["misses"] == 0 for v in res["stages"].values())
+    assert again * 10 <= study["first"], (again, study["first"])
+    assert _numbers(json.loads((study["dir"] / "out" / "results.json").read_text())) == _numbers(study["results"])
+
+
+def test_changed_wave_parameter_recomputes_only_what_depends_on_it(study):
+    from dataclasses import replace
+
+    from compare.study import run_study
+
+    sc = study["scene"]
+    changed = replace(sc, experiment=replace(sc.experiment, records=40))  # DEM waves only
+    res = run_study(changed, study["dir"] / "out", progress_disable=True)["stages"]
+    recomputed = {s for s, v in res.items() if v["misses"]}
+    assert recomputed == {"waves", "report"}, res
+    assert res["waves"]["misses"] == 2 and res["continuum"]["hits"] == 4
+
+
+def test_interrupted_study_resumes_with_the_same_results(study, tmp_path, monkeypatch):
+    from compare import study as st
+
+    src = study["dir"] / "out" / "cache"
+    out = tmp_path / "out"
+    (out / "cache").mkdir(parents=True)
+    for e in src.glob("packing-*"):  # the study was interrupted after its packing
+        shutil.copytree(e, out / "cache" / e.name)
+    calls = []
+    real = st.continuum_item
+
+    def breaking(item):
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        calls.append(item)
+        return real(item)
+
+    monkeypatch.setattr(st, "continuum_item", breaking)
+    with pytest.raises(KeyboardInterrupt):
+        st.run_study(study["scene"], out, progress_disable=True)
+    assert not (out / "results.json").exists()
+    monkeypatch.setattr(st, "continuum_item", real)
+    res = st.run_study(study["scene"], out, progress_disable=True)["stages"]
+    # what was done before the interruption is reused, the rest computed
+    assert res["packing"]["hits"] == 1 and res["moduli"]["hits"] == 1 and res["waves"]["hits"] == 2
+    assert res["continuum"]["hits"] == 2 and res["continuum"]["misses"] == 2
+    assert _numbers(json.loads((out / "results.json").read_text())) == _numbers(study["results"])
+
+
+def test_command_line_overrides_the_scene(study, cli_json):
+    d = study["dir"]
+    base = cli_json("compare", "study", d / "tiny.toml", "--out", d / "out", "--dry-run", "--json")
+    assert base["stages"]["packing"]["hits"] == 1
+    o = cli_json("compare", "study", d / "tiny.toml", "--out", d / "out", "--dry-run", "--json",
+                 "--omega", "0.2,0.5", "--force-model", "classical", "--n", "90")
+    assert o["scene"]["experiment"]["omegas"] == [0.2, 0.5] and o["scene"]["assembly"]["n"] == 90
+    assert o["stages"]["waves"]["entries"] == 4 and o["stages"]["continuum"]["entries"] == 4
+    assert o["stages"]["packing"]["misses"] == 1  # another N: another packing
+
+
+@pytest.mark.parametrize("text, key", [
+    ("[experiment]\nomegaz = [1.0]\n", "'omegaz'"),
+    ("[experiment]\nomegas = [-1.0]\n", "omegas"),
+    ("[continuum]\nmodels = ['elastic']\n", "models"),
+    ("[continuum]\ndim = 3\n", "dim"),
+    ("[assembly]\nn = 'many'\n", "n"),
+    ("[assembly]\nnn = 10\n", "'nn'"),
+    ("[reportt]\n", "[reportt]"),
+    ("[experiment\nomegas = 1\n", "not valid TOML"),
+    ("[observables]\nwhich = ['speed']\n", "which"),
+])
+def test_bad_scene_is_refused_in_one_line(tmp_path, run_cli, text, key):
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    r = run_cli("compare", "study", f, "--out", tmp_path / "out")
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:") and key in lines[0], r.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_paper_and_quick_scenes_validate():
+    from compare.scene import load_scene
+
+    p = load_scene("scenes/paper.toml")
+    assert p.assembly.n == 6300 and p.experiment.samples == [1, 2, 3]
+    assert p.experiment.omegas == [0.05, 0.1, 0.25, 0.5, 1.0, 2.0, 4.7, 8.0]
+    assert p.assembly.pressures[-1] == 1.0 and p.experiment.polarizations == ["P", "S"]
+    q = load_scene("scenes/quick.toml")
+    assert 300 <= q.assembly.n <= 400 and q.continuum.dim == 1 and len(q.experiment.samples) == 1
+    assert math.isclose(q.assembly.pressures[-1], 1.0)
