@@ -63,14 +63,13 @@ def _save(fig, figdir, name, formats) -> str:
 
 
 def _energy_drop(omegas, v):
-    """The lowest ω at which the energy velocity falls below half its value at the lowest ω
-    (None: no such drop within the sweep) [ω*]."""
-    pts = [(w, x) for w, x in zip(omegas, v) if x is not None and np.isfinite(x)]
-    if len(pts) < 2:
+    """The lowest ω [ω*] at which the energy velocity falls below half its value at the lowest
+    ω, or is not measured at all (the energy reaches no far slice: it stays at the wall);
+    None: no such drop within the sweep, or nothing measured at the lowest ω."""
+    if len(v) < 2 or v[0] is None or not np.isfinite(v[0]):
         return None
-    ref = pts[0][1]
-    for w, x in pts[1:]:
-        if x < 0.5 * ref:
+    for w, x in zip(omegas[1:], v[1:]):
+        if x is None or not np.isfinite(x) or x < 0.5 * v[0]:
             return float(w)
     return None
 
@@ -133,7 +132,7 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
             dispersion[str(s)] = {"k": d.k.tolist(), **{p: {"omega": d.omega[p].tolist(), "width": d.width[p].tolist(),
                                                            "velocity": d.velocity[p].tolist()} for p in ("L", "T", "R")},
                                   "omega0_shoulder": getattr(d, "omega0_shoulder", None), "method": d.method,
-                                  "direction": d.direction, "wall_time": d.wall_time}
+                                  "direction": d.direction}
             if s == seeds[0]:
                 with figure_style() as plt:
                     ax = d.plot(material=mat_static or materials.get("classical"))
@@ -195,19 +194,20 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
                     idx = np.unique(np.linspace(n // 5, n - 1, 5).astype(int)) if n else []
                     u = obs.drive_component(r)
                     for i in idx:
-                        row[0].plot(r.x, u[i] / r.amplitude, label=rf"$t$ = {r.time[i]:.3g} $t_0$")
-                        line, = row[1].plot(r.x, r.theta[i] / r.amplitude)
+                        x = r.x - r.wall_x  # distance from the driven wall, the same axis for every model
+                        row[0].plot(x, u[i] / r.amplitude, label=rf"$t$ = {r.time[i]:.3g} $t_0$")
+                        line, = row[1].plot(x, r.theta[i] / r.amplitude)
                         if r.theta_rms is not None:
-                            row[1].plot(r.x, r.theta_rms[i] / r.amplitude, ls="--", lw=0.8, color=line.get_color())
-                    row[0].set(xlabel=r"$x$ [$d_{\max}$]", ylabel=rf"${comp}/A$",
+                            row[1].plot(x, r.theta_rms[i] / r.amplitude, ls="--", lw=0.8, color=line.get_color())
+                    row[0].set(xlabel=r"distance from the driven wall $x$ [$d_{\max}$]", ylabel=rf"${comp}/A$",
                                title=rf"{label}: {p}, $\omega$ = {w:g} $\omega^*$")
-                    row[1].set(xlabel=r"$x$ [$d_{\max}$]", ylabel=r"$\theta\,d_{\max}/A$"
+                    row[1].set(xlabel=r"distance from the driven wall $x$ [$d_{\max}$]", ylabel=r"$\theta\,d_{\max}/A$"
                                + (r" (dashed: $\theta_{\rm rms}$)" if r.theta_rms is not None else ""),
                                title="rotations")
-                    row[0].legend(fontsize=7, loc="upper right")
+                    row[0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
                 figs[f"fields_{p}_w{w:g}"] = _save(fig, figdir, f"fields_{p}_w{w:g}", fmts)
                 plt.close(fig)
-            fig, ax = plt.subplots(figsize=(6.4, 4))
+            fig, ax = plt.subplots(figsize=(8, 4))
             colors = plt.cm.viridis(np.linspace(0, 0.9, len(ex.omegas)))
             for w, c in zip(sorted(ex.omegas), colors):
                 r = _read(pl.waves[(s0, p, w)])
@@ -218,12 +218,12 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
                             label=f"{cmodel} {w:g}")
             ax.set(xlabel=r"$t$ [$t_0$]", ylabel=rf"energy fraction within {o.near_wall:g} $d_{{\max}}$ of the wall",
                    title=f"{p} waves", ylim=(0, 1.05))
-            ax.legend(title=r"model, $\omega/\omega^*$", fontsize=7, ncol=2)
+            ax.legend(title=r"model, $\omega/\omega^*$", fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
             figs[f"energy_fraction_{p}"] = _save(fig, figdir, f"energy_fraction_{p}", fmts)
             plt.close(fig)
 
         # ---- velocities and energy fractions against ω, every model
-        fig, ax = plt.subplots(len(ex.polarizations), 3, figsize=(13, 3.6 * len(ex.polarizations)), squeeze=False,
+        fig, ax = plt.subplots(len(ex.polarizations), 3, figsize=(16, 3.8 * len(ex.polarizations)), squeeze=False,
                                constrained_layout=True)
         styles = {"dem": ("k", "o-"), "classical": ("tab:blue", "s--"), "cosserat-static": ("tab:red", "^--"),
                   "cosserat-fit": ("tab:green", "v--")}
@@ -237,7 +237,8 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
                     vals = [summary[m][f"{p}|{w:g}"][n] for w in ws]
                     y = np.array([v["mean"] if v["mean"] is not None else np.nan for v in vals], float)
                     e = np.array([v["std"] if v["std"] is not None else 0.0 for v in vals], float)
-                    a.errorbar(ws, y, yerr=e, fmt=st, color=c, ms=4, capsize=2, label="DEM" if m == "dem" else m)
+                    a.errorbar(ws, y, yerr=e, fmt=st, color=c, ms=4, capsize=2,
+                               label=("DEM" if m == "dem" else m) + (" (± sd over samples)" if len(seeds) > 1 else ""))
                     miss = ~np.isfinite(y)
                     if miss.any():  # a frequency with no measured value is shown, not dropped
                         a.plot(np.array(ws)[miss], np.zeros(miss.sum()), "x", color=c, ms=7,
@@ -249,7 +250,7 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
                 if len(ws) > 1:
                     a.set_xscale("log")
                 a.set(xlabel=r"$\omega/\omega^*$", ylabel=lab, title=f"{p}")
-                a.legend(fontsize=7)
+                a.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
         figs["velocities"] = _save(fig, figdir, "velocities", fmts)
         plt.close(fig)
 

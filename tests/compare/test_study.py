@@ -68,7 +68,9 @@ def study(tmp_path_factory, one_thread):
 
 def test_end_to_end_writes_report_and_results(study):
     out = study["dir"] / "out"
-    html = (out / "report.html").read_text()
+    import html as h
+
+    html = h.unescape((out / "report.html").read_text())
     assert html.count("data:image/png;base64,") >= 5  # force network, dispersion, fields, fractions, velocities
     assert "provisional: these packings are not the seed's material state (z ≈ 3.0)" in html
     assert (out / "figures" / "velocities.png").exists() and (out / "figures" / "force_network.png").exists()
@@ -181,3 +183,32 @@ def test_paper_and_quick_scenes_validate():
     q = load_scene("scenes/quick.toml")
     assert 300 <= q.assembly.n <= 400 and q.continuum.dim == 1 and len(q.experiment.samples) == 1
     assert math.isclose(q.assembly.pressures[-1], 1.0)
+
+
+def test_interrupted_packing_resumes_from_its_checkpoint(study, tmp_path, monkeypatch):
+    """An interruption inside the packing stage keeps the DEM's checkpoint in the entry; the
+    rerun continues from it (dem pack --resume's path) and ends with the packing of an
+    uninterrupted run."""
+    import dem.assemble
+    from compare import study as st
+
+    real = dem.assemble.assemble
+
+    def stopping(*a, **kw):
+        if kw.get("resume"):
+            return real(*a, **kw)
+        if real(*a, stop_after_steps=50000, **kw) is None:  # stopped right after a checkpoint
+            raise KeyboardInterrupt
+        raise AssertionError("the tiny packing should need more than 50000 steps")
+
+    monkeypatch.setattr(dem.assemble, "assemble", stopping)
+    out = tmp_path / "out"
+    with pytest.raises(KeyboardInterrupt):
+        st.run_study(study["scene"], out, progress_disable=True)
+    ckpts = list((out / "cache").glob("packing-*/packing.h5.ckpt.h5"))
+    assert len(ckpts) == 1 and not list((out / "cache").glob("packing-*/entry.json"))
+    res = st.run_study(study["scene"], out, progress_disable=True)["stages"]
+    assert res["packing"]["misses"] == 1 and not ckpts[0].exists()
+    entry = json.loads(next((out / "cache").glob("packing-*/entry.json")).read_text())
+    assert entry["result"]["summary"]["resumed"] is True
+    assert _numbers(json.loads((out / "results.json").read_text())) == _numbers(study["results"])
