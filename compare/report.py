@@ -223,7 +223,7 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
             plt.close(fig)
 
         # ---- velocities and energy fractions against ω, every model
-        fig, ax = plt.subplots(len(ex.polarizations), 3, figsize=(16, 3.8 * len(ex.polarizations)), squeeze=False,
+        fig, ax = plt.subplots(len(ex.polarizations), 3, figsize=(14, 3.6 * len(ex.polarizations)), squeeze=False,
                                constrained_layout=True)
         styles = {"dem": ("k", "o-"), "classical": ("tab:blue", "s--"), "cosserat-static": ("tab:red", "^--"),
                   "cosserat-fit": ("tab:green", "v--")}
@@ -248,9 +248,17 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
                     if ref:
                         a.axhline(ref, color="0.4", ls=":", lw=0.9, label=f"static $C_{{{'p' if p == 'P' else 's'}}}$")
                 if len(ws) > 1:
+                    from matplotlib.ticker import NullFormatter
+
                     a.set_xscale("log")
-                a.set(xlabel=r"$\omega/\omega^*$", ylabel=lab, title=f"{p}")
-                a.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+                    a.set_xticks(ws, [f"{w:g}" for w in ws])  # only the swept ω: no crowded log ticks
+                    a.xaxis.set_minor_formatter(NullFormatter())
+                a.set(xlabel=r"$\omega/\omega^*$", ylabel=lab, title=f"{p} waves")
+        seen = {}
+        for a in ax.flat:
+            for h, lab in zip(*a.get_legend_handles_labels()):
+                seen.setdefault(lab, h)
+        fig.legend(list(seen.values()), list(seen.keys()), loc="outside right upper", fontsize=8)
         figs["velocities"] = _save(fig, figdir, "velocities", fmts)
         plt.close(fig)
 
