@@ -359,6 +359,31 @@ def add_arguments(p) -> None:
     p.add_argument("--dim", type=int, choices=(1, 2), default=None, help="override [continuum] dim")
     p.add_argument("--accept-unconverged", action="store_true",
                    help="use packings that ended unconverged at the step cap (warned; [study] accept_unconverged)")
+    sweep = _sweep_module()
+    if sweep is not None:
+        sweep.add_arguments(p)
+
+
+def _sweep_module():
+    """compare.sweep (the sweep items on dask.distributed), where this version has it."""
+    try:
+        from . import sweep
+    except ImportError:
+        return None
+    return sweep
+
+
+def _runner(args):
+    """The sweep runner of the command line: compare.sweep's with its options, else serial."""
+    sweep = _sweep_module()
+    if sweep is None:
+        return None
+    opts = {k: v for k, v in sweep.options(args).items() if v is not None}
+    if not opts:
+        return None
+    import functools
+
+    return functools.partial(sweep.run_items, **opts)
 
 
 def run(args) -> int:
@@ -375,7 +400,7 @@ def run(args) -> int:
     cmd = "python -m compare " + shlex.join(sys.argv[1:])
     interrupt_hint(f"finished stages and sweep items are kept in {os.path.join(args.out, 'cache')}; "
                    f"resume with: {cmd}")
-    res = run_study(scene, args.out, dry_run=args.dry_run)
+    res = run_study(scene, args.out, runner=_runner(args), dry_run=args.dry_run)
     if args.json:
         emit_json(res)
     else:

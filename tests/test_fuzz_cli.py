@@ -234,6 +234,20 @@ case("compare plot-waves --out a file", "compare", "plot-waves", "{i}/waves.h5",
 for v in ["0", "-1", "nan", "inf"]:
     case(f"compare observables --width={v}", "compare", "observables", "{i}/waves.h5", "--width", v)
 
+# compare study: the packing scenes' refusals apply to a study scene, and its own tables and options
+for sc in ["n_string", "n_zero", "seed_float", "seed_negative", "pressures_number", "pressures_nan", "kn_list",
+           "bad_toml", "sizes_top_level"]:
+    case(f"compare study scene {sc}", "compare", "study", f"{{i}}/{sc}.toml", "--out", "{o}/s")
+for f in ["missing.h5", "empty.h5", "pack.h5", "binary.bin", "adir"]:
+    case(f"compare study {f}", "compare", "study", f"{{i}}/{f}", "--out", "{o}/s")
+case("compare study --out missing parent", "compare", "study", "{i}/n_zero.toml", "--out", "{o}/no/s")
+case("compare study --out a file", "compare", "study", "{i}/n_zero.toml", "--out", "{i}/afile.txt")
+for opt, v in [("--n", "0"), ("--n", "-1"), ("--omega", "0"), ("--omega", "nan"), ("--omega", "a"),
+               ("--seeds", "x"), ("--seeds", "-1"), ("--polarization", "Q"), ("--force-model", "elastic")]:
+    case(f"compare study {opt}={v}", "compare", "study",
+         os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scenes", "quick.toml"),
+         opt, v, "--out", "{o}/s")
+
 SUBPROCESS_CASES = ["pack --config pack.h5", "cosserat dispersion --from-moduli pack.h5",
                     "compare observables pack.h5"]
 

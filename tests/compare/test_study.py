@@ -8,6 +8,7 @@ import json
 import math
 import shutil
 import time
+from pathlib import Path
 
 import pytest
 
@@ -176,11 +177,12 @@ def test_bad_scene_is_refused_in_one_line(tmp_path, run_cli, text, key):
 def test_paper_and_quick_scenes_validate():
     from compare.scene import load_scene
 
-    p = load_scene("scenes/paper.toml")
+    scenes = Path(__file__).resolve().parents[2] / "scenes"
+    p = load_scene(scenes / "paper.toml")
     assert p.assembly.n == 6300 and p.experiment.samples == [1, 2, 3]
     assert p.experiment.omegas == [0.05, 0.1, 0.25, 0.5, 1.0, 2.0, 4.7, 8.0]
     assert p.assembly.pressures[-1] == 1.0 and p.experiment.polarizations == ["P", "S"]
-    q = load_scene("scenes/quick.toml")
+    q = load_scene(scenes / "quick.toml")
     assert 300 <= q.assembly.n <= 400 and q.continuum.dim == 1 and len(q.experiment.samples) == 1
     assert math.isclose(q.assembly.pressures[-1], 1.0)
 
