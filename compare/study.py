@@ -52,12 +52,18 @@ def run_items(fn, items, desc: str = "items"):
 
 def _cached(entry: Entry, compute) -> dict:
     """The entry's result: loaded when complete, else ``compute(entry)`` then saved."""
+    from powderwaves.cli import check_interrupt
+
     if entry.done:
         return entry.load()
+    # a Ctrl-C swallowed inside a C library (numba, matplotlib's backends) ends the study here
+    check_interrupt()
     os.makedirs(entry.dir, exist_ok=True)
     t0 = time.perf_counter()
     result = compute(entry)
-    return entry.save(result, time.perf_counter() - t0)
+    out = entry.save(result, time.perf_counter() - t0)
+    check_interrupt()
+    return out
 
 
 # ------------------------------------------------------------------------------ stage work
