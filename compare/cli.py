@@ -18,6 +18,7 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--out", required=True, help="output folder for the PNG figures (created if missing; its parent must exist)")
     w.add_argument("--json", action="store_true", help="print one JSON object (the figure list) as the last line")
     _add_dispersion(sub)
+    _add_fit_contrast(sub)
     from .study import add_arguments as add_study
 
     add_study(sub.add_parser("study", help="a whole study from a scene: packing, moduli, DEM waves, continuum, "
@@ -102,6 +103,138 @@ def _dispersion(args) -> int:
     return 0
 
 
+def _add_fit_contrast(sub):
+    f = sub.add_parser("fit", help="fit the reduced Cosserat medium (alpha, J, beta) to DEM dispersions")
+    f.add_argument("dispersions", nargs="+", help="dispersion JSON files (compare dispersion --json), one per sample")
+    f.add_argument("--moduli", required=True, help="moduli JSON of the packing (dem moduli --json / --out)")
+    f.add_argument("--free", default="alpha,J,beta", help="fitted parameters among C11,G,alpha,J,beta,gamma "
+                   "(default alpha,J,beta; the others held at the moduli's values)")
+    f.add_argument("--branches", default="L,T,R", help="DEM branches fitted (default L,T,R)")
+    f.add_argument("--floor", type=float, default=0.01, help="relative floor of the weights' sigma (default 0.01)")
+    f.add_argument("--kmax", type=float, default=None, help="fit only k <= KMAX [1/d_max]")
+    f.add_argument("--n-boot", type=int, default=200, help="bootstrap refits (default 200, 0 = none)")
+    f.add_argument("--seed", type=int, default=0, help="bootstrap random seed (default 0)")
+    f.add_argument("--waves", default=None, help="DEM waves HDF5: also fit alpha to its wave observables "
+                   "(compare.fit_waves; J, C11, G from the moduli)")
+    f.add_argument("--waves-pol", default="S", help="polarizations of that fit (default S: with beta = 0 the "
+                   "continuum's P wave does not depend on alpha)")
+    f.add_argument("--out", required=True, help="output folder (fit.json, fit.png, fit.pdf; created if missing, its parent must exist)")
+    f.add_argument("--json", action="store_true", help="print one JSON object as the last line")
+    c = sub.add_parser("contrast", help="DEM waves against classical, static-moduli and fitted continua")
+    c.add_argument("waves", help="DEM waves HDF5 (dem waves)")
+    c.add_argument("--moduli", required=True, help="moduli JSON of the packing (dem moduli --json / --out)")
+    c.add_argument("--fit", default=None, help="fit.json of compare fit (adds the fitted medium)")
+    c.add_argument("--thresholds", default="0.01,0.02,0.05,0.1,0.3,0.5",
+                   help="arrival thresholds, fractions of the drive amplitude (default 0.01,0.02,0.05,0.1,0.3,0.5)")
+    c.add_argument("--width", type=float, default=10.0, help="near-wall width [d_max] (default 10)")
+    c.add_argument("--out", required=True, help="output folder (contrast.json, figures PNG + PDF; created if missing, its parent must exist)")
+    c.add_argument("--json", action="store_true", help="print one JSON object as the last line")
+
+
+def _fit(args) -> int:
+    import os
+
+    from powderwaves.cli import dumps, emit_json, write_text_atomic
+    from powderwaves.errors import InputError
+    from powderwaves.style import figure_style, savefig
+
+    from powderwaves.cli import check_out
+    from powderwaves.inputs import expect
+
+    from .fit import CosseratFit
+
+    check_out(args.out, folder=True)
+    for f in args.dispersions:
+        expect(f, "dispersion-json")
+    expect(args.moduli, "moduli-json", option="--moduli")
+    if args.waves:
+        expect(args.waves, "waves", option="--waves")
+    fit = CosseratFit(free=[s.strip() for s in args.free.split(",") if s.strip()],
+                      branches=[s.strip().upper() for s in args.branches.split(",") if s.strip()],
+                      floor=args.floor, n_boot=args.n_boot, seed=args.seed, kmax=args.kmax)
+    fit.compute(list(args.dispersions), args.moduli)
+    try:
+        os.makedirs(args.out, exist_ok=True)
+    except OSError as e:
+        raise InputError(f"cannot create --out {args.out}: {e}")
+    figs = []
+    with figure_style() as plt:
+        fig, ax = plt.subplots(figsize=(6, 4.5))
+        fit.plot(ax)
+        for ext in ("png", "pdf"):
+            path = os.path.join(args.out, f"fit.{ext}")
+            savefig(fig, path)
+            figs.append(path)
+        plt.close(fig)
+    out = fit.as_dict()
+    if args.waves:
+        from .fit_waves import WaveObservableFit
+
+        wf = WaveObservableFit(polarizations=[s.strip() for s in args.waves_pol.split(",") if s.strip()])
+        wf.compute(args.waves, args.moduli)
+        out["wave_observables"] = wf.as_dict()
+        with figure_style() as plt:
+            fig, ax = plt.subplots(figsize=(4.5, 3.5))
+            wf.plot(ax)
+            for ext in ("png", "pdf"):
+                path = os.path.join(args.out, f"fit_waves.{ext}")
+                savefig(fig, path)
+                figs.append(path)
+            plt.close(fig)
+    out.update(dispersions=list(args.dispersions), moduli=args.moduli, figures=figs)
+    path = os.path.join(args.out, "fit.json")
+    write_text_atomic(path, dumps(out) + "\n")
+    out["out"] = path
+    if args.json:
+        emit_json(out)
+    else:
+        for q in fit.free:
+            print(f"{q} = {fit.params[q]:.5g} +- {fit.stderr[q]:.2g} (bootstrap "
+                  f"{fit.bootstrap.get('std', {}).get(q, float('nan')):.2g})")
+        if "wave_observables" in out:
+            print(f"alpha from the wave observables = {out['wave_observables']['alpha']:.4g}")
+        if not fit.success:
+            print("warning: the least-squares fit did not converge (a degenerate direction? see stderr)")
+        print(f"chi2_red = {fit.chi2_red:.3g} ({fit.n_points} points); wrote {path}")
+    return 0
+
+
+def _contrast(args) -> int:
+    import os
+
+    from powderwaves.cli import dumps, emit_json, write_text_atomic
+    from powderwaves.errors import InputError, float_list
+
+    from powderwaves.cli import check_out
+    from powderwaves.inputs import expect
+
+    from .contrast import Contrast
+
+    check_out(args.out, folder=True)
+    expect(args.waves, "waves")
+    expect(args.moduli, "moduli-json", option="--moduli")
+    if args.fit:
+        expect(args.fit, "text", option="--fit")
+    con = Contrast(thresholds=float_list(args.thresholds, "--thresholds"), width=args.width)
+    con.compute(args.waves, args.moduli, fit=args.fit)
+    try:
+        os.makedirs(args.out, exist_ok=True)
+    except OSError as e:
+        raise InputError(f"cannot create --out {args.out}: {e}")
+    figs = con.save_figures(args.out)
+    out = con.as_dict()
+    out.update(waves=args.waves, moduli=args.moduli, fit=args.fit, figures=figs)
+    path = os.path.join(args.out, "contrast.json")
+    write_text_atomic(path, dumps(out) + "\n")
+    out["out"] = path
+    if args.json:
+        emit_json(out)
+    else:
+        print(con.table_text())
+        print(f"wrote {path}")
+    return 0
+
+
 def _observables(args) -> int:
     from powderwaves.cli import emit_json
     from powderwaves.observables import summarize
@@ -146,7 +279,8 @@ def _study(args) -> int:
     return run(args)
 
 
-COMMANDS = {"observables": _observables, "plot-waves": _plot_waves, "dispersion": _dispersion, "study": _study}
+COMMANDS = {"observables": _observables, "plot-waves": _plot_waves, "dispersion": _dispersion, "fit": _fit,
+            "contrast": _contrast, "study": _study}
 
 
 def main(argv=None) -> int:
