@@ -16,8 +16,11 @@ from powderwaves.cli import dumps, write_text_atomic
 
 # the packages (folders, or files) whose source files make the code version of each stage
 STAGE_CODE = {"packing": ("dem", "powderwaves"), "moduli": ("dem", "powderwaves"),
-              "waves": ("dem", "powderwaves"), "continuum": ("cosserat", "powderwaves", "compare/study.py"),
+              "waves": ("dem", "powderwaves"),
+              "continuum": ("cosserat", "powderwaves", "compare/study.py", "compare/contrast.py"),
               "dispersion": ("dem", "powderwaves", "compare/dispersion.py"),
+              "fit": ("cosserat", "powderwaves", "compare/fit.py", "compare/dispersion.py"),
+              "contrast": ("cosserat", "powderwaves", "compare/contrast.py", "compare/fit.py"),
               "report": ("compare", "dem", "cosserat", "powderwaves")}
 ENTRY = "entry.json"
 

@@ -110,10 +110,13 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
 
     # ---- materials of the continuum models (first sample for the figures)
     rec0 = ModuliRecord.read(pl.moduli[seeds[0]].path("moduli.json"))
+    fit_entry = pl.fit.get("all")
+    fit_res = fit_entry.load() if fit_entry is not None else None
+    fit_file = fit_entry.path("fit.json") if fit_res and "file" in fit_res else None
     materials = {}
     for m in scene.models:
         try:
-            materials[m] = continuum_material(m, rec0)
+            materials[m] = continuum_material(m, rec0, fit_file)
         except Exception as e:  # noqa: BLE001 - a model that cannot run is reported, not fatal here
             materials[m] = None
             materials[m + "_error"] = str(e)
@@ -262,13 +265,34 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
         figs["velocities"] = _save(fig, figdir, "velocities", fmts)
         plt.close(fig)
 
+    # ---- the fit and the contrast (compare.fit, compare.contrast)
+    fit = None
+    if fit_res is not None:
+        fit = {"error": fit_res["error"]} if "error" in fit_res else {
+            k: fit_res["fit"].get(k) for k in ("params", "free", "stderr", "chi2_red", "n_points", "n_samples",
+                                               "success", "at_bound", "omega0", "positive_definite", "material")}
+        if fit is not None and "error" not in fit:
+            fit["bootstrap_std"] = (fit_res["fit"].get("bootstrap") or {}).get("std")
+    contrast = {}
+    for s_, e in pl.contrast.items():
+        contrast[str(s_)] = e.load()["errors"]
+        if s_ == seeds[0]:
+            import shutil
+
+            for f in sorted(os.listdir(e.path("figures"))):
+                stem, ext = os.path.splitext(f)
+                if ext.lstrip(".") in fmts:
+                    shutil.copy(e.path(os.path.join("figures", f)), os.path.join(figdir, f"contrast_{f}"))
+                if ext == ".png":
+                    figs[f"contrast_{stem}"] = os.path.join(figdir, f"contrast_{f}")
+
     # ---- timings (compute time of every entry, from the cache) and versions
     timings = {}
-    for st in ("packing", "moduli", "waves", "continuum", "dispersion"):
+    for st in ("packing", "moduli", "waves", "dispersion", "fit", "continuum", "contrast"):
         timings[st] = float(sum(e.seconds() for e in pl.entries(st)))
     versions = {"powderwaves": package_version(), "python": platform.python_version(),
-                "code": {st: code_version(st) for st in ("packing", "moduli", "waves", "continuum", "dispersion",
-                                                        "report")}}
+                "code": {st: code_version(st) for st in ("packing", "moduli", "waves", "dispersion", "fit", "continuum",
+                                                        "contrast", "report")}}
     for mod in ("numpy", "scipy", "numba", "skfem", "h5py", "matplotlib"):
         try:
             versions[mod] = __import__(mod).__version__
@@ -281,7 +305,7 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
                "packing": packing, "moduli": moduli, "materials": {m: (v.to_dict() if hasattr(v, "to_dict") else v)
                                                                    for m, v in materials.items()},
                "dispersion": dispersion, "waves": {"per_sample": table, "summary": summary},
-               "energy_velocity_drop": drops, "model_choice": choices, "seed_paper": SEED, "ours": ours,
+               "energy_velocity_drop": drops, "model_choice": choices, "fit": fit, "contrast": contrast, "seed_paper": SEED, "ours": ours,
                "timings": timings, "figures": {k: os.path.basename(v) for k, v in figs.items()},
                "units": {"moduli": "K_N", "velocity": "d_max omega*", "omega": "omega*", "length": "d_max",
                          "time": "t0", "rho": "m/d_max^2", "J": "m"}}
@@ -406,8 +430,38 @@ def _html(r, figs) -> str:
     out.append("<p>Energy velocity drop (DEM; lowest ω at which the energy front is below half its value at the "
                "lowest ω): " + ", ".join(f"{p}: {_n(x)} ω*" for p, x in dr.items()) + ".</p>")
 
-    out.append("<h2 id='fits'>Fitted parameters</h2><p>No fitted continuum in this version: the "
-               "cosserat-static model uses the static moduli of each packing as measured.</p>")
+    out.append("<h2 id='fits'>Fitted parameters</h2>")
+    ft = r.get("fit")
+    if ft is None:
+        out.append("<p>No fit ([fit] enabled = false or no dispersion).</p>")
+    elif "error" in ft:
+        out.append(f"<p>No fit could be made: {html.escape(ft['error'])}</p>")
+    else:
+        bs = ft.get("bootstrap_std") or {}
+        out.append("<p>The reduced Cosserat medium fitted to the DEM dispersion (compare.fit, weighted least "
+                   f"squares, {ft['n_points']} points of {ft['n_samples']} sample(s), reduced χ² = "
+                   f"{_n(ft['chi2_red'])}, converged: {_n(ft['success'])}).</p>")
+        out.append(_tbl(["parameter", "fitted", "stderr", "bootstrap sd", "free"],
+                        [[k, _n(v, 4), _n(ft["stderr"].get(k)), _n(bs.get(k)), "yes" if k in ft["free"] else "held"]
+                         for k, v in ft["params"].items()]))
+        out.append(f"<p>ω0 of the fitted medium: {_n(ft['omega0'])} ω*; at a bound: {html.escape(str(ft['at_bound']))}.</p>")
+    ct = r.get("contrast") or {}
+    if ct:
+        out.append("<h2 id='contrast'>Contrast: the DEM waves against the continua on the DEM's durations</h2>"
+                   "<p>compare.contrast: rms over the runs of the relative error of each velocity, and the rms "
+                   "difference of the near-wall energy fraction against time.</p>")
+        rows = []
+        for s_, per in ct.items():
+            for m, bypol in per.items():
+                for pol, d in bypol.items():
+                    rows.append([s_, m, pol] + [_n((d.get(q) or {}).get("rms_relative_error"), 2)
+                                                for q in ("arrival_0.01", "first_signal", "energy_velocity")]
+                                + [_n((d.get("energy_fraction") or {}).get("rms_l2"), 2)])
+        out.append(_tbl(["seed", "model", "pol.", "arrival 1 %", "first signal", "energy front",
+                         "energy fraction (rms)"], rows))
+        for k in sorted(figs):
+            if k.startswith("contrast_"):
+                out.append(_img(figs[k], f"compare.contrast: {k[len('contrast_'):].replace('_', ' ')}"))
     out.append("<h2 id='choices'>Model choices</h2><p>Per observable: the cheapest continuum (classical, then "
                "reduced Cosserat with the static moduli) whose value is within the scene's tolerance of the DEM.</p>")
     rows = []

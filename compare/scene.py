@@ -15,6 +15,8 @@ It extends the packing scenes of ``scenes/*.toml`` (tables ``[contact]``, ``[siz
                   (slices nearer the wall are not fitted), ``near_wall`` [d_max];
 ``[dispersion]``  ``enabled``, ``direction`` ("x" | "y"), ``kmax`` [1/d_max], ``method``
                   ("modes" | "time"), ``broadening`` [d_max ω*], ``samples`` ("first" | "all");
+``[fit]``         ``enabled``, ``free`` (the fitted parameters), ``n_boot`` (compare.fit.CosseratFit);
+``[contrast]``    ``enabled`` (compare.contrast: the DEM waves against the continua);
 ``[moduli]``      ``omega0_duration`` [t0] of the free-rotation run;
 ``[study]``       ``accept_unconverged`` (an unconverged packing is used, with a warning),
                   ``force_model`` (one of the models: the only continuum run);
@@ -158,6 +160,27 @@ class DispersionScene:
 
 
 @dataclass
+class FitScene:
+    enabled: bool = _f(True, "fit the reduced Cosserat medium to the DEM dispersions (needs [dispersion])")
+    free: list = _f(["alpha", "J", "beta"], "fitted parameters (C11, G, alpha, J, beta, gamma)")
+    n_boot: int = _f(50, "bootstrap refits of the uncertainty (0: none)")
+
+    def check(self, w="fit"):
+        self.enabled = _bool(f"[{w}] enabled", self.enabled)
+        self.free = [_choice(f"[{w}] free", p, ("C11", "G", "alpha", "J", "beta", "gamma"))
+                     for p in _list(f"[{w}] free", self.free)]
+        self.n_boot = _int(f"[{w}] n_boot", self.n_boot, 0)
+
+
+@dataclass
+class ContrastScene:
+    enabled: bool = _f(True, "the DEM waves against the continua on the DEM's own durations (compare.contrast)")
+
+    def check(self, w="contrast"):
+        self.enabled = _bool(f"[{w}] enabled", self.enabled)
+
+
+@dataclass
 class ModuliScene:
     omega0_duration: float = _f(100.0, "duration of the free-rotation run that measures omega0", "t0")
 
@@ -192,7 +215,7 @@ class Report:
 
 
 STUDY_TABLES = {"experiment": Experiment, "continuum": Continuum, "observables": Observables,
-                "dispersion": DispersionScene, "moduli": ModuliScene, "study": StudyScene, "report": Report}
+                "dispersion": DispersionScene, "fit": FitScene, "contrast": ContrastScene, "moduli": ModuliScene, "study": StudyScene, "report": Report}
 
 
 @dataclass
@@ -206,6 +229,8 @@ class Scene:
     continuum: Continuum
     observables: Observables
     dispersion: DispersionScene
+    fit: FitScene
+    contrast: ContrastScene
     moduli: ModuliScene
     study: StudyScene
     report: Report
@@ -273,12 +298,9 @@ def from_dict(scene: dict, where: str = "scene", overrides: dict | None = None) 
         raise InputError(f"{where}: [sizes] d_max is the length unit and must be 1")
     study = {k: _table(cls, tables[k], k, where) for k, cls in STUDY_TABLES.items()}
     sc = Scene(cp, sp, ap, **study, source=where)
-    if "cosserat-fit" in sc.models:
-        try:
-            import compare.fit  # noqa: F401
-        except ImportError:
-            raise InputError(f"{where}: [continuum] models 'cosserat-fit' needs compare.fit, "
-                             "not in this version")
+    if "cosserat-fit" in sc.models and not (sc.dispersion.enabled and sc.fit.enabled):
+        raise InputError(f"{where}: [continuum] models 'cosserat-fit' needs [dispersion] enabled = true and "
+                         "[fit] enabled = true")
     return sc
 
 

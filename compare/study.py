@@ -31,7 +31,7 @@ from powderwaves.errors import InputError, Unconverged
 
 from .cache import Entry, code_version, package_version  # noqa: F401 - the study's cache API
 
-STAGES = ("packing", "moduli", "waves", "continuum", "dispersion", "report")
+STAGES = ("packing", "moduli", "waves", "dispersion", "fit", "continuum", "contrast", "report")
 CLASSICAL_ALPHA = 1e-6  # "classical": the reduced Cosserat medium with α = 1e-6 G, rotations decoupled
 
 
@@ -140,10 +140,17 @@ def wave_item(item: dict) -> dict:
     return _cached(entry, compute)
 
 
-def continuum_material(model: str, rec):
-    """The Material of a continuum ``model`` for a moduli record (module doc of cosserat)."""
+def continuum_material(model: str, rec, fit: str | None = None):
+    """The Material of a continuum ``model`` for a moduli record; ``fit``: the fit.json of
+    the fit stage (model "cosserat-fit": its fitted medium)."""
     from cosserat.material import material_from_record
 
+    if model == "cosserat-fit":
+        from compare.contrast import _fitted_material
+
+        if fit is None:
+            raise InputError("continuum model 'cosserat-fit' needs the fit stage")
+        return _fitted_material(fit)
     if model == "classical":
         return material_from_record(rec, alpha=CLASSICAL_ALPHA * rec.G)
     if model == "cosserat-static":
@@ -168,7 +175,7 @@ def continuum_item(item: dict) -> dict:
 
         p = e.params
         rec = ModuliRecord.read(item["moduli"])
-        mat = continuum_material(p["model"], rec)
+        mat = continuum_material(p["model"], rec, item.get("fit"))
         L, H, _ = sample_size(rec, p["length"] or None, None, p["wall_width"])
         nps = default_resolution(mat, p["omega"], p["order"])
         if p["dim"] == 1:
@@ -205,6 +212,38 @@ def compute_dispersion(entry: Entry, packing_file: str) -> dict:
     return {"file": "dispersion.pkl", "summary": d.as_dict(maps=False)}
 
 
+def compute_fit(entry: Entry, dispersions: list, moduli_file: str) -> dict:
+    """The reduced Cosserat medium fitted to the DEM dispersions (compare.fit); a fit that
+    cannot be made (no finite branch point) is recorded as such, not fatal."""
+    from compare.fit import CosseratFit
+
+    p = entry.params
+    try:
+        f = CosseratFit(free=p["free"], n_boot=p["n_boot"], seed=0).compute(dispersions, moduli_file)
+    except InputError as e:
+        return {"error": str(e)}
+    d = f.as_dict()
+    from powderwaves.cli import dumps, write_text_atomic
+
+    write_text_atomic(entry.path("fit.json"), dumps(d) + "\n")
+    return {"file": "fit.json", "fit": d}
+
+
+def compute_contrast(entry: Entry, waves_files: list, moduli_file: str, fit_file: str | None) -> dict:
+    """compare.contrast: the DEM runs of one sample against the continua on the DEM's durations."""
+    from compare.contrast import Contrast
+    from powderwaves.cli import dumps, write_text_atomic
+    from powderwaves.wavefile import read_waves
+
+    p = entry.params
+    runs = [read_waves(f)[1][0] for f in waves_files]
+    c = Contrast(width=p["near_wall"], skip=p["skip"], order=p["order"]).compute(runs, moduli_file, fit=fit_file)
+    d = c.as_dict()
+    write_text_atomic(entry.path("contrast.json"), dumps(d) + "\n")
+    c.save_figures(entry.path("figures"))
+    return {"file": "contrast.json", "errors": d["errors"]}
+
+
 # ------------------------------------------------------------------------------ the study
 @dataclass
 class Plan:
@@ -215,6 +254,8 @@ class Plan:
     waves: dict = field(default_factory=dict)  # (seed, pol, ω) -> Entry
     continuum: dict = field(default_factory=dict)  # (model, seed, pol, ω) -> Entry
     dispersion: dict = field(default_factory=dict)  # seed -> Entry
+    fit: dict = field(default_factory=dict)  # "all" -> Entry (one fit to every sample's dispersion)
+    contrast: dict = field(default_factory=dict)  # seed -> Entry
     report: Entry | None = None
 
     def entries(self, stage: str) -> list:
@@ -229,7 +270,17 @@ def plan(scene, out: str) -> Plan:
         cp, sp, ap = scene.packing_params(seed)
         pe = Entry("packing", {"contact": asdict(cp), "sizes": asdict(sp), "assembly": asdict(ap)}, [], root)
         pl.packing[seed] = pe
-        pl.moduli[seed] = me = Entry("moduli", asdict(scene.moduli), [pe.key], root)
+        pl.moduli[seed] = Entry("moduli", asdict(scene.moduli), [pe.key], root)
+        if scene.dispersion.enabled and (scene.dispersion.samples == "all" or seed == ex.samples[0]):
+            dp = {k: v for k, v in asdict(scene.dispersion).items() if k not in ("enabled", "samples")}
+            pl.dispersion[seed] = Entry("dispersion", dp, [pe.key], root)
+    if pl.dispersion and scene.fit.enabled:
+        fp = {k: v for k, v in asdict(scene.fit).items() if k != "enabled"}
+        first = ex.samples[0]
+        pl.fit["all"] = Entry("fit", fp, [e.key for e in pl.dispersion.values()] + [pl.moduli[first].key], root)
+    fit_keys = [e.key for e in pl.fit.values()]
+    for seed in ex.samples:
+        pe, me = pl.packing[seed], pl.moduli[seed]
         for pol in ex.polarizations:
             for w in ex.omegas:
                 pl.waves[(seed, pol, w)] = Entry(
@@ -239,10 +290,12 @@ def plan(scene, out: str) -> Plan:
                     pl.continuum[(m, seed, pol, w)] = Entry(
                         "continuum", {"model": m, "dim": co.dim, "order": co.order, "length": co.length,
                                       "polarization": pol, "omega": w, "amplitude": ex.amplitude,
-                                      "wall_width": ex.wall_width}, [me.key], root)
-        if scene.dispersion.enabled and (scene.dispersion.samples == "all" or seed == ex.samples[0]):
-            dp = {k: v for k, v in asdict(scene.dispersion).items() if k not in ("enabled", "samples")}
-            pl.dispersion[seed] = Entry("dispersion", dp, [pe.key], root)
+                                      "wall_width": ex.wall_width}, [me.key] + (fit_keys if m == "cosserat-fit" else []),
+                        root)
+        if scene.contrast.enabled:
+            wk = [pl.waves[(seed, p, w)].key for p in ex.polarizations for w in ex.omegas]
+            cp_ = {"near_wall": scene.observables.near_wall, "skip": scene.observables.skip, "order": co.order}
+            pl.contrast[seed] = Entry("contrast", cp_, wk + [me.key] + fit_keys, root)
     deps = [e.key for s in STAGES[:-1] for e in pl.entries(s)]
     rp = {"report": asdict(scene.report), "observables": asdict(scene.observables), "scene": scene.as_dict()}
     pl.report = Entry("report", rp, deps, root)
@@ -303,11 +356,35 @@ def run_study(scene, out: str, runner=None, dry_run: bool = False, progress_disa
         items = [{"entry": _spec(e), "packing": pfile[k[0]], "Cp": mods[k[0]]["moduli"]["Cp"],
                   "label": f"seed {k[0]} {k[1]} ω={k[2]:g}"} for k, e in pl.waves.items()]
         stage("waves", lambda: runner(wave_item, items, desc="DEM waves"))
-        citems = [{"entry": _spec(e), "moduli": mfile[k[1]], "label": f"{k[0]} seed {k[1]} {k[2]} ω={k[3]:g}"}
-                  for k, e in pl.continuum.items()]
-        stage("continuum", lambda: runner(continuum_item, citems, desc="continuum"))
         stage("dispersion", lambda: {s: _cached(e, lambda en, s=s: compute_dispersion(en, pfile[s]))
                                      for s, e in pl.dispersion.items()})
+
+        def fit():
+            import pickle
+
+            def disps():
+                out = []
+                for e in pl.dispersion.values():
+                    with open(e.path("dispersion.pkl"), "rb") as f:
+                        out.append(pickle.load(f).as_dict(maps=False))
+                return out
+
+            return {k: _cached(e, lambda en: compute_fit(en, disps(), mfile[ex.samples[0]]))
+                    for k, e in pl.fit.items()}
+
+        fits = stage("fit", fit)
+        fit_file = None
+        if "all" in fits and "file" in fits["all"]:
+            fit_file = pl.fit["all"].path("fit.json")
+        elif "cosserat-fit" in scene.models:
+            raise InputError("the fit stage made no fit (" + fits.get("all", {}).get("error", "no dispersion")
+                             + "): continuum model 'cosserat-fit' cannot run")
+        citems = [{"entry": _spec(e), "moduli": mfile[k[1]], "fit": fit_file,
+                   "label": f"{k[0]} seed {k[1]} {k[2]} ω={k[3]:g}"} for k, e in pl.continuum.items()]
+        stage("continuum", lambda: runner(continuum_item, citems, desc="continuum"))
+        stage("contrast", lambda: {s: _cached(e, lambda en, s=s: compute_contrast(
+            en, [pl.waves[(s, p, w)].path("waves.h5") for p in ex.polarizations for w in ex.omegas], mfile[s],
+            fit_file)) for s, e in pl.contrast.items()})
 
         def report():
             from compare.report import build_report

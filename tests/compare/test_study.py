@@ -109,7 +109,7 @@ def test_changed_wave_parameter_recomputes_only_what_depends_on_it(study):
     changed = replace(sc, experiment=replace(sc.experiment, records=40))  # DEM waves only
     res = run_study(changed, study["dir"] / "out", progress_disable=True)["stages"]
     recomputed = {s for s, v in res.items() if v["misses"]}
-    assert recomputed == {"waves", "report"}, res
+    assert recomputed == {"waves", "contrast", "report"}, res
     assert res["waves"]["misses"] == 2 and res["continuum"]["hits"] == 4
 
 
@@ -140,6 +140,23 @@ def test_interrupted_study_resumes_with_the_same_results(study, tmp_path, monkey
     assert res["packing"]["hits"] == 1 and res["moduli"]["hits"] == 1 and res["waves"]["hits"] == 2
     assert res["continuum"]["hits"] == 2 and res["continuum"]["misses"] == 2
     assert _numbers(json.loads((out / "results.json").read_text())) == _numbers(study["results"])
+
+
+def test_fitted_continuum_depends_on_the_fit_and_nothing_else_does(study):
+    """The keys of the plan: a fit parameter changes the fit, the cosserat-fit continuum runs,
+    the contrast and the report, and no other entry."""
+    from dataclasses import replace
+
+    from compare.study import STAGES, plan
+
+    sc = replace(study["scene"], continuum=replace(study["scene"].continuum,
+                                                   models=["classical", "cosserat-static", "cosserat-fit"]))
+    a = plan(sc, study["dir"] / "out")
+    b = plan(replace(sc, fit=replace(sc.fit, n_boot=7)), study["dir"] / "out")
+    changed = {s for s in STAGES if [e.key for e in a.entries(s)] != [e.key for e in b.entries(s)]}
+    assert changed == {"fit", "continuum", "contrast", "report"}
+    same = {k for k in a.continuum if a.continuum[k].key == b.continuum[k].key}
+    assert same == {k for k in a.continuum if k[0] != "cosserat-fit"}
 
 
 def test_command_line_overrides_the_scene(study, cli_json):
