@@ -3,8 +3,9 @@
 Stages, in order (each a function of this module)::
 
     packing (per sample) ─► moduli (per sample) ─► waves (DEM; sample × polarization × ω)
-                       │                      └──► continuum (model × sample × polarization × ω)
-                       └─► dispersion (first or every sample)
+            └─► dispersion (first or every sample) ─► fit (compare.fit, one for all samples)
+    moduli (+ fit for "cosserat-fit") ─► continuum (model × sample × polarization × ω)
+    waves + moduli + fit ─► contrast (compare.contrast, per sample)
     all of them ─► report (DIR/report.html, DIR/results.json, DIR/figures/)
 
 Cache. Every stage result lives in ``DIR/cache/<stage>-<key>/``; ``key`` is a hash of the
