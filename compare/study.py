@@ -430,7 +430,7 @@ def add_arguments(p) -> None:
     from .scene import MODELS
 
     p.add_argument("scene", help="study scene (TOML: [contact] [sizes] [assembly] of dem.params, [experiment], "
-                                 "[continuum], [observables], [dispersion], [moduli], [study], [report])")
+                                 "[continuum], [observables], [dispersion], [fit], [contrast], [moduli], [study], [report])")
     p.add_argument("--out", required=True, help="study folder: report.html, results.json, figures/, cache/ "
                                                 "(created if missing; its parent must exist)")
     p.add_argument("--json", action="store_true", help="print one JSON object (stages, cache hits) as the last line")
