@@ -1,12 +1,26 @@
-"""The shipped TOML scenes are valid: every key is a known parameter and values pass validation."""
+"""The shipped packing scenes are valid: every key is a known parameter and values pass validation.
+
+A scene with tables beyond [contact], [sizes], [assembly] is a study scene (compare.scene),
+checked by tests/compare/test_study.py."""
 import argparse
 import pathlib
 
 import pytest
 
+try:
+    import tomllib
+except ModuleNotFoundError:  # python < 3.11
+    import tomli as tomllib
+
 from dem.commands import pack
 
-SCENES = sorted((pathlib.Path(__file__).parents[2] / "scenes").glob("*.toml"))
+
+def _packing_scene(path) -> bool:
+    with open(path, "rb") as f:
+        return set(tomllib.load(f)) <= {"contact", "sizes", "assembly"}
+
+
+SCENES = sorted(s for s in (pathlib.Path(__file__).parents[2] / "scenes").glob("*.toml") if _packing_scene(s))
 
 
 @pytest.mark.parametrize("scene", SCENES, ids=[s.name for s in SCENES])
