@@ -30,7 +30,10 @@ def default_path(n: int = N_DEFAULT, seed: int = SEED_DEFAULT, aspect: float = A
 def make(path: str, n: int = N_DEFAULT, seed: int = SEED_DEFAULT, aspect: float = ASPECT_DEFAULT):
     """Assemble a packing by the default protocol (gas, ballistic aggregation, pressure ladder
     up to P* = 1; dem.assemble) and write it to ``path``. Returns the Packing."""
-    from dem import AssemblyParams, assemble, write_packing
+    # from the submodule: once dem.assemble is imported (dem pack, compare study), the package
+    # attribute dem.assemble is that submodule, not the function
+    from dem import AssemblyParams, write_packing
+    from dem.assemble import assemble
 
     pk, ladder, _ = assemble(AssemblyParams(n=n, seed=seed, aspect=aspect, pressures=list(LADDER)))
     write_packing(path, pk, ladder)
