@@ -19,6 +19,10 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--json", action="store_true", help="print one JSON object (the figure list) as the last line")
     _add_dispersion(sub)
     _add_fit_contrast(sub)
+    from .study import add_arguments as add_study
+
+    add_study(sub.add_parser("study", help="a whole study from a scene: packing, moduli, DEM waves, continuum, "
+                                           "dispersion, report (cached; a rerun reuses what is done)"))
     return p
 
 
@@ -269,8 +273,14 @@ def _plot_waves(args) -> int:
     return 0
 
 
+def _study(args) -> int:
+    from .study import run
+
+    return run(args)
+
+
 COMMANDS = {"observables": _observables, "plot-waves": _plot_waves, "dispersion": _dispersion, "fit": _fit,
-            "contrast": _contrast}
+            "contrast": _contrast, "study": _study}
 
 
 def main(argv=None) -> int:
