@@ -199,6 +199,30 @@ def compute_moduli(pk, geometric: bool = False, omega0_duration: float = 100.0, 
     return out
 
 
+def _lowest_modes(pk, n_modes: int):
+    """(network of the grains with a contact, eigenvalues ω² [ω*²], eigenvectors of
+    M^-1/2 K M^-1/2) of the lowest ``n_modes`` non-zero modes and the zero modes below them
+    (shift-invert just below 0), the scaling M^-1/2 and the expected number of zero modes
+    (from the backbone analysis)."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spl
+
+    net = linear.network_from_packing(pk)
+    _, info = linear.backbone(net.n, net.ci, net.cj)
+    deg = np.bincount(net.ci, minlength=net.n) + np.bincount(net.cj, minlength=net.n)
+    net = net.subset(deg > 0)
+    n_zero = int(info["expected_zero_modes"]) - 3 * int(info["n_rattlers"])
+    K = linear.stiffness(net)
+    md = net.mass_diag()
+    s = 1.0 / np.sqrt(md)
+    A = (sp.diags(s) @ K @ sp.diags(s)).tocsc()
+    sig = -1e-6
+    lu = spl.splu((A - sig * sp.identity(A.shape[0])).tocsc())
+    op = spl.LinearOperator(A.shape, matvec=lu.solve, dtype=float)
+    w, V = spl.eigsh(A, k=min(n_modes + max(n_zero, 0) + 8, A.shape[0] - 2), sigma=sig, OPinv=op)
+    return net, w, V, s, n_zero
+
+
 def long_wave_modes(pk, n_modes: int = 60, min_weight: float = 0.5) -> dict:
     """The longest waves of the periodic packing, for an independent check of C11 and G.
 
@@ -216,22 +240,7 @@ def long_wave_modes(pk, n_modes: int = 60, min_weight: float = 0.5) -> dict:
     (``*_centroid_velocity`` [d_max ω*], captured weight ``*_weight``, ≈ 1 when the modes
     found hold the whole wave): the measure for a wave spread by disorder over many modes.
     """
-    import scipy.sparse as sp
-    import scipy.sparse.linalg as spl
-
-    net = linear.network_from_packing(pk)
-    _, info = linear.backbone(net.n, net.ci, net.cj)
-    deg = np.bincount(net.ci, minlength=net.n) + np.bincount(net.cj, minlength=net.n)
-    net = net.subset(deg > 0)
-    n_zero = int(info["expected_zero_modes"]) - 3 * int(info["n_rattlers"])
-    K = linear.stiffness(net)
-    md = net.mass_diag()
-    s = 1.0 / np.sqrt(md)
-    A = (sp.diags(s) @ K @ sp.diags(s)).tocsc()
-    sig = -1e-6
-    lu = spl.splu((A - sig * sp.identity(A.shape[0])).tocsc())
-    op = spl.LinearOperator(A.shape, matvec=lu.solve, dtype=float)
-    w, V = spl.eigsh(A, k=min(n_modes + max(n_zero, 0) + 8, A.shape[0] - 2), sigma=sig, OPinv=op)
+    net, w, V, s, n_zero = _lowest_modes(pk, n_modes)
     kx = 2 * np.pi / net.lengths[0]
     c = np.exp(1j * kx * net.position[:, 0])
     m = net.mass
@@ -295,23 +304,8 @@ def bloch_spectrum(pk, harmonics=((1, 0), (2, 0), (0, 1), (1, 1), (1, -1)), n_mo
     ratios centroid/static and median/static (``T_centroid_ratio``, ``T_median_ratio``, ...)
     and the smallest captured weight (``T_weight_min``, ...).
     """
-    import scipy.sparse as sp
-    import scipy.sparse.linalg as spl
-
     mod = moduli if moduli is not None else compute_moduli(pk, with_omega0=False)
-    net = linear.network_from_packing(pk)
-    _, info = linear.backbone(net.n, net.ci, net.cj)
-    deg = np.bincount(net.ci, minlength=net.n) + np.bincount(net.cj, minlength=net.n)
-    net = net.subset(deg > 0)
-    n_zero = int(info["expected_zero_modes"]) - 3 * int(info["n_rattlers"])
-    K = linear.stiffness(net)
-    md = net.mass_diag()
-    s = 1.0 / np.sqrt(md)
-    A = (sp.diags(s) @ K @ sp.diags(s)).tocsc()
-    sig = -1e-6
-    lu = spl.splu((A - sig * sp.identity(A.shape[0])).tocsc())
-    op = spl.LinearOperator(A.shape, matvec=lu.solve, dtype=float)
-    w, V = spl.eigsh(A, k=min(n_modes + max(n_zero, 0) + 8, A.shape[0] - 2), sigma=sig, OPinv=op)
+    net, w, V, s, n_zero = _lowest_modes(pk, n_modes)
     keep = w > 1e-8
     om = np.sqrt(w[keep])
     order = np.argsort(om)

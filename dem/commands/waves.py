@@ -24,27 +24,12 @@ def add_arguments(p):
     p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
 
 
-def run(args):
-    import time
-
+def _checked_sweep(args):
+    """(polarizations, frequencies [ω*]) of the options, every numeric option checked."""
     import numpy as np
 
-    from powderwaves import units
-    from powderwaves.cli import emit_json, progress
-
     from powderwaves.errors import InputError, float_list, positive
-    from powderwaves.observables import first_signal_velocity, rotation_parts, summarize
-    from powderwaves.wavefile import write_waves
-    from dem import waves
-    from dem.io import read_packing
-    from dem.moduli import compute_moduli
 
-    from powderwaves.cli import check_out, interrupt_hint, resume_hint
-    from powderwaves.inputs import expect
-
-    check_out(args.out)
-    expect(args.packing, "packing")
-    interrupt_hint(resume_hint(f"{args.out}.partial.h5", "python -m dem"))  # the runs done so far
     pols = [s.strip().upper() for s in str(args.polarization).split(",") if s.strip()]
     for p in pols:
         if p not in ("P", "S"):
@@ -59,6 +44,43 @@ def run(args):
     positive("--near-wall", args.near_wall)
     if args.records < 2:
         raise InputError("--records must be at least 2")
+    return pols, omegas
+
+
+def _summary(r, near_wall: float) -> dict:
+    """The JSON entry of one run: the shared observables, the run's step data, the first-signal
+    velocity and the largest coherent and incoherent rotations [rad]."""
+    import numpy as np
+
+    from powderwaves.observables import first_signal_velocity, rotation_parts, summarize
+
+    s = summarize(r, width=near_wall)
+    coh, inc = rotation_parts(r)
+    s.update({k: r.extra[k] for k in ("dt", "dt_stable", "steps", "t_end", "blew_up",
+                                      "shadow_energy_drift", "ns_per_grain_step")})
+    s["first_signal_velocity"] = first_signal_velocity(r)
+    s["rotation_coherent_max"] = float(np.max(coh)) if len(coh) else float("nan")
+    s["rotation_incoherent_max"] = float(np.max(inc)) if inc is not None and len(inc) else float("nan")
+    return s
+
+
+def run(args):
+    import time
+
+    from powderwaves import units
+    from powderwaves.cli import emit_json, progress
+    from powderwaves.wavefile import write_waves
+    from dem import waves
+    from dem.io import read_packing
+    from dem.moduli import compute_moduli
+
+    from powderwaves.cli import check_out, interrupt_hint, resume_hint
+    from powderwaves.inputs import expect
+
+    check_out(args.out)
+    expect(args.packing, "packing")
+    interrupt_hint(resume_hint(f"{args.out}.partial.h5", "python -m dem"))  # the runs done so far
+    pols, omegas = _checked_sweep(args)
     safety = waves.SAFETY if args.safety is None else args.safety
     pk = read_packing(args.packing)
     setup = waves.WaveSetup(pk, wall_width=args.wall_width, geometric=args.geometric)
@@ -92,14 +114,7 @@ def run(args):
                                    cs=mod["Cs"])
             runs.append(r)
             write_waves(partial, runs, model="dem-linear", config={"settings": settings}, source=str(args.packing))
-            s = summarize(r, width=args.near_wall)
-            coh, inc = rotation_parts(r)
-            s.update({k: r.extra[k] for k in ("dt", "dt_stable", "steps", "t_end", "blew_up",
-                                              "shadow_energy_drift", "ns_per_grain_step")})
-            s["first_signal_velocity"] = first_signal_velocity(r)
-            s["rotation_coherent_max"] = float(np.max(coh)) if len(coh) else float("nan")
-            s["rotation_incoherent_max"] = float(np.max(inc)) if inc is not None and len(inc) else float("nan")
-            results.append(s)
+            results.append(_summary(r, args.near_wall))
             bar.set_postfix_str(f"{p} omega={w:g}")
             bar.update(1)
     bar.close()
