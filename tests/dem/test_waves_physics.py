@@ -38,8 +38,8 @@ def test_real_packing_waves(tmp_path):
     # of its spectral weight over the lowest modes (dem.moduli.bloch_spectrum), and the mean
     # over the k of median/static is compared. The centroid is not: the shear weight has a
     # high-frequency tail (centroid +10 % at N = 6300 where the median is +1 %).
-    # Measured (median/static, mean over the k): N = 1600 seed 1 T +12.4 % (per k +3 … +22 %),
-    # L +7.5 %; N = 6300 seed 1 T +1.4 %, L +1.1 %; the N = 1600 seed-1 packing of
+    # Measured (median/static, mean over the k): N = 1600 seed 1 T +8.8 %, L +4.4 % (today's
+    # default ladder; with the drag on every grain T +12.4 %, per k +3 … +22 %, L +7.5 %); N = 6300 seed 1 T +1.4 %, L +1.1 %; the N = 1600 seed-1 packing of
     # scenes/seed.toml (z 3.38) T −3.8 %, L −0.7 %. The finite-k waves of the default N = 1600
     # cell are stiffer than the static response (the non-affine relaxation is not complete over
     # a wavelength of 18-50 d_max in a backbone near isostaticity, z_bb 3.18).
@@ -49,7 +49,9 @@ def test_real_packing_waves(tmp_path):
     from dem.io import read_packing
     from dem.moduli import bloch_spectrum
 
-    bs = bloch_spectrum(read_packing(f))
+    # 400 modes: on the default packing (free grains spared by the ladder's drag) the lowest
+    # 250 held only 0.845 of the diagonal compressional wave; 400 hold > 0.92 of every wave
+    bs = bloch_spectrum(read_packing(f), n_modes=400)
     for wv in bs["waves"]:
         assert wv["weight"] > 0.85, wv  # the modes found hold the wave
     for pol in "TL":
