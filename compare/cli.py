@@ -52,7 +52,7 @@ def _dispersion(args) -> int:
 
     from dem.io import read_packing
     from powderwaves.cli import dumps, emit_json, write_text_atomic
-    from powderwaves.style import figure_style, savefig
+    from powderwaves.style import figure_style, save_formats
 
     from .dispersion import POLS, Dispersion
 
@@ -81,16 +81,10 @@ def _dispersion(args) -> int:
     figs = []
     with figure_style():
         ax = d.plot(material=mat, omega_lim=args.omega_plot)
-        for ext in ("png", "pdf"):
-            f = os.path.join(args.out, f"dispersion_map.{ext}")
-            savefig(ax[0].figure, f)
-            figs.append(f)
+        figs += save_formats(ax[0].figure, args.out, "dispersion_map")
         if d.method == "modes":
             ax = d.plot_dos()
-            for ext in ("png", "pdf"):
-                f = os.path.join(args.out, f"dispersion_dos.{ext}")
-                savefig(ax.figure, f)
-                figs.append(f)
+            figs += save_formats(ax.figure, args.out, "dispersion_dos")
     summary = {"k": d.k.tolist(), **{p: {"omega": d.omega[p].tolist(), "width": d.width[p].tolist(),
                                           "velocity": d.velocity[p].tolist()} for p in POLS},
                "method": d.method, "direction": d.direction, "wall_time": d.wall_time, "figures": figs,
@@ -136,7 +130,7 @@ def _fit(args) -> int:
 
     from powderwaves.cli import dumps, emit_json, write_text_atomic
     from powderwaves.errors import InputError
-    from powderwaves.style import figure_style, savefig
+    from powderwaves.style import figure_style, save_formats
 
     from powderwaves.cli import check_out
     from powderwaves.inputs import expect
@@ -161,10 +155,7 @@ def _fit(args) -> int:
     with figure_style() as plt:
         fig, ax = plt.subplots(figsize=(6, 4.5))
         fit.plot(ax)
-        for ext in ("png", "pdf"):
-            path = os.path.join(args.out, f"fit.{ext}")
-            savefig(fig, path)
-            figs.append(path)
+        figs += save_formats(fig, args.out, "fit")
         plt.close(fig)
     out = fit.as_dict()
     if args.waves:
@@ -176,10 +167,7 @@ def _fit(args) -> int:
         with figure_style() as plt:
             fig, ax = plt.subplots(figsize=(4.5, 3.5))
             wf.plot(ax)
-            for ext in ("png", "pdf"):
-                path = os.path.join(args.out, f"fit_waves.{ext}")
-                savefig(fig, path)
-                figs.append(path)
+            figs += save_formats(fig, args.out, "fit_waves")
             plt.close(fig)
     out.update(dispersions=list(args.dispersions), moduli=args.moduli, figures=figs)
     path = os.path.join(args.out, "fit.json")

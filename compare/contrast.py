@@ -306,16 +306,13 @@ class Contrast:
 
     def save_figures(self, outdir) -> list[str]:
         """arrival_{P,S}, velocities, energy_fraction_{P,S} (PNG and PDF) in ``outdir``."""
-        from powderwaves.style import figure_style, savefig
+        from powderwaves.style import figure_style, save_formats
 
         files = []
         os.makedirs(outdir, exist_ok=True)
         with figure_style() as plt:
             def save(fig, stem):
-                for ext in ("png", "pdf"):
-                    p = os.path.join(outdir, f"{stem}.{ext}")
-                    savefig(fig, p)
-                    files.append(p)
+                files.extend(save_formats(fig, outdir, stem))
                 plt.close(fig)
 
             for pol in ("P", "S"):

@@ -36,7 +36,6 @@ the fitted α, the static and affine α of the moduli and the α implied by the 
 """
 from __future__ import annotations
 
-import json
 import math
 import os
 
@@ -44,7 +43,7 @@ import numpy as np
 
 from cosserat.material import Material, make_material
 from powderwaves.errors import InputError
-from powderwaves.moduli import ModuliRecord, read_moduli
+from powderwaves.moduli import ModuliRecord, last_json_object, read_moduli
 
 KEYS = ("L", "T", "R")
 BRANCH_MAP = {"L": "L", "T": "T_acoustic", "R": "T_optical"}
@@ -55,19 +54,8 @@ UNITS = {"C11": "K_N", "G": "K_N", "alpha": "K_N", "J": "m", "beta": "K_N", "gam
 
 # ---------------------------------------------------------------------------------------
 def _last_json(text: str, where: str) -> dict:
-    for ln in reversed([s.strip() for s in text.splitlines() if s.strip()]):
-        if ln.startswith("{"):
-            try:
-                obj = json.loads(ln)
-            except ValueError:
-                continue
-            if isinstance(obj, dict):
-                return obj
-    try:
-        obj = json.loads(text)
-    except ValueError:
-        obj = None
-    if not isinstance(obj, dict):
+    obj = last_json_object(text)
+    if obj is None:
         raise InputError(f"{where}: no JSON object found")
     return obj
 

@@ -148,6 +148,24 @@ class ModuliRecord:
         return self
 
 
+def last_json_object(text: str) -> "dict | None":
+    """The JSON object of a text: the last line that is one (a ``--json`` command's stdout),
+    else the whole text (a pretty-printed object); None when there is none."""
+    for line in reversed([ln.strip() for ln in text.splitlines() if ln.strip()]):
+        if line.startswith("{"):
+            try:
+                obj = json.loads(line)
+            except ValueError:
+                continue
+            if isinstance(obj, dict):
+                return obj
+    try:
+        obj = json.loads(text)
+    except ValueError:
+        return None
+    return obj if isinstance(obj, dict) else None
+
+
 def read_json_object(path) -> dict:
     """The JSON object of a file: the whole file, or its last line that is a JSON object
     (the last line of a ``--json`` command's stdout). One-line InputError otherwise."""
@@ -163,19 +181,8 @@ def read_json_object(path) -> dict:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise InputError(f"{path}: not a text file, expected a moduli JSON file")
-    for line in reversed([ln.strip() for ln in text.splitlines() if ln.strip()]):
-        if line.startswith("{"):
-            try:
-                obj = json.loads(line)
-            except ValueError:
-                continue
-            if isinstance(obj, dict):
-                return obj
-    try:  # a pretty-printed object
-        obj = json.loads(text)
-    except ValueError:
-        obj = None
-    if isinstance(obj, dict):
+    obj = last_json_object(text)
+    if obj is not None:
         return obj
     raise InputError(f"{path}: no JSON object found (expected a moduli record or the last line of "
                      "'python -m dem moduli PACK.h5 --json')")

@@ -55,6 +55,14 @@ def savefig(fig, path) -> None:
         fig.savefig(tmp, format=ext.lstrip("."))
 
 
+def save_formats(fig, folder, stem: str, formats=("png", "pdf")) -> list:
+    """Save ``fig`` as ``folder/stem.<fmt>`` for each format, atomically; the paths written."""
+    paths = [os.path.join(os.fspath(folder), f"{stem}.{ext}") for ext in formats]
+    for p in paths:
+        savefig(fig, p)
+    return paths
+
+
 # --------------------------------------------------------------------------- labels
 
 def label(symbol: str, unit: str | None = None) -> str:
