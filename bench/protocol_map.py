@@ -120,7 +120,7 @@ def measure_point(point: str, n: int, seed: int, workdir: str, omega: float = 0.
         for rel in (1, 30):
             vel[f"v{pol}_{rel}"] = tof_velocity(r, rel=rel / 100.0)
     hist = _history_summary(info["history"])
-    return dict(point=point, n=n, seed=seed, packing=path, phi=s["phi"], z=s["z"], z_backbone=mod["z_backbone"],
+    return dict(point=point, n=n, seed=seed, packing=os.path.basename(path), phi=s["phi"], z=s["z"], z_backbone=mod["z_backbone"],
                 z_nonrattler=s["z_nonrattler"], contactless_fraction=float(np.mean(deg == 0)),
                 single_contact_fraction=float(np.mean(deg == 1)), rattler_fraction=s["rattler_fraction"],
                 aspect=s["aspect"], stress_xy_over_P=s["stress_xy"] / s["pressure"], pressure=s["pressure"],
