@@ -51,13 +51,11 @@ def _dispersion(args) -> int:
     import os
 
     from dem.io import read_packing
-    from powderwaves.cli import dumps, emit_json, write_text_atomic
+    from powderwaves.cli import check_out, emit_json, make_folder, write_json
+    from powderwaves.inputs import expect
     from powderwaves.style import figure_style, save_formats
 
     from .dispersion import POLS, Dispersion
-
-    from powderwaves.cli import check_out
-    from powderwaves.inputs import expect
 
     check_out(args.out, folder=True)
     expect(args.packing, "packing")
@@ -76,8 +74,8 @@ def _dispersion(args) -> int:
     if mat is not None:
         res["material"] = mat.to_dict()
         res["departure_5pct"] = d.departure(mat.Cp, mat.Cs, 0.05)
-    os.makedirs(args.out, exist_ok=True)
-    write_text_atomic(os.path.join(args.out, "dispersion.json"), dumps(res) + "\n")
+    make_folder(args.out)
+    write_json(args.out, "dispersion.json", res)
     figs = []
     with figure_style():
         ax = d.plot(material=mat, omega_lim=args.omega_plot)
@@ -126,14 +124,9 @@ def _add_fit_contrast(sub):
 
 
 def _fit(args) -> int:
-    import os
-
-    from powderwaves.cli import dumps, emit_json, write_text_atomic
-    from powderwaves.errors import InputError
-    from powderwaves.style import figure_style, save_formats
-
-    from powderwaves.cli import check_out
+    from powderwaves.cli import check_out, emit_json, make_folder, write_json
     from powderwaves.inputs import expect
+    from powderwaves.style import figure_style, save_formats
 
     from .fit import CosseratFit
 
@@ -147,10 +140,7 @@ def _fit(args) -> int:
                       branches=[s.strip().upper() for s in args.branches.split(",") if s.strip()],
                       floor=args.floor, n_boot=args.n_boot, seed=args.seed, kmax=args.kmax)
     fit.compute(list(args.dispersions), args.moduli)
-    try:
-        os.makedirs(args.out, exist_ok=True)
-    except OSError as e:
-        raise InputError(f"cannot create --out {args.out}: {e}")
+    make_folder(args.out)
     figs = []
     with figure_style() as plt:
         fig, ax = plt.subplots(figsize=(6, 4.5))
@@ -170,8 +160,7 @@ def _fit(args) -> int:
             figs += save_formats(fig, args.out, "fit_waves")
             plt.close(fig)
     out.update(dispersions=list(args.dispersions), moduli=args.moduli, figures=figs)
-    path = os.path.join(args.out, "fit.json")
-    write_text_atomic(path, dumps(out) + "\n")
+    path = write_json(args.out, "fit.json", out)
     out["out"] = path
     if args.json:
         emit_json(out)
@@ -188,12 +177,8 @@ def _fit(args) -> int:
 
 
 def _contrast(args) -> int:
-    import os
-
-    from powderwaves.cli import dumps, emit_json, write_text_atomic
-    from powderwaves.errors import InputError, float_list
-
-    from powderwaves.cli import check_out
+    from powderwaves.cli import check_out, emit_json, make_folder, write_json
+    from powderwaves.errors import float_list
     from powderwaves.inputs import expect
 
     from .contrast import Contrast
@@ -205,15 +190,11 @@ def _contrast(args) -> int:
         expect(args.fit, "text", option="--fit")
     con = Contrast(thresholds=float_list(args.thresholds, "--thresholds"), width=args.width)
     con.compute(args.waves, args.moduli, fit=args.fit)
-    try:
-        os.makedirs(args.out, exist_ok=True)
-    except OSError as e:
-        raise InputError(f"cannot create --out {args.out}: {e}")
+    make_folder(args.out)
     figs = con.save_figures(args.out)
     out = con.as_dict()
     out.update(waves=args.waves, moduli=args.moduli, fit=args.fit, figures=figs)
-    path = os.path.join(args.out, "contrast.json")
-    write_text_atomic(path, dumps(out) + "\n")
+    path = write_json(args.out, "contrast.json", out)
     out["out"] = path
     if args.json:
         emit_json(out)

@@ -283,6 +283,23 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
             f.write(text)
 
 
+def make_folder(path: str | os.PathLike, option: str = "--out") -> str:
+    """Create an output folder that :func:`check_out` (``folder=True``) accepted before the
+    work began; InputError (one line) if it cannot be made. Returns the path."""
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError as e:
+        raise InputError(f"cannot create {option} {path}: {e}")
+    return os.fspath(path)
+
+
+def write_json(folder: str | os.PathLike, name: str, obj) -> str:
+    """Write ``obj`` as strict JSON to ``folder/name`` atomically; the path written."""
+    path = os.path.join(os.fspath(folder), name)
+    write_text_atomic(path, dumps(obj) + "\n")
+    return path
+
+
 def progress(total=None, desc: str = "", disable: bool | None = None, **kw):
     """A tqdm progress bar that is silent when stderr is not a terminal (or when disable=True).
 
