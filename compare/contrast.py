@@ -44,6 +44,11 @@ THRESHOLDS = (0.01, 0.02, 0.05, 0.1, 0.3, 0.5)
 COLORS = {"dem": "k", "classical": "C0", "static": "C1", "fitted": "C2"}
 
 
+# "classical": the reduced Cosserat medium with a vanishing couple modulus, α = 1e-9 G: the
+# rotations decouple and u obeys classical elasticity with the same C11, G, ρ (one definition,
+# also used by compare.study)
+CLASSICAL_ALPHA = 1e-9
+
 def _runs_of(src):
     """(attrs, runs) of a waves path, an (attrs, runs) pair or a list of WaveRun."""
     if isinstance(src, (str, os.PathLike)):
@@ -168,7 +173,7 @@ class Contrast:
             base = dict(C11=float(mod["C11"]), G=G, rho=float(mod["rho"]), J=float(mod["J"]))
             if mod.get("alpha") is None:
                 raise InputError("moduli lack the static couple modulus 'alpha'")
-            models = {"classical": make_material(alpha=1e-9 * G, **base),
+            models = {"classical": make_material(alpha=CLASSICAL_ALPHA * G, **base),
                       "static": make_material(alpha=float(mod["alpha"]), **base)}
             if fit is not None:
                 models["fitted"] = _fitted_material(fit)

@@ -33,7 +33,6 @@ from powderwaves.errors import InputError, Unconverged
 from .cache import Entry, code_version, package_version  # noqa: F401 - the study's cache API
 
 STAGES = ("packing", "moduli", "waves", "dispersion", "fit", "continuum", "contrast", "report")
-CLASSICAL_ALPHA = 1e-6  # "classical": the reduced Cosserat medium with α = 1e-6 G, rotations decoupled
 
 
 def run_items(fn, items, desc: str = "items"):
@@ -153,6 +152,8 @@ def continuum_material(model: str, rec, fit: str | None = None):
             raise InputError("continuum model 'cosserat-fit' needs the fit stage")
         return _fitted_material(fit)
     if model == "classical":
+        from compare.contrast import CLASSICAL_ALPHA
+
         return material_from_record(rec, alpha=CLASSICAL_ALPHA * rec.G)
     if model == "cosserat-static":
         if rec.alpha is None or not rec.alpha > 0:
