@@ -38,6 +38,7 @@ import time
 import numpy as np
 
 DRAG0 = {"drag": 0.0, "drag_relax": 0.0}
+SPARED = {"drag_spares_free": True, "cell_damping": 0.5}
 # the ladder the map was measured with (before drag_spares_free and cell_damping = 0.5 became
 # the defaults of dem.params): every point starts from it, so the map remakes what it recorded
 MAP_BASE = {"assembly": {"drag_spares_free": False, "cell_damping": 2.0}}
@@ -66,6 +67,14 @@ POINTS = {
                        {"assembly": dict(DRAG0, v0=0.05), "contact": {"D0": 1e-3}}),
     "drag0_D0_I0.003": ("D0", "drag 0, D0 = 1e-3, inertial_number = 0.003",
                         {"assembly": dict(DRAG0, inertial_number=0.003), "contact": {"D0": 1e-3}}),
+    # today's default ladder of dem.params: the drag only on the grains that touch something
+    # (free grains fly), the cell damping 0.5
+    "spared": ("drag", "free grains spared, cell_damping = 0.5", {"assembly": SPARED}),
+    "spared_D0": ("D0", "free grains spared, cell_damping = 0.5, D0 = 1e-3",
+                  {"assembly": SPARED, "contact": {"D0": 1e-3}}),
+    # the seed preset (scenes/seed.toml): spared_D0 with the aspect held at 2
+    "seed_preset": ("D0", "seed preset: spared_D0, aspect held",
+                    {"assembly": dict(SPARED, cell_shape="aspect"), "contact": {"D0": 1e-3}}),
 }
 
 COLOURS = {"reference": "k", "drag": "C0", "D0": "C3", "agg_internal_damping": "C1", "v0": "C2",

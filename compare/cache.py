@@ -22,6 +22,10 @@ STAGE_CODE = {"packing": ("dem", "powderwaves"), "moduli": ("dem", "powderwaves"
               "fit": ("cosserat", "powderwaves", "compare/fit.py", "compare/dispersion.py"),
               "contrast": ("cosserat", "powderwaves", "compare/contrast.py", "compare/fit.py"),
               "report": ("compare", "dem", "cosserat", "powderwaves")}
+# figure code, and the stages that draw no figure: an edit of a plot's style recomputes only
+# the stages that draw (contrast, report), not the packings and wave runs
+PLOT_ONLY = ("dem/plot.py", "powderwaves/style.py")
+NO_FIGURES = ("packing", "moduli", "waves", "continuum", "dispersion", "fit")
 ENTRY = "entry.json"
 
 _ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -39,6 +43,8 @@ def code_version(stage: str) -> str:
         files = [p] if p.endswith(".py") else sorted(
             os.path.join(d, f) for d, _, fs in os.walk(p) for f in fs if f.endswith(".py"))
         for f in files:
+            if stage in NO_FIGURES and os.path.relpath(f, _ROOT).replace(os.sep, "/") in PLOT_ONLY:
+                continue
             h.update(os.path.relpath(f, _ROOT).encode())
             with open(f, "rb") as fh:
                 h.update(hashlib.sha256(fh.read()).digest())

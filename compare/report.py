@@ -29,7 +29,21 @@ MODULI_KEYS = ("C11", "C22", "C12", "G", "B", "alpha", "alpha_affine", "omega0",
 # the seed's published numbers (Buklakov, Roux & Grekova 2023, §2.2 and §3.3)
 SEED = {"phi": 0.80, "z": 3.5, "C11": 0.46, "C11_spread": 0.02, "G": 0.16, "alpha": 0.158, "omega0": 4.7,
         "Cp": 0.640, "Cs": 0.385, "energy_drop_S": 0.25, "energy_drop_P": 1.0}
-PROVISIONAL = "provisional: these packings are not the seed's material state (z ≈ 3.0)"
+
+
+def seed_note(packing: dict) -> str:
+    """How far the packings' state (Φ, z: the calibration targets of the seed preset) is from
+    the seed's, which decides how far the seed's other numbers can be compared."""
+    phi, z = (packing.get(k, {}).get("mean") for k in ("phi", "z"))
+    if phi is None or z is None:
+        return "no packing measured"
+    dphi, dz = phi / SEED["phi"] - 1, z / SEED["z"] - 1
+    text = (f"These packings have Φ = {phi:.3f}, z = {z:.2f} against the seed's 0.80, 3.5 "
+            f"({100 * dphi:+.1f} %, {100 * dz:+.1f} %).")
+    if max(abs(dphi), abs(dz)) > 0.02:
+        text += (" They are not the seed's material state: every comparison with the seed's numbers is "
+                 "provisional, a prediction of a different state.")
+    return text
 COST_ORDER = ("classical", "cosserat-static", "cosserat-fit")  # cheapest first
 
 
@@ -72,6 +86,45 @@ def _energy_drop(omegas, v):
         if x is None or not np.isfinite(x) or x < 0.5 * v[0]:
             return float(w)
     return None
+
+
+# the study's continuum run that stands for each model level of compare.select
+LEVEL_RUN = {"classical": "classical", "cosserat": "cosserat-static", "fem1d": "cosserat-static",
+             "fem2d": "cosserat-static", "dem": "dem"}
+
+
+def model_selection(scene, material, checked: dict) -> list[dict]:
+    """For each question of the scene (polarization × ω × observable of ``[observables] which``
+    that compare.select answers), the cheapest model level whose estimated error is within the
+    scene's tolerance, and why (:func:`compare.select.choose` on ``material``, the reduced
+    Cosserat medium of the first sample's static moduli, with the chart that ships with the
+    package); ``[study] force_model`` forces the level of that model. ``checked`` (the
+    post-run comparison of this report): the measured error against the DEM of the study's run
+    that stands for the chosen level (:data:`LEVEL_RUN`), and whether it is within tolerance."""
+    from . import select
+
+    if material is None:
+        return []
+    o, ex = scene.observables, scene.experiment
+    force = scene.study.force_model or None
+    if force is not None:
+        force = "classical" if force == "classical" else f"fem{scene.continuum.dim}d"
+    chart = select.default_chart()
+    out = []
+    for p in ex.polarizations:
+        for w in ex.omegas:
+            for n in o.which:
+                if select.ALIASES.get(n, n) not in select.OBSERVABLES:
+                    continue  # first_signal_velocity: no model level estimates it
+                q = select.Question(p, w, n, threshold=o.rel, width=o.near_wall)
+                c = select.choose(q, material, o.tolerance, force=force, chart=chart)
+                run = LEVEL_RUN[c.model]
+                chk = checked.get(f"{p}|{w:g}", {}).get(n, {})
+                meas = 0.0 if run == "dem" else (chk.get("relative_error") or {}).get(run)
+                out.append({"polarization": p, "omega": w, "observable": n, "level": c.model, "reason": c.reason,
+                            "estimated_error": c.estimate.get("error"), "run": run, "measured_error": meas,
+                            "within_tolerance": None if meas is None else bool(meas <= o.tolerance)})
+    return out
 
 
 def build_report(scene, pl, outdir: str, continuum_material) -> dict:
@@ -173,6 +226,10 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
                     "why": (f"{ok[0]} is the cheapest model within {o.tolerance:g} of the DEM" if ok else
                             f"no continuum within {o.tolerance:g} of the DEM: the DEM is needed")
                     if ref is not None else "the DEM measured nothing here"}
+
+    # ---- the model each question needs, chosen before the runs (compare.select), and checked
+    # against the DEM by the runs of the study
+    selection = model_selection(scene, mat_static, choices)
 
     # ---- energy velocity drop (DEM)
     drops = {}
@@ -301,11 +358,11 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
 
     ours = {"phi": packing["phi"], "z": packing["z"], **{k: moduli[k] for k in ("C11", "G", "alpha", "omega0", "Cp", "Cs")},
             "energy_drop_S": drops.get("S"), "energy_drop_P": drops.get("P")}
-    results = {"title": scene.report.title, "note": PROVISIONAL, "scene": scene.as_dict(), "versions": versions,
+    results = {"title": scene.report.title, "note": seed_note(packing), "scene": scene.as_dict(), "versions": versions,
                "packing": packing, "moduli": moduli, "materials": {m: (v.to_dict() if hasattr(v, "to_dict") else v)
                                                                    for m, v in materials.items()},
                "dispersion": dispersion, "waves": {"per_sample": table, "summary": summary},
-               "energy_velocity_drop": drops, "model_choice": choices, "fit": fit, "contrast": contrast, "seed_paper": SEED, "ours": ours,
+               "energy_velocity_drop": drops, "model_choice": choices, "model_selection": selection, "fit": fit, "contrast": contrast, "seed_paper": SEED, "ours": ours,
                "timings": timings, "figures": {k: os.path.basename(v) for k, v in figs.items()},
                "units": {"moduli": "K_N", "velocity": "d_max omega*", "omega": "omega*", "length": "d_max",
                          "time": "t0", "rho": "m/d_max^2", "J": "m"}}
@@ -471,6 +528,19 @@ def _html(r, figs) -> str:
             errs = ", ".join(f"{m}: {_n(e, 2)}" for m, e in c["relative_error"].items())
             rows.append([p, w, n, _n(c["dem"]), errs, html.escape(c["choice"]), html.escape(c["why"])])
     out.append(_tbl(["pol.", "ω/ω*", "observable", "DEM", "relative error", "choice", "why"], rows))
+    sel = r.get("model_selection") or []
+    if sel:
+        ok = [x for x in sel if x["within_tolerance"] is not None]
+        out.append("<p>Chosen before the runs (compare.select: the cheapest level — classical elasticity, "
+                   "analytic reduced Cosserat, 1D FE, 2D FE, DEM — whose estimated error is within the "
+                   "tolerance, from the medium's band gap and the measured cost/error chart), then checked "
+                   f"against the DEM by the study's run of that level: {sum(x['within_tolerance'] for x in ok)} "
+                   f"of {len(ok)} checked choices within {r['scene']['observables']['tolerance']:g}.</p>")
+        out.append(_tbl(["pol.", "ω/ω*", "observable", "level chosen", "estimated error", "run checked",
+                         "measured error vs DEM", "within", "why"],
+                        [[x["polarization"], _n(x["omega"]), x["observable"], x["level"], _n(x["estimated_error"], 2),
+                          x["run"], _n(x["measured_error"], 2), _n(x["within_tolerance"]), html.escape(x["reason"])]
+                         for x in sel]))
     out.append("<h2 id='timings'>Timings</h2>")
     out.append(_tbl(["stage", "compute time [s]"], [[k, f"{x:.1f}"] for k, x in r["timings"].items()]))
 

@@ -108,6 +108,63 @@ def test_figures_drawn(packing, tmp_path):
     assert "net.png" in names and "fig03_04_P_fields.png" in names and "fig08_S_energy.png" in names
 
 
+def test_moduli_spread_bounds(packing):
+    """The relaxed couple modulus cannot exceed the affine one (the same imposed rotation with
+    the grains free to relax stores less energy); C is minor-symmetric; the periodic sample is
+    near isotropic (C11 against C22); one sample has no spread."""
+    r = _example("moduli_spread").compute([packing], with_omega0=False)
+    s = r["samples"][0]
+    assert 0 < s["alpha"] <= s["alpha_affine"]
+    assert s["minor_symmetry_defect"] < 1e-5
+    assert abs(s["C11"] - s["C22"]) / (s["C11"] + s["C22"]) < 0.2
+    assert all(v == 0.0 for v in r["std"].values())
+
+
+def test_model_choice_levels(packing):
+    """Far below the band gap a P arrival needs no more than classical elasticity; a drive
+    whose band reaches the gap is answered by no analytic level; a tighter tolerance never
+    picks a cheaper level (in the chart's measured cost order)."""
+    ex = _example("model_choice")
+    lo = ex.compute(packing, omegas=(0.05,))["band_gap"][0]
+    omegas = (0.05, lo)  # a drive at the lower gap edge: its band [ω/2, 3ω/2] reaches into the gap
+    r = ex.compute(packing, tolerance=0.1, omegas=omegas)
+    by = {(c["question"]["polarization"], c["question"]["omega"], c["question"]["observable"]): c for c in r["choices"]}
+    assert by["P", 0.05, "velocity"]["model"] == "classical"
+    assert by["S", lo, "velocity"]["model"] not in ("classical", "cosserat")
+    tight = ex.compute(packing, tolerance=0.01, omegas=omegas)
+    for a, b in zip(r["choices"], tight["choices"]):
+        order = a["estimate"].get("order") or list(("classical", "cosserat", "fem1d", "fem2d", "dem"))
+        assert order.index(b["model"]) >= order.index(a["model"]), (a["label"], a["model"], b["model"])
+
+
+def test_seed_table(packing):
+    """Every one of the seed's quantities has our number beside it; the energy-velocity drop is
+    the first swept ω whose energy front is below half its lowest-ω speed (or reaches no far
+    slice); the note names these packings' z, far from the seed's, as provisional."""
+    r = _example("seed_table").compute([packing], omegas=(0.05, 1.0, 8.0))
+    names = [row[0] for row in r["rows"]]
+    assert names == ["phi", "z", "C11", "G", "alpha", "omega0", "Cp", "Cs", "energy_drop_S", "energy_drop_P"]
+    for pol in ("S", "P"):
+        v = r["energy_velocity"][pol][0]
+        drop = dict((row[0], row[2]) for row in r["rows"])[f"energy_drop_{pol}"]
+        first = next((w for w, x in zip(r["omegas"][1:], v[1:]) if not (np.isfinite(x) and x >= 0.5 * v[0])), None)
+        assert drop == first, (pol, drop, v)
+    assert "provisional" in r["note"]
+
+
+def test_fit_contrast_p_waves_ignore_rotations(packing):
+    """A P wave along x does not couple to the rotations in the reduced Cosserat medium, so the
+    classical and the static continuum give the same P arrivals (their S arrivals may differ);
+    the fit ends with a finite reduced χ²."""
+    r = _example("fit_contrast").compute(packing, omegas=(0.05,))
+    e = r["contrast"]["errors"]
+    for q in ("arrival_0.01", "arrival_0.05", "energy_velocity"):
+        a, b = e["classical"]["P"][q]["rms_relative_error"], e["static"]["P"][q]["rms_relative_error"]
+        assert abs(a - b) < 0.01, (q, a, b)
+    assert e["classical"]["P"]["arrival_0.05"]["rms_relative_error"] < 0.2
+    assert np.isfinite(r["fit"]["chi2_red"])
+
+
 def test_cosserat_examples_import():
     """The continuum scripts still match the API they call (their runs are long)."""
     for name in ("cosserat_dispersion", "cosserat_waves", "cosserat_2d"):

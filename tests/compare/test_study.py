@@ -73,7 +73,11 @@ def test_end_to_end_writes_report_and_results(study):
 
     html = h.unescape((out / "report.html").read_text())
     assert html.count("data:image/png;base64,") >= 5  # force network, dispersion, fields, fractions, velocities
-    assert "provisional: these packings are not the seed's material state (z ≈ 3.0)" in html
+    # the note on the seed comparison is measured from the packings' own Φ and z
+    r = study["results"]
+    phi, z = r["packing"]["phi"]["mean"], r["packing"]["z"]["mean"]
+    assert f"Φ = {phi:.3f}, z = {z:.2f} against the seed's 0.80, 3.5" in html
+    assert ("provisional" in html) == (max(abs(phi / 0.8 - 1), abs(z / 3.5 - 1)) > 0.02)
     assert (out / "figures" / "velocities.png").exists() and (out / "figures" / "force_network.png").exists()
     r = study["results"]
     assert r["packing"]["samples"]["3"]["n"] == 100
@@ -87,6 +91,13 @@ def test_end_to_end_writes_report_and_results(study):
     ch = r["model_choice"]["S|0.2"]
     assert set(ch) == set(study["scene"].observables.which)
     assert all(c["choice"] in ("classical", "cosserat-static", "dem") and c["why"] for c in ch.values())
+    # chosen before the runs by compare.select: far below the band gap a P arrival needs no more
+    # than classical elasticity, and every choice is checked by the study's run of its level
+    sel = {(x["polarization"], x["observable"]): x for x in r["model_selection"]}
+    assert {o for _, o in sel} == set(study["scene"].observables.which)
+    assert all(x["level"] in ("classical", "cosserat", "fem1d", "fem2d", "dem") and x["reason"] for x in sel.values())
+    assert all(x["measured_error"] is None or x["within_tolerance"] == (x["measured_error"] <= 0.1)
+               for x in sel.values())
 
 
 def test_rerun_is_all_cache_hits_and_ten_times_faster(study):

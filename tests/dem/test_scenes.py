@@ -37,11 +37,14 @@ def test_scenes_exist():
 
 
 def test_seed_preset_is_the_map_point_and_options_override_it():
-    """scenes/seed.toml is the protocol map's point drag0_D0 (bench/protocol_map.py): the
-    map's base ladder with the drag off and D0 = 1e-3, nothing else changed; ``--n`` and
-    ``--seed`` on the command line override the scene."""
+    """scenes/seed.toml is the protocol map's point seed_preset (bench/protocol_map.py): the
+    ladder of dem.params (drag only on grains that touch something, cell damping 0.5) with
+    D0 = 1e-3 and the aspect held, nothing else changed; ``--n`` and ``--seed`` on the command
+    line override the scene."""
     import importlib.util
     from dataclasses import asdict
+
+    from dem.params import AssemblyParams
 
     root = pathlib.Path(__file__).parents[2]
     spec = importlib.util.spec_from_file_location("protocol_map", root / "bench" / "protocol_map.py")
@@ -53,7 +56,46 @@ def test_seed_preset_is_the_map_point_and_options_override_it():
                          "--seed", "2"])
     got = pack.build_params(args)
     assert got[2].n == 1600 and got[2].seed == 2
-    want = pm.params_of("drag0_D0", 1600, 2)
+    want = pm.params_of("seed_preset", 1600, 2)
     for g, w in zip(got, want):
         assert asdict(g) == asdict(w)
-    assert got[0].D0 == 1e-3 and got[2].drag == 0 and got[2].drag_relax == 0
+    d = AssemblyParams()
+    assert got[0].D0 == 1e-3 and got[2].cell_shape == "aspect"
+    assert (got[2].drag, got[2].drag_relax, got[2].drag_spares_free, got[2].cell_damping) == (
+        d.drag, d.drag_relax, d.drag_spares_free, d.cell_damping)
+
+
+def test_seed_preset_packing_touches_everything_and_holds_its_aspect():
+    """A cohesive packing of the seed preset at P* = 1 (N = 300): every rung converged, no
+    grain without a contact (the ladder's drag spares free grains, which fly on to a wall),
+    L_x/L_y = 2 held by the cell, the mean stress at P* = 1 within the ladder's tolerance,
+    and the stress it reports equal to the contact virial recomputed here from the packing's
+    contact table, σ_ab = (1/A) Σ_c ℓ_a f_b (ℓ = (R_i + R_j − h) n, f = N n + T t, t = (n_y, −n_x)).
+    The residual |σ_xy|/P itself is a finite-size fluctuation of a cell with no shear degree of
+    freedom (docs/dem-packing.md): bounded here only by its measured size at this N."""
+    import numpy as np
+
+    from dem import measure
+    from dem.assemble import assemble
+    from dem.commands.pack import _history_summary
+
+    root = pathlib.Path(__file__).parents[2]
+    p = argparse.ArgumentParser()
+    pack.add_arguments(p)
+    args = p.parse_args(["--config", str(root / "scenes" / "seed.toml"), "--out", "x.h5", "--n", "300",
+                         "--seed", "1"])
+    cp, sp, ap = pack.build_params(args)
+    final, _, info = assemble(ap, cp, sp)
+    s = measure.summary(final)
+    assert _history_summary(info["history"])["converged"]
+    assert s["contactless_fraction"] == 0.0
+    assert s["aspect"] == pytest.approx(2.0, rel=1e-9)
+    assert s["pressure"] == pytest.approx(ap.pressures[-1], rel=2 * ap.stress_tol)
+    n = final.normal
+    t = np.stack([n[:, 1], -n[:, 0]], 1)
+    ell = (final.radius[final.ci] + final.radius[final.cj] - final.overlap)[:, None] * n
+    f = final.normal_force[:, None] * n + final.tangential_force[:, None] * t
+    sig = (ell[:, :, None] * f[:, None, :]).sum(0) / final.area
+    assert [s["stress_xx"], s["stress_yy"], s["stress_xy"]] == pytest.approx(
+        [sig[0, 0], sig[1, 1], 0.5 * (sig[0, 1] + sig[1, 0])], rel=1e-6, abs=1e-9)
+    assert s["shear_stress_ratio"] < 0.15
