@@ -405,7 +405,7 @@ h1{font-size:1.6em}h2{border-bottom:1px solid #ccc;padding-bottom:.2em;margin-to
 table{border-collapse:collapse;margin:.6em 0;font-size:.9em}td,th{border:1px solid #ccc;padding:.25em .6em;text-align:right}
 th{background:#f3f3f3}td:first-child,th:first-child{text-align:left}figure{margin:.8em 0}img{max-width:100%}
 figcaption{font-size:.85em;color:#555}.note{background:#fff4d6;border:1px solid #e0c060;padding:.5em .8em}
-pre{background:#f7f7f7;padding:.6em;overflow-x:auto;font-size:.8em}"""
+pre{background:#f7f7f7;padding:.6em;overflow-x:auto;font-size:.8em}.why{text-align:left;font-size:.9em}"""
 
 
 def _html(r, figs) -> str:
@@ -530,16 +530,18 @@ def _html(r, figs) -> str:
     out.append(_tbl(["pol.", "ω/ω*", "observable", "DEM", "relative error", "choice", "why"], rows))
     sel = r.get("model_selection") or []
     if sel:
-        ok = [x for x in sel if x["within_tolerance"] is not None]
+        ok = [x for x in sel if x["within_tolerance"] is not None and x["run"] != "dem"]
         out.append("<p>Chosen before the runs (compare.select: the cheapest level — classical elasticity, "
                    "analytic reduced Cosserat, 1D FE, 2D FE, DEM — whose estimated error is within the "
                    "tolerance, from the medium's band gap and the measured cost/error chart), then checked "
                    f"against the DEM by the study's run of that level: {sum(x['within_tolerance'] for x in ok)} "
-                   f"of {len(ok)} checked choices within {r['scene']['observables']['tolerance']:g}.</p>")
+                   f"of the {len(ok)} choices of a continuum level within "
+                   f"{r['scene']['observables']['tolerance']:g} (where the DEM is chosen it is the reference).</p>")
         out.append(_tbl(["pol.", "ω/ω*", "observable", "level chosen", "estimated error", "run checked",
                          "measured error vs DEM", "within", "why"],
                         [[x["polarization"], _n(x["omega"]), x["observable"], x["level"], _n(x["estimated_error"], 2),
-                          x["run"], _n(x["measured_error"], 2), _n(x["within_tolerance"]), html.escape(x["reason"])]
+                          x["run"], _n(x["measured_error"], 2), _n(x["within_tolerance"]),
+                          f"<div class='why'>{html.escape(x['reason'])}</div>"]
                          for x in sel]))
     out.append("<h2 id='timings'>Timings</h2>")
     out.append(_tbl(["stage", "compute time [s]"], [[k, f"{x:.1f}"] for k, x in r["timings"].items()]))
