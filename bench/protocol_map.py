@@ -75,10 +75,14 @@ POINTS = {
     # the seed preset (scenes/seed.toml): spared_D0 with the aspect held at 2
     "seed_preset": ("D0", "seed preset: spared_D0, aspect held",
                     {"assembly": dict(SPARED, cell_shape="aspect"), "contact": {"D0": 1e-3}}),
+    # the seed preset with a shorter ladder: from the aggregate straight to P* = 0.1
+    "seed_preset_p0.1": ("ladder", "seed preset, ladder P* = 0.1, 0.3, 1",
+                         {"assembly": dict(SPARED, cell_shape="aspect", pressures=[0.1, 0.3, 1.0]),
+                          "contact": {"D0": 1e-3}}),
 }
 
 COLOURS = {"reference": "k", "drag": "C0", "D0": "C3", "agg_internal_damping": "C1", "v0": "C2",
-           "damping_agg": "C4", "damping": "C5", "inertial_number": "C6"}
+           "damping_agg": "C4", "damping": "C5", "inertial_number": "C6", "ladder": "C7"}
 
 SEED_TARGET = {"phi": 0.80, "z": 3.5, "C11": 0.46, "G": 0.16, "alpha": 0.158, "omega0": 4.7,
                "Cp": 0.640, "Cs": 0.385}

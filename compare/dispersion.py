@@ -619,98 +619,15 @@ class Dispersion:
         return d
 
     def plot(self, ax=None, material=None, log: bool = True, omega_lim: float | None = None,
-             per_k: bool = True):
-        """(k, ω) maps of S_L, S_T, S_R (three axes; ``ax`` a sequence of three), the measured
-        peaks, and, with a cosserat ``material``, its branches (L on S_L; the transverse
-        acoustic and optical ones and the band gap on S_T and S_R); ``omega_lim`` [ω*] the top
-        of the ω axis (default: the whole grid); ``per_k``: each column divided by its maximum
-        over ω (the sharp low-k lines would otherwise set the colour scale). One legend for the
-        three panels, below them (it would hide the map inside an axis). Returns the axes."""
-        from powderwaves import style as sty
-        from powderwaves.style import pyplot
+             per_k: bool = True, decades=None):
+        """The (k, ω) maps of S_L, S_T, S_R (compare.plot_dispersion.dispersion_map). Returns the axes."""
+        from .plot_dispersion import dispersion_map
 
-        plt = pyplot()
-        if ax is None:
-            fig, ax = plt.subplots(1, 3, figsize=(10.5, 3.6), sharey=True, constrained_layout=True)
-        ax = list(np.atleast_1d(ax))
-        if len(ax) != 3:
-            raise InputError("plot needs three axes (S_L, S_T, S_R)")
-        k = self.k
-        dk = k[0]
-        kedges = np.concatenate([k - 0.5 * dk, [k[-1] + 0.5 * dk]])
-        w = self.omega_grid
-        wedges = np.concatenate([[0.0], 0.5 * (w[1:] + w[:-1]), [w[-1]]])
-        br = None
-        if material is not None:
-            from cosserat.dispersion import branches
-
-            kk = np.linspace(0.0, float(kedges[-1]), 300)
-            br = branches(material, kk)
-        names = {"L": "S_L", "T": "S_T", "R": "S_R"}
-        for a, p in zip(ax, POLS):
-            Z = self.S[p].T
-            if per_k:
-                Z = Z / np.maximum(Z.max(axis=0, keepdims=True), 1e-300)
-            from matplotlib.colors import LogNorm
-
-            vmax = float(np.nanmax(Z)) if np.isfinite(np.nanmax(Z)) else 1.0
-            norm = LogNorm(vmin=max(vmax * 1e-4, 1e-12), vmax=vmax) if log else None
-            m = a.pcolormesh(kedges, wedges, np.maximum(Z, 1e-300), norm=norm, cmap="magma_r", shading="flat", rasterized=True)
-            sty.colorbar(m, a, rf"${names[p]}(k,\omega)\,/\,\max_\omega {names[p]}$" if per_k
-                         else sty.label(rf"{names[p]}(k,\omega)", r"\omega^{*-1}"), pad=0.01)
-            a.plot(k, self.omega[p], "o", ms=3, mfc="none", mec="tab:cyan", label="peak of $S$")
-            if br is not None:
-                kk = br["k"]
-                if p == "L":
-                    a.plot(kk, br["L"], "-", lw=1.0, color="tab:blue", label="continuum L")
-                else:
-                    a.plot(kk, br["T_acoustic"], "--", lw=1.0, color="tab:green", label="continuum T acoustic")
-                    a.plot(kk, br["T_optical"], ":", lw=1.2, color="tab:green", label="continuum T optical")
-                    gap = material.band_gap
-                    if gap[1] > gap[0]:
-                        a.axhspan(gap[0], gap[1], color="tab:gray", alpha=0.3, lw=0, label="band gap")
-            a.set_xlabel(sty.K)
-            a.set_title(rf"${names[p]}$, $\hat{{k}}={self.direction}$ ({self.method})")
-            a.set_xlim(0.0, float(kedges[-1]))
-            a.set_ylim(0.0, float(w[-1]))
-        ax[0].set_ylabel(sty.OMEGA)
-        if omega_lim is not None:
-            ax[0].set_ylim(0.0, float(omega_lim))
-        seen = {}
-        for a in ax:
-            for h, lab in zip(*a.get_legend_handles_labels()):
-                seen.setdefault(lab, h)
-        fig = ax[0].figure
-        loc = "outside lower center" if fig.get_layout_engine() is not None else "lower center"
-        fig.legend(list(seen.values()), list(seen), loc=loc, ncol=min(len(seen), 5))
-        return ax
+        return dispersion_map(self, ax=ax, material=material, log=log, omega_lim=omega_lim, per_k=per_k,
+                              decades=decades)
 
     def plot_dos(self, ax=None):
-        """Modes method: the density of states g(ω), the rotational DOS g_R and the mean
-        participation ratio of the modes against ω, with the ω0 shoulder marked. Returns the axes."""
-        from powderwaves.style import pyplot
+        """Density of states and participation (compare.plot_dispersion.density_of_states). Returns the axes."""
+        from .plot_dispersion import density_of_states
 
-        if self.method != "modes":
-            raise InputError("the density of states needs the modes method")
-        plt = pyplot()
-        if ax is None:
-            fig, ax = plt.subplots(1, 1, figsize=(5.2, 3.6), constrained_layout=True)
-        w = self.omega_grid
-        ax.plot(w, self.dos, "-", color="k", lw=1.0, label=r"$g(\omega)$")
-        ax.plot(w, self.dos_rot, "-", color="tab:red", lw=1.0, label=r"$g_R(\omega)$ (rotational)")
-        if np.isfinite(self.omega0_shoulder):
-            ax.axvline(self.omega0_shoulder, color="tab:red", ls=":", lw=0.9,
-                       label=rf"$\omega_0$ shoulder $= {self.omega0_shoulder:.3g}\,\omega^*$")
-        from powderwaves import style as sty
-
-        ax.set_xlabel(sty.OMEGA)
-        ax.set_ylabel(sty.label(r"g", r"\omega^{*-1}"))
-        ax.set_xlim(0, float(w[-1]))
-        ax2 = ax.twinx()
-        ax2.plot(self.mode_omega, self.participation, ".", ms=1.5, color="tab:blue", alpha=0.4)
-        ax2.set_ylabel("participation ratio $P_n$ (dots)", color="tab:blue")
-        ax2.set_ylim(0, 1)
-        ax2.grid(False)
-        ax.plot([], [], ".", ms=4, color="tab:blue", label="$P_n$ of each mode")
-        sty.legend_outside(ax, side="below")
-        return ax
+        return density_of_states(self, ax=ax)

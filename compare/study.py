@@ -323,7 +323,7 @@ def run_study(scene, out: str, runner=None, dry_run: bool = False, progress_disa
     Returns {"stages": {stage: {entries, hits, misses, seconds}}, "report", "results", ...}:
     the hits and misses found before the run (a miss is computed). ``runner``: the sweep
     runner (signature of :func:`run_items`; default serial)."""
-    from powderwaves.cli import StageProgress, check_out, warn
+    from powderwaves.cli import check_out, progress, warn
 
     check_out(out, folder=True)
     pl = plan(scene, out)
@@ -335,12 +335,14 @@ def run_study(scene, out: str, runner=None, dry_run: bool = False, progress_disa
     runner = runner or run_items
     seconds = {}
     ex = scene.experiment
-    with StageProgress(list(STAGES), desc="study", disable=progress_disable) as bar:
+    # stage k of n and the time left; the sweeps inside a stage show their own bars
+    with progress(total=len(STAGES), desc="study", disable=progress_disable, unit="stage") as bar:
         def stage(name, fn):
+            bar.set_description_str(f"study: {name}")
             t0 = time.perf_counter()
             r = fn()
             seconds[name] = time.perf_counter() - t0
-            bar.stage_done()
+            bar.update(1)
             return r
 
         packs = stage("packing", lambda: {s: _cached(e, compute_packing) for s, e in pl.packing.items()})
