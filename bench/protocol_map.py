@@ -72,13 +72,15 @@ POINTS = {
     "spared": ("drag", "free grains spared, cell_damping = 0.5", {"assembly": SPARED}),
     "spared_D0": ("D0", "free grains spared, cell_damping = 0.5, D0 = 1e-3",
                   {"assembly": SPARED, "contact": {"D0": 1e-3}}),
-    # the seed preset (scenes/seed.toml): spared_D0 with the aspect held at 2
-    "seed_preset": ("D0", "seed preset: spared_D0, aspect held",
-                    {"assembly": dict(SPARED, cell_shape="aspect"), "contact": {"D0": 1e-3}}),
-    # the seed preset with a shorter ladder: from the aggregate straight to P* = 0.1
-    "seed_preset_p0.1": ("ladder", "seed preset, ladder P* = 0.1, 0.3, 1",
-                         {"assembly": dict(SPARED, cell_shape="aspect", pressures=[0.1, 0.3, 1.0]),
-                          "contact": {"D0": 1e-3}}),
+    # spared_D0 with the aspect held at 2 (the five-rung ladder)
+    "spared_D0_aspect": ("D0", "spared_D0, aspect held",
+                         {"assembly": dict(SPARED, cell_shape="aspect"), "contact": {"D0": 1e-3}}),
+    # the seed preset (scenes/seed.toml): spared_D0_aspect with a shorter ladder, from the
+    # aggregate straight to P* = 0.1 (the same state at N = 1600 within the seed-to-seed spread,
+    # a fifth of the steps)
+    "seed_preset": ("ladder", "seed preset: spared_D0_aspect, ladder P* = 0.1, 0.3, 1",
+                    {"assembly": dict(SPARED, cell_shape="aspect", pressures=[0.1, 0.3, 1.0]),
+                     "contact": {"D0": 1e-3}}),
 }
 
 COLOURS = {"reference": "k", "drag": "C0", "D0": "C3", "agg_internal_damping": "C1", "v0": "C2",
