@@ -34,6 +34,11 @@ Error estimate of a level (relative, or absolute for the energy fraction) — th
   measured on one packing carries over to another material) for the same polarization and
   observable: the disorder of the packing, which no continuum has, shows up only there.
 
+With a chart, a continuum level at a frequency above the lower gap edge that the chart did not
+measure (no row within the factor) is not trusted at all: there the DEM keeps the energy at the
+wall, which the analytic estimate cannot see (in the seed-sized study the classical level,
+estimated at 3 % for S at 4.7 ω*, was off by a factor 4 in the time of flight).
+
 :func:`choose` returns the first level whose estimate is within the tolerance (the DEM when none
 is) and why; ``force`` picks a level regardless (a scene's ``force_model``). The levels are tried
 in the order above, or, when a chart gives every level's measured cost for the question, from the
@@ -247,9 +252,15 @@ def choose(question: Question, material, tolerance: float, force: str | None = N
         raise InputError(f"tolerance must be a positive number, got {tolerance!r}")
     est = model_errors(question, material)
     levels = {}
+    above_gap = question.omega >= gap_edge(material)
     for lev in LEVELS:
         e, why = est[lev]
         m = measured(chart, question, material, lev)
+        if chart and m is None and lev != "dem" and above_gap:
+            # above the lower gap edge the DEM localizes the energy at the wall, which no continuum
+            # does (seed §3): a continuum level is trusted there only where the chart measured it
+            e, why = math.inf, ("above the lower gap edge and outside the chart's measured range: no continuum "
+                                "level is trusted unmeasured where the disorder localizes the energy")
         entry = {"model_error": e, "why": why, "error": e, "basis": "model"}
         if m is not None and lev == "dem":
             entry["cost_s"] = m["cost_s"]

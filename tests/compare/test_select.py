@@ -114,7 +114,21 @@ def test_a_measured_chart_raises_the_level_where_the_dem_departs():
     chart = _chart(0.01, 0.1)
     chart["rows"] += [dict(r, omega=1.2, errors={"velocity_0.3": None}) for r in _chart(0, 1.2)["rows"][:2]]
     assert choose(q, MAT, 0.05, chart=chart).model == "classical"
-    assert choose(Question("P", 1.2 * GAP[0]), MAT, 0.05, chart=chart).model == "fem1d"
+    # above the gap edge a level the chart did not measure there is not trusted: the 1D FE has no
+    # row at 1.2 ω_g, the analytic levels measured no arrival, so the DEM
+    c = choose(Question("P", 1.2 * GAP[0]), MAT, 0.05, chart=chart)
+    assert c.model == "dem" and "outside the chart's measured range" in c.reason
+
+
+def test_above_the_gap_an_unmeasured_continuum_is_not_trusted():
+    """Far above the gap a chart measured only below it: no continuum level is chosen (the DEM
+    localizes the energy there, which the analytic estimate cannot know); below the gap the same
+    chart leaves the analytic choice; without a chart the analytic rule alone decides."""
+    q_hi, q_lo = Question("S", 4.0 * GAP[1]), Question("S", 0.05 * GAP[0])
+    chart = _chart(0.01, 0.05)
+    assert choose(q_hi, MAT, 0.1, chart=chart).model == "dem"
+    assert choose(q_lo, MAT, 0.1, chart=chart).model == "classical"
+    assert choose(q_hi, MAT, 0.1).model != "dem"
 
 
 def test_uniform_2d_fe_inherits_the_1d_error():

@@ -40,12 +40,12 @@ def test_real_packing_waves(tmp_path):
     # high-frequency tail (centroid +10 % at N = 6300 where the median is +1 %).
     # Measured (median/static, mean over the k): N = 1600 seed 1 T +8.8 %, L +4.4 % (today's
     # default ladder; with the drag on every grain T +12.4 %, per k +3 … +22 %, L +7.5 %); N = 6300 seed 1 T +1.4 %, L +1.1 %; the N = 1600 seed-1 packing of
-    # scenes/seed.toml (z 3.38) T −3.8 %, L −0.7 %. The finite-k waves of the default N = 1600
+    # the drag-free D0 = 1e-3 protocol (protocol map point drag0_D0, z 3.38) T −3.8 %, L −0.7 %. The finite-k waves of the default N = 1600
     # cell are stiffer than the static response (the non-affine relaxation is not complete over
     # a wavelength of 18-50 d_max in a backbone near isostaticity, z_bb 3.18).
     # A wrong modulus, G or C11 off by 1.5×, moves every ratio by the factor 1.22 or 0.82:
     # bounds 0.95 … 1.15 reject it in both directions on these packings (default 1600: 1.37 or
-    # 0.92; 6300: 1.24 or 0.83; seed preset: 1.17 or 0.79).
+    # 0.92; 6300: 1.24 or 0.83; drag0_D0: 1.17 or 0.79).
     from dem.io import read_packing
     from dem.moduli import bloch_spectrum
 
