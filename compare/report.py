@@ -356,7 +356,15 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
         except Exception:  # noqa: BLE001
             versions[mod] = None
 
+    w_lo = min(ex.omegas)
+    tof_lo = {p: summary["dem"].get(f"{p}|{w_lo:g}", {}).get("tof_velocity") for p in ("P", "S")}
+    alpha_fit = None
+    if fit and "error" not in fit and "alpha" in (fit.get("params") or {}):
+        alpha_fit = {"mean": fit["params"]["alpha"], "std": (fit.get("bootstrap_std") or fit.get("stderr") or {}).get("alpha"),
+                     "n": fit.get("n_samples")}
     ours = {"phi": packing["phi"], "z": packing["z"], **{k: moduli[k] for k in ("C11", "G", "alpha", "omega0", "Cp", "Cs")},
+            "alpha_fit": alpha_fit, "tof_P_lowest_omega": tof_lo["P"], "tof_S_lowest_omega": tof_lo["S"],
+            "lowest_omega": w_lo, "arrival_threshold": o.rel,
             "energy_drop_S": drops.get("S"), "energy_drop_P": drops.get("P")}
     results = {"title": scene.report.title, "note": seed_note(packing), "scene": scene.as_dict(), "versions": versions,
                "packing": packing, "moduli": moduli, "materials": {m: (v.to_dict() if hasattr(v, "to_dict") else v)
@@ -541,7 +549,8 @@ def _html(r, figs) -> str:
                          "measured error vs DEM", "within", "why"],
                         [[x["polarization"], _n(x["omega"]), x["observable"], x["level"], _n(x["estimated_error"], 2),
                           x["run"], _n(x["measured_error"], 2), _n(x["within_tolerance"]),
-                          f"<div class='why'>{html.escape(x['reason'])}</div>"]
+                          f"<details class='why'><summary>{html.escape(x['reason'].split(':')[0])}</summary>"
+                          f"{html.escape(x['reason'])}</details>"]
                          for x in sel]))
     out.append("<h2 id='timings'>Timings</h2>")
     out.append(_tbl(["stage", "compute time [s]"], [[k, f"{x:.1f}"] for k, x in r["timings"].items()]))
@@ -552,9 +561,17 @@ def _html(r, figs) -> str:
     rows = [["Φ", "0.80", _ms(o["phi"], 4)], ["z", "3.5", _ms(o["z"], 4)],
             ["C11 [K_N]", "0.46 ± 0.02", _ms(o["C11"])], ["μ = G [K_N]", "≈ 0.16", _ms(o["G"])],
             ["α [K_N]", "0.158", _ms(o["alpha"])], ["ω0 [ω*]", "4.7", _ms(o["omega0"])],
-            ["C_p [d_max ω*]", "0.640", _ms(o["Cp"])], ["C_s [d_max ω*]", "0.385", _ms(o["Cs"])],
-            ["energy velocity drop, S [ω*]", "≈ 1/4", _n(o["energy_drop_S"])],
-            ["energy velocity drop, P [ω*]", "≈ 1", _n(o["energy_drop_P"])]]
+            ["C_p [d_max ω*]", "0.640", _ms(o["Cp"])], ["C_s [d_max ω*]", "0.385", _ms(o["Cs"])]]
+    if o.get("alpha_fit"):
+        rows.append(["α fitted to the DEM dispersion [K_N]", "—", _ms(o["alpha_fit"])])
+    for p, c in (("P", "C_p"), ("S", "C_s")):
+        if o.get(f"tof_{p}_lowest_omega"):
+            rows.append([f"DEM time of flight, {p}, ω = {o['lowest_omega']:g} ω*, arrival at "
+                         f"{100 * o['arrival_threshold']:g} % of A [d_max ω*]",
+                         f"≈ {c}: “the classical velocity deduced from static moduli”",
+                         _ms(o[f"tof_{p}_lowest_omega"])])
+    rows += [["energy velocity drop, S [ω*]", "≈ 1/4", _n(o["energy_drop_S"])],
+             ["energy velocity drop, P [ω*]", "≈ 1", _n(o["energy_drop_P"])]]
     out.append(_tbl(["quantity", "seed (Buklakov, Roux, Grekova 2023)", "this study"], rows))
     out.append("</body></html>")
     return "\n".join(out)
