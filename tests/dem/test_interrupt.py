@@ -13,7 +13,7 @@ import numpy as np
 SCENE = """[assembly]
 n = 80
 seed = 3
-pressures = [0.01, 0.1]
+pressures = [0.01, 0.03, 0.1, 0.3, 1.0]   # a ladder long enough for the signal to land inside it
 checkpoint_steps = 5000
 """
 
@@ -56,7 +56,7 @@ def test_sigint_keeps_checkpoint_and_resume_is_bitwise(tmp_path):
         assert p.poll() is None, p.communicate()
         assert time.monotonic() - t0 < 120
         time.sleep(0.05)
-    time.sleep(1.0)  # inside the ladder, between checkpoints
+    time.sleep(0.2)  # inside the ladder, between checkpoints
     p.send_signal(signal.SIGINT)
     stdout, stderr = p.communicate(timeout=60)
     if p.returncode == 0:  # finished before the signal landed: nothing to test on this machine

@@ -149,8 +149,10 @@ def test_swallowed_ctrl_c_is_raised_again_at_the_next_progress_update(capsys):
 
     def main(argv):
         try:
-            os.kill(os.getpid(), signal.SIGINT)
-            time.sleep(1)
+            # raised in this (the main) thread and handled before raise_signal returns: a
+            # process-directed kill() may land on a worker thread (numba's pool, dask's) and
+            # reach the Python handler only later
+            signal.raise_signal(signal.SIGINT)
         except KeyboardInterrupt:
             pass  # what the C callback does with it
         with StageProgress(["a", "b"], disable=True) as bar:
