@@ -27,7 +27,10 @@ def _env():
 
 def _pack(scene, out, *extra, **kw):
     cmd = [sys.executable, "-m", "dem", "pack", "--config", str(scene), "--out", str(out), "--threads", "1", *extra]
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(), **kw)
+    # SIGINT back to its default in the child: a test run started in the background of a
+    # non-interactive shell passes SIGINT down ignored, and the pack would never see the signal
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(),
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL), **kw)
 
 
 def _arrays(path):

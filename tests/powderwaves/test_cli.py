@@ -160,8 +160,15 @@ def test_swallowed_ctrl_c_is_raised_again_at_the_next_progress_update(capsys):
                 steps.append(1)
         return 0
 
-    with pytest.raises(SystemExit) as e:
-        run_cli(main, [])
+    # a command started in the foreground has Python's default SIGINT handler; a job started in
+    # the background of a non-interactive shell inherits SIGINT ignored, which run_cli leaves
+    # alone: the test sets the foreground's state it is about
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(SystemExit) as e:
+            run_cli(main, [])
+    finally:
+        after = signal.signal(signal.SIGINT, before)
     assert e.value.code == 130 and steps == []
     assert capsys.readouterr().err == "interrupted: Ctrl-C, no output written\n"
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert after is signal.default_int_handler  # run_cli put the default handler back
