@@ -39,6 +39,9 @@ import numpy as np
 
 DRAG0 = {"drag": 0.0, "drag_relax": 0.0}
 SPARED = {"drag_spares_free": True, "cell_damping": 0.5}
+# preset_base on top of MAP_BASE: today's ladder, D0 = 1e-3, the aspect held, three rungs
+PRESET_ASSEMBLY = dict(SPARED, cell_shape="aspect", pressures=[0.1, 0.3, 1.0])
+PRESET_CONTACT = {"D0": 1e-3}
 # the ladder the map was measured with (before drag_spares_free and cell_damping = 0.5 became
 # the defaults of dem.params): every point starts from it, so the map remakes what it recorded
 MAP_BASE = {"assembly": {"drag_spares_free": False, "cell_damping": 2.0}}
@@ -75,12 +78,27 @@ POINTS = {
     # spared_D0 with the aspect held at 2 (the five-rung ladder)
     "spared_D0_aspect": ("D0", "spared_D0, aspect held",
                          {"assembly": dict(SPARED, cell_shape="aspect"), "contact": {"D0": 1e-3}}),
-    # the seed preset (scenes/seed.toml): spared_D0_aspect with a shorter ladder, from the
-    # aggregate straight to P* = 0.1 (the same state at N = 1600 within the seed-to-seed spread,
-    # a fifth of the steps)
-    "seed_preset": ("ladder", "seed preset: spared_D0_aspect, ladder P* = 0.1, 0.3, 1",
-                    {"assembly": dict(SPARED, cell_shape="aspect", pressures=[0.1, 0.3, 1.0]),
-                     "contact": {"D0": 1e-3}}),
+    # spared_D0_aspect with a shorter ladder, from the aggregate straight to P* = 0.1 (the same
+    # state at N = 1600 within the seed-to-seed spread, a fifth of the steps): the base of the
+    # points preset_* below
+    "preset_base": ("ladder", "spared_D0_aspect, ladder P* = 0.1, 0.3, 1",
+                    {"assembly": PRESET_ASSEMBLY, "contact": PRESET_CONTACT}),
+    # the knobs of the map turned one at a time around preset_base; the seed preset
+    # (scenes/seed.toml) is preset_v0.05, the closest to the seed's Phi and z at N = 1600
+    "preset_D0_0": ("D0", "seed preset with D0 = 0", {"assembly": PRESET_ASSEMBLY, "contact": {"D0": 0.0}}),
+    "preset_v0.05": ("v0", "seed preset, v0 = 0.05", {"assembly": dict(PRESET_ASSEMBLY, v0=0.05), "contact": PRESET_CONTACT}),
+    "preset_v0.002": ("v0", "seed preset, v0 = 0.002", {"assembly": dict(PRESET_ASSEMBLY, v0=0.002),
+                                                        "contact": PRESET_CONTACT}),
+    "preset_hot": ("agg_internal_damping", "seed preset, agg_internal_damping = 0",
+                   {"assembly": dict(PRESET_ASSEMBLY, agg_internal_damping=0.0), "contact": PRESET_CONTACT}),
+    "preset_intdamp0.1": ("agg_internal_damping", "seed preset, agg_internal_damping = 0.1",
+                          {"assembly": dict(PRESET_ASSEMBLY, agg_internal_damping=0.1), "contact": PRESET_CONTACT}),
+    "preset_dagg0.1": ("damping_agg", "seed preset, damping_agg = damping_t_agg = 0.1",
+                       {"assembly": dict(PRESET_ASSEMBLY, damping_agg=0.1, damping_t_agg=0.1), "contact": PRESET_CONTACT}),
+    "preset_damp0.1": ("damping", "seed preset, damping = 0.1",
+                       {"assembly": dict(PRESET_ASSEMBLY, damping=0.1), "contact": PRESET_CONTACT}),
+    "preset_I0.01": ("inertial_number", "seed preset, inertial_number = 0.01",
+                     {"assembly": dict(PRESET_ASSEMBLY, inertial_number=0.01), "contact": PRESET_CONTACT}),
 }
 
 COLOURS = {"reference": "k", "drag": "C0", "D0": "C3", "agg_internal_damping": "C1", "v0": "C2",

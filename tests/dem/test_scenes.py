@@ -37,9 +37,9 @@ def test_scenes_exist():
 
 
 def test_seed_preset_is_the_map_point_and_options_override_it():
-    """scenes/seed.toml is the protocol map's point seed_preset (bench/protocol_map.py): the
+    """scenes/seed.toml is the protocol map's point preset_v0.05 (bench/protocol_map.py): the
     ladder of dem.params (drag only on grains that touch something, cell damping 0.5) with
-    D0 = 1e-3 and the aspect held, nothing else changed; ``--n`` and ``--seed`` on the command
+    D0 = 1e-3, the aspect held, the ladder P* = 0.1, 0.3, 1 and v0 = 0.05, nothing else changed; ``--n`` and ``--seed`` on the command
     line override the scene."""
     import importlib.util
     from dataclasses import asdict
@@ -56,7 +56,7 @@ def test_seed_preset_is_the_map_point_and_options_override_it():
                          "--seed", "2"])
     got = pack.build_params(args)
     assert got[2].n == 1600 and got[2].seed == 2
-    want = pm.params_of("seed_preset", 1600, 2)
+    want = pm.params_of("preset_v0.05", 1600, 2)
     for g, w in zip(got, want):
         assert asdict(g) == asdict(w)
     d = AssemblyParams()
