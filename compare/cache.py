@@ -24,7 +24,7 @@ STAGE_CODE = {"packing": ("dem", "powderwaves"), "moduli": ("dem", "powderwaves"
               "report": ("compare", "dem", "cosserat", "powderwaves")}
 # figure code, and the stages that draw no figure: an edit of a plot's style recomputes only
 # the stages that draw (contrast, report), not the packings and wave runs
-PLOT_ONLY = ("dem/plot.py", "powderwaves/style.py", "compare/plot_dispersion.py")
+PLOT_ONLY = ("dem/plot.py", "powderwaves/style.py")
 NO_FIGURES = ("packing", "moduli", "waves", "continuum", "dispersion", "fit")
 ENTRY = "entry.json"
 

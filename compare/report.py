@@ -76,7 +76,7 @@ def _save(fig, figdir, name, formats) -> str:
     return os.path.join(figdir, f"{name}.png")
 
 
-def _energy_drop(omegas, v):
+def energy_drop(omegas, v):
     """The lowest ω [ω*] at which the energy velocity falls below half its value at the lowest
     ω, or is not measured at all (the energy reaches no far slice: it stays at the wall);
     None: no such drop within the sweep, or nothing measured at the lowest ω."""
@@ -235,7 +235,7 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
     drops = {}
     for p in ex.polarizations:
         ws = sorted(ex.omegas)
-        drops[p] = _energy_drop(ws, [summary["dem"][f"{p}|{w:g}"]["energy_velocity"]["mean"] for w in ws])
+        drops[p] = energy_drop(ws, [summary["dem"][f"{p}|{w:g}"]["energy_velocity"]["mean"] for w in ws])
 
     # ---- wave figures (first sample): fields at the lowest and highest ω, DEM and continuum
     s0 = seeds[0]

@@ -23,7 +23,7 @@ OMEGAS = (0.05, 0.1, 0.25, 0.5, 1.0, 2.0, 4.7, 8.0)  # ω*
 
 def compute(paths=(None,), omegas=OMEGAS) -> dict:
     """{"rows": [(quantity, seed, ours mean, ours sd)], "note": text, "energy_velocity": {pol: [v per ω]}}."""
-    from compare.report import SEED, _energy_drop, seed_note
+    from compare.report import SEED, energy_drop, seed_note
     from dem.moduli import compute_moduli
     from powderwaves import observables as obs
 
@@ -42,7 +42,7 @@ def compute(paths=(None,), omegas=OMEGAS) -> dict:
             setup = info["setup"]
             v = [obs.energy_velocity(r) for r in runs]
             ev.setdefault(pol, []).append(v)
-            per[f"energy_drop_{pol}"].append(_energy_drop(list(omegas), v))
+            per[f"energy_drop_{pol}"].append(energy_drop(list(omegas), v))
 
     def stat(v):
         a = np.array([x for x in v if x is not None and np.isfinite(x)], float)
