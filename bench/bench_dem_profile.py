@@ -51,7 +51,7 @@ def main():
 
     def kd():
         integrate.kick_drift(s.pos, s.vel, s.omega, s.theta, s.force, s.torque, s.minv, s.iinv, s.dt, s.drag,
-                             1.0, 1.0, s.pos_ref, 1.0, 1.0, s.disp2, True, True)
+                             1.0, 1.0, 0.0, s.pos_ref, 1.0, 1.0, 0.0, s.disp2, True, True)
 
     def zero():
         s.force[:] = 0.0

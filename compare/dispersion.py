@@ -294,7 +294,9 @@ class Dispersion:
         khat[axis] = 1.0
         self._khat = khat
         self._that = np.array([-khat[1], khat[0]])
-        self._xk = bb.position[:, axis]
+        # the coordinate along the wave: x − γ y along x in a cell of shear γ = xy/L_y, so that
+        # cos(k ·) is periodic under both cell vectors (L_x, 0) and (xy, L_y) (dem.neighbors)
+        self._xk = bb.position[:, axis] - (bb.tilt / bb.lengths[1] * bb.position[:, 1] if axis == 0 else 0.0)
 
     def _null_space(self) -> np.ndarray:
         """M-orthonormal null space Φ (3N × n0) of the network's K, built from local pieces:

@@ -60,6 +60,7 @@ class Assembly:
     mass_factor: float = 1.0  # ladder: barostat cell mass factor of the rung (x4 per Nyquist flip)
     relaxing: bool = False  # ladder: relaxation damping on
     relax_at: int | None = None  # ladder: step of the rung at the last switch to relaxation
+    shear_at: int | None = None  # ladder (cell_shear = "release"): step of the last rung at which the tilt was freed
     creep: dict = field(default_factory=ladder_stage.creep_state)
     history: list = field(default_factory=list)  # one entry per finished stage / rung
     agg: dict = field(default_factory=dict)  # aggregation bookkeeping (ke0, flights, ...)
@@ -91,7 +92,8 @@ class Assembly:
             e = sim.edot.copy()
             sim.set_barostat(ap.pressures[self.rung], cell_mass=ap.cell_mass * self.mass_factor,
                              damping_rate=ap.cell_damping, inertial_number=ap.inertial_number,
-                             keep_aspect=ap.cell_shape == "aspect")
+                             keep_aspect=ap.cell_shape == "aspect", shear=ladder_stage.shear_on(self),
+                             tilt_max=ap.shear_max * float(sim.L[1]))
             sim.edot[:] = e
             sim.set_fire(ap.fire, ap.fire_alpha0, ap.fire_f_alpha, ap.fire_n_min)
             sim.fire[FIRE_LOCAL] = ap.local_damping
@@ -110,7 +112,7 @@ class Assembly:
         info = {"stage": self.stage, "rung": self.rung, "stage_steps": self.stage_steps, "gain_state": self.gs,
                 "config": self.config, "seconds": self.seconds(), "settling": self.settling,
                 "history": self.history, "agg": self.agg, "mass_factor": self.mass_factor,
-                "relaxing": self.relaxing, "relax_at": self.relax_at, "creep": self.creep,
+                "relaxing": self.relaxing, "relax_at": self.relax_at, "creep": self.creep, "shear_at": self.shear_at,
                 "fire": self.sim.fire.tolist()}
         write_checkpoint(self.ckpt, pk, self.ladder, info)
 
@@ -166,7 +168,7 @@ def from_checkpoint(ap: AssemblyParams, cp: ContactParams | None = None, sp: Siz
     a = Assembly(ap, cp, sp, Sim.from_packing(pk), config, ckpt, stage=info["stage"], rung=info["rung"],
                  stage_steps=info["stage_steps"], settling=bool(info.get("settling", False)),
                  mass_factor=float(info.get("mass_factor", 1.0)), relaxing=bool(info.get("relaxing", False)),
-                 relax_at=info.get("relax_at"), creep=dict(info.get("creep", ladder_stage.creep_state())),
+                 relax_at=info.get("relax_at"), shear_at=info.get("shear_at"), creep=dict(info.get("creep", ladder_stage.creep_state())),
                  history=list(info.get("history", [])), agg=dict(info.get("agg", {})), ladder=rungs,
                  gs=info.get("gain_state"), seconds_before=info.get("seconds", 0.0))
     _begin(a)

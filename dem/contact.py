@@ -73,14 +73,16 @@ def contact_energy(h, xi, psi, Kn: float, Kt: float, Kr: float, F0: float, D0: f
 
 
 @njit(cache=True, inline="always")
-def pair_law(i, j, k, dx, dy, d2, pos, vel, omega, radius, cm, edot, act, xi, psi, par, skn, skt, dt, update):
+def pair_law(i, j, k, dx, dy, d2, pos, vel, omega, radius, cm, edot, gdot, act, xi, psi, par, skn, skt, dt,
+             update):
     """The contact law of listed pair k = (i, j) with branch vector (dx, dy), d2 = |r_ij|².
 
     Returns (c, fx, fy, ti, tj, gx, gy): c = False when the pair carries no force (fx .. gy
     are then 0); (fx, fy) = force on i from j, ti/tj = torques on i/j, (gx, gy) = the
     conservative part of the force (no viscous terms), for the stress. With ``update`` the
     history (act, xi, psi) of slot k advances by one step dt using the (half-step)
-    velocities and the cell strain rates ``edot`` (affine part of the relative velocity);
+    velocities and the cell strain rates ``edot`` and shear rate ``gdot`` (affine part of the
+    relative velocity, (ε̇_x dx + γ̇ dy, ε̇_y dy));
     without it the forces of the current history are evaluated (history frozen, newly
     touching pairs counted as in contact). ``cm[k]`` =
     2 sqrt(m_i m_j/(m_i + m_j)) (:func:`pair_mass_factor`), ``skn``, ``skt`` = sqrt(K_n),
@@ -123,7 +125,7 @@ def pair_law(i, j, k, dx, dy, d2, pos, vel, omega, radius, cm, edot, act, xi, ps
     pvy = vel[j, 1] - vel[i, 1]
     vn = pvx * nx + pvy * ny
     vtp = pvx * tx + pvy * ty - (ri * omega[i] + rj * omega[j])
-    vt = vtp + (edot[0] * dx) * tx + (edot[1] * dy) * ty
+    vt = vtp + (edot[0] * dx) * tx + (edot[1] * dy) * ty + (gdot * dy) * tx
     cn = par[CN]
     ct = par[CT]
     Kt = par[KT]
@@ -200,16 +202,17 @@ def stress_sum(srow, area, out):
 
 
 @njit(cache=True)
-def _pair_geometry(pos, radius, L, i, j, sx, sy):
-    """Branch vector (dx, dy) from i to j with image shift (sx, sy), distance d, overlap h."""
-    dx = pos[j, 0] - pos[i, 0] + sx * L[0]
+def _pair_geometry(pos, radius, L, i, j, sx, sy, xy):
+    """Branch vector (dx, dy) from i to j with image shift (sx, sy) in the cell of tilt xy
+    (dem.neighbors), distance d, overlap h."""
+    dx = pos[j, 0] - pos[i, 0] + sx * L[0] + sy * xy
     dy = pos[j, 1] - pos[i, 1] + sy * L[1]
     d = math.sqrt(dx * dx + dy * dy)
     return dx, dy, d, radius[i] + radius[j] - d
 
 
 @njit(cache=True)
-def contact_table(pos, radius, L, start, nbr, shx, shy, act, xi, psi, par):
+def contact_table(pos, radius, L, start, nbr, shx, shy, act, xi, psi, par, xy=0.0):
     """Active contacts (history act = 1) as arrays: i, j, nx, ny, h, N (conservative part,
     adhesion included), T = K_t ξ, M (rolling), xi, psi. Serial, in (i, j) order."""
     n = pos.shape[0]
@@ -235,7 +238,7 @@ def contact_table(pos, radius, L, start, nbr, shx, shy, act, xi, psi, par):
             if act[k] == 0:
                 continue
             j = nbr[k]
-            dx, dy, d, hh = _pair_geometry(pos, radius, L, i, j, shx[k], shy[k])
+            dx, dy, d, hh = _pair_geometry(pos, radius, L, i, j, shx[k], shy[k], xy)
             ci[c] = i
             cj[c] = j
             nrm[c, 0] = dx / d
@@ -253,8 +256,8 @@ def contact_table(pos, radius, L, start, nbr, shx, shy, act, xi, psi, par):
     return ci, cj, nrm, h, N, T, M, X, P
 
 
-def elastic_energy(pos, radius, L, start, nbr, shx, shy, act, xi, psi, par) -> float:
+def elastic_energy(pos, radius, L, start, nbr, shx, shy, act, xi, psi, par, xy=0.0) -> float:
     """Potential energy [F0 d_max, with the physical vector ``par``] of the active contacts:
-    :func:`contact_energy` summed over :func:`contact_table`."""
-    _, _, _, h, _, _, _, X, P = contact_table(pos, radius, L, start, nbr, shx, shy, act, xi, psi, par)
+    :func:`contact_energy` summed over :func:`contact_table` (cell tilt ``xy`` [d_max])."""
+    _, _, _, h, _, _, _, X, P = contact_table(pos, radius, L, start, nbr, shx, shy, act, xi, psi, par, xy)
     return float(np.sum(contact_energy(h, X, P, par[KN], par[KT], par[KR], par[F0], par[D0])))

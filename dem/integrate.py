@@ -27,10 +27,20 @@ BARO_RATE_MAX = 4  # cap on |ε̇_a| [1/t0]
 BARO_GAIN_X = 5  # gain of the x axis [1/(t0 K_n)] (mode GAIN; also the aspect-holding gain)
 BARO_GAIN_Y = 6  # gain of the y axis (must stay BARO_GAIN_X + 1: indexed by axis)
 BARO_KEEP_ASPECT = 7  # 1.0: one strain rate for both axes, driven by the mean stress
-BARO_SLOTS = 8
+BARO_SHEAR = 8  # 1.0: the cell's tilt is a degree of freedom driven to σ_xy = 0 (see _baro_half)
+BARO_TILT_MAX = 9  # bound on |xy| [d_max] of the shear degree of freedom
+BARO_SLOTS = 10
 MODE_FIXED = 0.0  # fixed cell
 MODE_PR = 1.0  # Parrinello-Rahman-like, second order
 MODE_GAIN = 2.0  # overdamped limit, first order
+
+# slots of the cell's tilt vector ``tilt`` (dem.state.Sim.tilt): the cell is spanned by
+# a_1 = (L_x, 0), a_2 = (xy, L_y) (dem.neighbors); its velocity gradient is
+# [[ε̇_x, γ̇], [0, ε̇_y]] (the affine velocity of a point r is (ε̇_x x + γ̇ y, ε̇_y y))
+TILT_XY = 0  # tilt xy [d_max]
+TILT_RATE = 1  # shear rate γ̇ [1/t0]
+TILT_REF = 2  # tilt at the last list build [d_max]
+TILT_SLOTS = 3
 
 # slots of the ladder's relaxation vector ``fire`` (dem.state.Sim.fire): the FIRE rule's state
 # (Bitzek et al., PRL 97, 170201, 2006; fire_step) and the rates of the two other per-grain
@@ -49,8 +59,8 @@ FIRE_BLOCK = 256  # grains per block of the power reduction (fixed: the sum orde
 
 
 @njit(cache=True, inline="always")
-def _kick_drift_one(i, pos, vel, omega, theta, force, torque, minv, iinv, dt, h, keep, sx, sy, pos_ref, rx, ry,
-                    disp2, closing):
+def _kick_drift_one(i, pos, vel, omega, theta, force, torque, minv, iinv, dt, h, keep, sx, sy, cxy, pos_ref, rx,
+                    ry, cref, disp2, closing):
     vx = vel[i, 0]
     vy = vel[i, 1]
     w = omega[i]
@@ -64,12 +74,12 @@ def _kick_drift_one(i, pos, vel, omega, theta, force, torque, minv, iinv, dt, h,
     vel[i, 0] = vx
     vel[i, 1] = vy
     omega[i] = w
-    x = pos[i, 0] * sx + vx * dt
+    x = pos[i, 0] * sx + vx * dt + cxy * pos[i, 1]
     y = pos[i, 1] * sy + vy * dt
     pos[i, 0] = x
     pos[i, 1] = y
     theta[i] += w * dt
-    ddx = x - rx * pos_ref[i, 0]
+    ddx = x - rx * pos_ref[i, 0] - cref * pos_ref[i, 1]
     ddy = y - ry * pos_ref[i, 1]
     disp2[i] = ddx * ddx + ddy * ddy
     force[i, 0] = 0.0
@@ -78,13 +88,14 @@ def _kick_drift_one(i, pos, vel, omega, theta, force, torque, minv, iinv, dt, h,
 
 
 @njit(parallel=True, cache=True)
-def kick_drift(pos, vel, omega, theta, force, torque, minv, iinv, dt, drag, sx, sy, pos_ref, rx, ry, disp2, closing,
-               serial):
+def kick_drift(pos, vel, omega, theta, force, torque, minv, iinv, dt, drag, sx, sy, cxy, pos_ref, rx, ry, cref,
+               disp2, closing, serial):
     """Half kick with the old forces (two half kicks, the closing one of the previous step
-    first, when ``closing``: the same arithmetic as two separate passes), drift (affine cell
-    scaling sx, sy included), squared peculiar displacement since the last list build into
-    disp2; zeroes force and torque for the scatter that follows. ``serial``: a plain loop
-    (no thread launch), same results."""
+    first, when ``closing``: the same arithmetic as two separate passes), drift (the affine
+    map of the cell's step included: x ← s_x x + c_xy y, y ← s_y y), squared peculiar
+    displacement since the last list build into disp2 (the affine map since then:
+    x_ref → r_x x_ref + c_ref y_ref, y_ref → r_y y_ref); zeroes force and torque for the
+    scatter that follows. ``serial``: a plain loop (no thread launch), same results."""
     h = 0.5 * dt
     keep = 1.0 - h * drag
     # serial twin of the prange loop below: a prange loop always launches the thread pool,
@@ -92,12 +103,12 @@ def kick_drift(pos, vel, omega, theta, force, torque, minv, iinv, dt, drag, sx, 
     # both visit the same grains with the same arithmetic, so the results are bitwise the same
     if serial:
         for i in range(pos.shape[0]):
-            _kick_drift_one(i, pos, vel, omega, theta, force, torque, minv, iinv, dt, h, keep, sx, sy, pos_ref, rx,
-                            ry, disp2, closing)
+            _kick_drift_one(i, pos, vel, omega, theta, force, torque, minv, iinv, dt, h, keep, sx, sy, cxy, pos_ref,
+                            rx, ry, cref, disp2, closing)
     else:
         for i in prange(pos.shape[0]):
-            _kick_drift_one(i, pos, vel, omega, theta, force, torque, minv, iinv, dt, h, keep, sx, sy, pos_ref, rx,
-                            ry, disp2, closing)
+            _kick_drift_one(i, pos, vel, omega, theta, force, torque, minv, iinv, dt, h, keep, sx, sy, cxy, pos_ref,
+                            rx, ry, cref, disp2, closing)
 
 
 @njit(cache=True, inline="always")
@@ -124,14 +135,15 @@ def kick(force, torque, vel, omega, minv, iinv, dt, drag, serial):
 
 
 @njit(cache=True)
-def stripes(pos, L, width):
+def stripes(pos, L, width, xy=0.0):
     """Rows of the half list grouped in stripes along x of width >= ``width`` (the list
     cutoff), for the race-free scatter: ``sstart, srows`` (CSR, rows of stripe s in increasing
     index) and the number of stripes S, a multiple of 3 (or 1 when the cell is narrower than
     3 stripes). A listed pair joins grains of the same or adjacent stripes, so stripes of
-    the same colour (s mod 3) write disjoint sets of grains."""
+    the same colour (s mod 3) write disjoint sets of grains. In a cell of tilt ``xy`` the
+    stripes are |xy| wider (a pair across the y boundary is offset by xy along x)."""
     n = pos.shape[0]
-    ns = int(L[0] / width)
+    ns = int(L[0] / (width + abs(xy)))
     ns = 3 * (ns // 3) if ns >= 3 else 1
     w = L[0] / ns
     key = np.empty(n, np.int64)
@@ -143,8 +155,8 @@ def stripes(pos, L, width):
 
 
 @njit(cache=True, inline="always")
-def _scatter_row(i, pos, vel, omega, radius, Lx, Ly, edot, start, nbr, shx, shy, act, xi, psi, cm, par, skn, skt, dt,
-                 update, force, torque, srow):
+def _scatter_row(i, pos, vel, omega, radius, Lx, Ly, xy, edot, gdot, start, nbr, shx, shy, act, xi, psi, cm, par,
+                 skn, skt, dt, update, force, torque, srow):
     """Row i of the half list, each pair added to both grains (see scatter_forces)."""
     fxi = force[i, 0]
     fyi = force[i, 1]
@@ -157,10 +169,10 @@ def _scatter_row(i, pos, vel, omega, radius, Lx, Ly, edot, start, nbr, shx, shy,
     piy = pos[i, 1]
     for k in range(start[i], start[i + 1]):
         j = nbr[k]
-        dx = pos[j, 0] - pix + shx[k] * Lx
+        dx = pos[j, 0] - pix + shx[k] * Lx + shy[k] * xy
         dy = pos[j, 1] - piy + shy[k] * Ly
         c, fx, fy, ti, tj, gx, gy = contact.pair_law(i, j, k, dx, dy, dx * dx + dy * dy, pos, vel,
-                                                     omega, radius, cm, edot, act, xi, psi, par,
+                                                     omega, radius, cm, edot, gdot, act, xi, psi, par,
                                                      skn, skt, dt, update)
         if c:
             fxi += fx
@@ -184,7 +196,7 @@ def _scatter_row(i, pos, vel, omega, radius, Lx, Ly, edot, start, nbr, shx, shy,
 
 @njit(parallel=True, cache=True, fastmath={"contract"})
 def scatter_forces(pos, vel, omega, radius, L, edot, start, nbr, shx, shy, act, xi, psi, cm, par, dt, update,
-                   sstart, srows, nstripes, force, torque, srow, stress, serial):
+                   sstart, srows, nstripes, force, torque, srow, stress, serial, xy=0.0, gdot=0.0):
     """Forces, torques and stress of the half list, each pair added to both grains (Newton's
     third law) by the thread that owns the row's stripe; the three colours of stripes run one
     after the other, the stripes of a colour in parallel (no two write the same grain). The
@@ -193,7 +205,8 @@ def scatter_forces(pos, vel, omega, radius, L, edot, start, nbr, shx, shy, act, 
     and for ``serial`` (plain loops in the same order, no thread launch).
     ``force``, ``torque`` must be zero on entry. With ``update`` the history advances by one
     step dt (see contact.pair_law). srow[i] = row sums of f_{i→j} ⊗ r_ij (conservative
-    part); stress = Σ_i srow[i] / area, summed in row order."""
+    part); stress = Σ_i srow[i] / area, summed in row order. ``xy``: the cell's tilt
+    [d_max], ``gdot``: its shear rate γ̇ [1/t0] (dem.neighbors, TILT_*)."""
     Lx = L[0]
     Ly = L[1]
     skn = math.sqrt(par[KN])
@@ -205,44 +218,60 @@ def scatter_forces(pos, vel, omega, radius, L, edot, start, nbr, shx, shy, act, 
             for q in range(nq):
                 s = col + ncol * q
                 for r in range(sstart[s], sstart[s + 1]):
-                    _scatter_row(srows[r], pos, vel, omega, radius, Lx, Ly, edot, start, nbr, shx, shy, act, xi, psi,
-                                 cm, par, skn, skt, dt, update, force, torque, srow)
+                    _scatter_row(srows[r], pos, vel, omega, radius, Lx, Ly, xy, edot, gdot, start, nbr, shx, shy, act,
+                                 xi, psi, cm, par, skn, skt, dt, update, force, torque, srow)
         else:
             for q in prange(nq):
                 s = col + ncol * q
                 for r in range(sstart[s], sstart[s + 1]):
-                    _scatter_row(srows[r], pos, vel, omega, radius, Lx, Ly, edot, start, nbr, shx, shy, act, xi, psi,
-                                 cm, par, skn, skt, dt, update, force, torque, srow)
+                    _scatter_row(srows[r], pos, vel, omega, radius, Lx, Ly, xy, edot, gdot, start, nbr, shx, shy, act,
+                                 xi, psi, cm, par, skn, skt, dt, update, force, torque, srow)
     contact.stress_sum(srow, L[0] * L[1], stress)
 
 
 @njit(cache=True)
-def rebuild(pos, radius, mass, L, extra, cell_size, start, nbr, act, xi, psi):
+def rebuild(pos, radius, mass, L, extra, cell_size, start, nbr, act, xi, psi, xy=0.0):
     """Wrap positions, build a new list, carry the contact history over; stripes for the
-    scatter (width cell_size >= the list cutoff) and the pair damping factors."""
-    neighbors.wrap_positions(pos, L)
-    nstart, nnbr, shx, shy = neighbors.build(pos, radius, L, extra, cell_size)
+    scatter (width cell_size >= the list cutoff) and the pair damping factors. ``xy``: the
+    cell's tilt [d_max]."""
+    neighbors.wrap_positions(pos, L, xy)
+    nstart, nnbr, shx, shy = neighbors.build(pos, radius, L, extra, cell_size, xy)
     p = nnbr.shape[0]
     nact = np.zeros(p, np.int8)
     nxi = np.zeros(p)
     npsi = np.zeros(p)
     neighbors.carry_history(start, nbr, act, xi, psi, nstart, nnbr, nact, nxi, npsi)
     cm = contact.pair_mass_factor(nstart, nnbr, mass)
-    sstart, srows, ns = stripes(pos, L, cell_size)
+    sstart, srows, ns = stripes(pos, L, cell_size, xy)
     return nstart, nnbr, shx, shy, nact, nxi, npsi, cm, sstart, srows, ns
 
 
 @njit(cache=True)
-def _baro_half(edot, L, stress, baro, dt, area):
+def _baro_half(edot, L, stress, baro, dt, area, tilt):
     """Cell strain rates, half a step (slots of ``baro``: the BARO_* constants).
 
     MODE_PR (Parrinello–Rahman-like, second order): ε̈_a = (L_b/L_a)(σ_aa − P)/M_c − γ ε̇_a.
     MODE_GAIN (overdamped limit, first order): ε̇_a = gain_a (σ_aa − P).
     In both |ε̇_a| ≤ rate_max. keep_aspect = 1: one rate for both axes, driven by the mean
-    stress (σ_xx + σ_yy)/2 − P (MODE_PR without the L_b/L_a factor, MODE_GAIN with gain_x)."""
+    stress (σ_xx + σ_yy)/2 − P (MODE_PR without the L_b/L_a factor, MODE_GAIN with gain_x).
+
+    BARO_SHEAR = 1: the shear rate γ̇ = tilt[TILT_RATE] is driven by the symmetric shear
+    stress s = (σ_xy + σ_yx)/2 (compression positive, so that the elastic energy of the cell
+    falls as γ̇ s > 0: −∂U/∂γ = A s) towards s = 0: MODE_PR γ̈ = s/M_c − γ γ̇, MODE_GAIN
+    γ̇ = gain_x s; |γ̇| ≤ rate_max, and γ̇ = 0 when it would take |xy| beyond BARO_TILT_MAX."""
     mode = baro[BARO_MODE]
     if mode == MODE_FIXED:
         return
+    if baro[BARO_SHEAR] == 1.0:
+        ss = 0.5 * (stress[2] + stress[3])
+        if mode == MODE_PR:
+            g = tilt[TILT_RATE] + 0.5 * dt * (ss / baro[BARO_MASS] - baro[BARO_DAMPING] * tilt[TILT_RATE])
+        else:
+            g = baro[BARO_GAIN_X] * ss
+        g = min(max(g, -baro[BARO_RATE_MAX]), baro[BARO_RATE_MAX])
+        if abs(tilt[TILT_XY]) >= baro[BARO_TILT_MAX] and g * tilt[TILT_XY] > 0.0:
+            g = 0.0
+        tilt[TILT_RATE] = g
     P = baro[BARO_P]
     rmax = baro[BARO_RATE_MAX]
     if baro[BARO_KEEP_ASPECT] == 1.0:
@@ -440,14 +469,14 @@ def advance(nsteps, dt, drag, grains, cell, geometry, nlist, serial, fire):
 
     The state comes in four tuples (dem.state.Sim.step builds them), updated in place:
     ``grains`` = (pos, vel, omega, theta, force, torque, minv, iinv, radius, mass, srow, disp2),
-    ``cell`` = (L, edot, stress, baro, par), the list geometry ``geometry`` = (extra,
+    ``cell`` = (L, edot, stress, baro, par, tilt), the list geometry ``geometry`` = (extra,
     cell_size, skin, cutmax, pos_ref, L_ref) and the list ``nlist`` = (start, nbr, shx, shy,
     act, xi, psi, cm, sstart, srows, nstripes), as :func:`rebuild` returns it. ``fire``: the FIRE
     state (slots FIRE_*; its slot FIRE_LOCAL > 0: :func:`local_damping` on the forces of each
     step, before its kicks; FIRE_NETWORK_DRAG > 0: :func:`network_drag` there too); when FIRE is on, every step ends with its closing half kick and
     :func:`fire_step` (the closing kick is then not fused into the next step's pass)."""
     pos, vel, omega, theta, force, torque, minv, iinv, radius, mass, srow, disp2 = grains
-    L, edot, stress, baro, par = cell
+    L, edot, stress, baro, par, tilt = cell
     extra, cell_size, skin, cutmax, pos_ref, L_ref = geometry
     start, nbr, shx, shy, act, xi, psi, cm, sstart, srows, nstripes = nlist
     nreb = 0
@@ -456,30 +485,35 @@ def advance(nsteps, dt, drag, grains, cell, geometry, nlist, serial, fire):
     ndrag = fire[FIRE_NETWORK_DRAG]
     part = np.zeros(((pos.shape[0] + FIRE_BLOCK - 1) // FIRE_BLOCK, 5)) if fire_on else np.zeros((1, 5))
     for s in range(nsteps):
-        _baro_half(edot, L, stress, baro, dt, L[0] * L[1])
+        _baro_half(edot, L, stress, baro, dt, L[0] * L[1], tilt)
         sx = math.exp(edot[0] * dt)
         sy = math.exp(edot[1] * dt)
+        # the cell's step H ← [[s_x, c_xy], [0, s_y]] H (a_2 = (xy, L_y) → (s_x xy + c_xy L_y, s_y L_y))
+        cxy = tilt[TILT_RATE] * dt
+        tilt[TILT_XY] = sx * tilt[TILT_XY] + cxy * L[1]
         L[0] *= sx
         L[1] *= sy
         rx = L[0] / L_ref[0]
         ry = L[1] / L_ref[1]
+        cref = (tilt[TILT_XY] - rx * tilt[TILT_REF]) / L_ref[1]
         # the closing half kick of the previous step is fused into this pass (it does not
         # depend on the cell update above)
-        kick_drift(pos, vel, omega, theta, force, torque, minv, iinv, dt, drag, sx, sy, pos_ref, rx, ry, disp2,
-                   s > 0 and not fire_on, serial)
+        kick_drift(pos, vel, omega, theta, force, torque, minv, iinv, dt, drag, sx, sy, cxy, pos_ref, rx, ry, cref,
+                   disp2, s > 0 and not fire_on, serial)
         dmax = 0.0
         for i in range(disp2.shape[0]):
             if disp2[i] > dmax:
                 dmax = disp2[i]
-        strain = max(abs(rx - 1.0), abs(ry - 1.0))
+        strain = max(abs(rx - 1.0), abs(ry - 1.0)) + abs(cref)
         if 2.0 * math.sqrt(dmax) + strain * cutmax > skin:
             start, nbr, shx, shy, act, xi, psi, cm, sstart, srows, nstripes = rebuild(
-                pos, radius, mass, L, extra, cell_size, start, nbr, act, xi, psi)
+                pos, radius, mass, L, extra, cell_size, start, nbr, act, xi, psi, tilt[TILT_XY])
             pos_ref[:, :] = pos
             L_ref[:] = L
+            tilt[TILT_REF] = tilt[TILT_XY]
             nreb += 1
         scatter_forces(pos, vel, omega, radius, L, edot, start, nbr, shx, shy, act, xi, psi, cm, par, dt, True,
-                       sstart, srows, nstripes, force, torque, srow, stress, serial)
+                       sstart, srows, nstripes, force, torque, srow, stress, serial, tilt[TILT_XY], tilt[TILT_RATE])
         if ldamp > 0.0:
             local_damping(vel, omega, force, torque, ldamp, serial)
         if ndrag > 0.0:
@@ -489,5 +523,5 @@ def advance(nsteps, dt, drag, grains, cell, geometry, nlist, serial, fire):
             fire_step(vel, omega, force, torque, fire, part, serial)
         elif s == nsteps - 1:
             kick(force, torque, vel, omega, minv, iinv, dt, drag, serial)
-        _baro_half(edot, L, stress, baro, dt, L[0] * L[1])
+        _baro_half(edot, L, stress, baro, dt, L[0] * L[1], tilt)
     return start, nbr, shx, shy, act, xi, psi, cm, sstart, srows, nstripes, nreb

@@ -10,7 +10,10 @@ Root attributes
     configuration: every parameter of the run), units (JSON text).
 ``cell/lengths`` (2,)            periodic cell L_x, L_y [d_max]
 ``cell/velocity`` (2,)           barostat rates dL/dt [d_max/t0] (resume)
-``grains/position`` (N, 2)       centres in [0, L) [d_max]
+``cell/tilt`` ()                 tilt xy [d_max]: the cell is spanned by (L_x, 0) and (xy, L_y)
+                                 (dem.neighbors); 0 (a rectangle) when absent
+``cell/tilt_rate`` ()            shear rate γ̇ of the cell [1/t0] (resume); 0 when absent
+``grains/position`` (N, 2)       centres in the cell, 0 <= y < L_y, 0 <= x < L_x [d_max]
 ``grains/radius`` (N,)           [d_max]
 ``grains/mass`` (N,)             [m] = (4/π) π R² = 4 R²
 ``grains/inertia`` (N,)          m R²/2 [m d_max²]
@@ -18,7 +21,7 @@ Root attributes
 ``grains/velocity`` (N, 2)       [d_max/t0] (resume)
 ``grains/angular_velocity`` (N,) [rad/t0] (resume)
 ``contacts/i``, ``contacts/j``   (N_c,) int, i < j
-``contacts/normal`` (N_c, 2)     unit vector from i to j (minimum image)
+``contacts/normal`` (N_c, 2)     unit vector from i to j (nearest image)
 ``contacts/overlap`` (N_c,)      h = R_i + R_j − |r_j − r_i| [d_max] (negative in a gap < D0)
 ``contacts/normal_force``        N [F0], positive repulsive, adhesion included (K_n h − F0)
 ``contacts/tangential_force``    T [F0] along t = ẑ × n; force on i from j = −N n + T t,
@@ -88,6 +91,8 @@ class Packing(GrainsInCell):
     velocity: np.ndarray | None = None
     angular_velocity: np.ndarray | None = None
     cell_velocity: np.ndarray | None = None
+    tilt: float = 0.0  # xy [d_max]: a_2 = (xy, L_y)
+    tilt_rate: float = 0.0  # γ̇ [1/t0]
     mass: np.ndarray | None = None
     inertia: np.ndarray | None = None
     ci: np.ndarray | None = None
@@ -113,6 +118,10 @@ class Packing(GrainsInCell):
 
     def __post_init__(self):
         self.lengths = np.asarray(self.lengths, float).reshape(2)
+        self.tilt = float(self.tilt)
+        self.tilt_rate = float(self.tilt_rate)
+        if not np.isfinite(self.tilt) or abs(self.tilt) >= 0.5 * self.lengths[0]:
+            raise InputError(f"cell tilt {self.tilt} outside (-L_x/2, L_x/2)")
         self.position = np.asarray(self.position, float).reshape(-1, 2)
         self.radius = np.asarray(self.radius, float).reshape(-1)
         n = len(self.radius)
@@ -173,6 +182,9 @@ def write_group(g, pk: Packing) -> None:
     g.attrs["units"] = json.dumps(UNITS)
     _ds(g, "cell/lengths", pk.lengths, "d_max")
     _ds(g, "cell/velocity", pk.cell_velocity, "d_max/t0")
+    if pk.tilt != 0.0 or pk.tilt_rate != 0.0:
+        _ds(g, "cell/tilt", pk.tilt, "d_max (a_2 = (xy, L_y))")
+        _ds(g, "cell/tilt_rate", pk.tilt_rate, "1/t0")
     _ds(g, "grains/position", pk.position, "d_max")
     _ds(g, "grains/radius", pk.radius, "d_max")
     _ds(g, "grains/mass", pk.mass, "m")
@@ -243,6 +255,8 @@ def read_group(g, where: str = "") -> Packing:
             velocity=opt("grains/velocity"),
             angular_velocity=opt("grains/angular_velocity"),
             cell_velocity=opt("cell/velocity"),
+            tilt=float(opt("cell/tilt") or 0.0),
+            tilt_rate=float(opt("cell/tilt_rate") or 0.0),
             mass=g["grains/mass"][()],
             inertia=g["grains/inertia"][()],
             ci=g["contacts/i"][()].astype(np.int64),

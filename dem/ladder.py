@@ -14,7 +14,13 @@ halved in ``relax_patience`` steps: the packing creeps, and stays densifying for
 ``ke_tol`` F0 d_max, or ``rung_max_steps``. Each rung's equilibrium is kept (ladder/k in the
 packing file). ``cell_shape`` = "free" (default): σ_xx and σ_yy are each driven to P, the
 aspect ratio drifts; "aspect": L_x/L_y is held and the mean stress is driven to P (the stress
-tolerance then applies to the mean; σ_xx − σ_yy is left free and reported).
+tolerance then applies to the mean; σ_xx − σ_yy is left free and reported). ``cell_shear`` =
+"release": once the last rung is in equilibrium, the cell's tilt xy becomes a degree of
+freedom too, driven by the shear stress towards σ_xy = 0 (|xy| ≤ ``shear_max`` L_y), and the
+rung goes on until |σ_xy| < ``stress_tol`` P holds with the rest of its equilibrium; "all":
+the tilt is free on every rung. (Free while the packing densifies, the tilt creeps with the
+plastic flow, by 1e-2 in a 300-grain sample; freed in an equilibrium state it moves by the
+elastic strain σ_xy/G, ~1e-5.)
 
 The functions take the assembly ``a`` (dem.assemble.Assembly): its parameters ``ap``, live
 state ``sim`` and the rung's bookkeeping.
@@ -28,6 +34,14 @@ import numpy as np
 from dem.measure import live_metrics
 
 NYQUIST_STEPS = 6  # steps watched one by one at the end of each check interval
+
+
+def shear_on(a) -> bool:
+    """Whether the cell's shear degree of freedom is on now: on every rung with
+    ``cell_shear = "all"``; with "release", once the last rung has reached its equilibrium
+    in the rectangular cell (``a.shear_at`` set by :func:`rung_check`)."""
+    c = a.ap.cell_shear
+    return a.stage == "ladder" and (c == "all" or (c == "release" and a.shear_at is not None))
 
 
 def creep_state() -> dict:
@@ -137,7 +151,7 @@ def rung_check(a, progress=None, log=None) -> bool:
     ap, sim = a.ap, a.sim
     P = ap.pressures[a.rung]
     update_gain(a)
-    m = live_metrics(sim, P, mean_only=ap.cell_shape == "aspect")
+    m = live_metrics(sim, P, mean_only=ap.cell_shape == "aspect", shear=shear_on(a))
     cons = _relaxation(a, m)
     if progress is not None:
         progress.set_postfix_str(f"P*={P:g} phi={m['phi']:.4f} z={m['z']:.2f} "
@@ -149,10 +163,16 @@ def rung_check(a, progress=None, log=None) -> bool:
         m["max_force"], m["max_torque_R"] = _static_imbalance(sim, cons)
         ok = m["max_force"] < ap.force_tol and m["max_torque_R"] < ap.force_tol
     last = a.rung == len(ap.pressures) - 1
+    if ok and last and ap.cell_shear == "release" and a.shear_at is None:
+        # the equilibrium in the rectangular cell: free the tilt and go on to σ_xy = 0
+        a.shear_at = a.stage_steps
+        a.install()
+        return False
     if not (ok or a.stage_steps >= (ap.final_rung_max_steps if last else ap.rung_max_steps)):
         return False
     m.update(stage="ladder", rung=a.rung, pressure_target=P, steps=a.stage_steps, converged=bool(ok),
-             cell_mass_factor=a.mass_factor, relax_at=a.relax_at, creep_switches=a.creep["switches"])
+             cell_mass_factor=a.mass_factor, relax_at=a.relax_at, creep_switches=a.creep["switches"],
+             shear_at=a.shear_at)
     a.history.append(m)
     if log:
         log(m)

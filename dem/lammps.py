@@ -51,6 +51,10 @@ def read_lammps_data(path, params: dict | None = None) -> Packing:
                 natoms = int(toks[0])
             elif len(toks) == 4 and toks[2].endswith("lo") and toks[3].endswith("hi"):
                 box[toks[2][0]] = (float(toks[0]), float(toks[1]))
+            elif len(toks) == 6 and toks[3:] == ["xy", "xz", "yz"]:
+                box["tilt"] = float(toks[0])
+                if float(toks[1]) != 0.0 or float(toks[2]) != 0.0:
+                    raise InputError(f"{path}: tilts xz, yz of a 3D box (2D packings tilt in xy only)")
         except ValueError:
             raise InputError(f"{path}: malformed header line {s!r}")
     if natoms is None or atoms_at is None or "x" not in box or "y" not in box:
@@ -85,9 +89,12 @@ def read_lammps_data(path, params: dict | None = None) -> Packing:
     L = np.array([box["x"][1] - box["x"][0], box["y"][1] - box["y"][0]])
     if np.any(L <= 0):
         raise InputError(f"{path}: empty box")
-    pos = (a[:, 4:6] - lo) % L
-    pos[pos >= L] = 0.0
-    pk = Packing(lengths=L, position=pos, radius=radius, params=p.as_dict())
+    from dem.neighbors import wrap_positions
+
+    xy = float(box.get("tilt", 0.0))
+    pos = np.ascontiguousarray(a[:, 4:6] - lo)
+    wrap_positions(pos, L, xy)
+    pk = Packing(lengths=L, position=pos, radius=radius, params=p.as_dict(), tilt=xy)
     fill_contacts(pk, tol=TOUCH_TOL)
     pk.config = {"source": str(path), "format": "lammps-data"}
     return pk
@@ -100,12 +107,14 @@ def fill_contacts(pk: Packing, tol: float = TOUCH_TOL) -> Packing:
     p = ContactParams.from_dict(pk.params, "packing")
     pos = np.ascontiguousarray(pk.position, float).copy()
     L = np.asarray(pk.lengths, float)
-    wrap_positions(pos, L)
+    xy = float(pk.tilt)
+    wrap_positions(pos, L, xy)
     extra = p.D0 + tol
-    start, nbr, shx, shy = build(pos, pk.radius, L, extra, 2 * pk.radius.max() + extra)
+    start, nbr, shx, shy = build(pos, pk.radius, L, extra, 2 * pk.radius.max() + extra, xy)
     ci = np.repeat(np.arange(pk.n), np.diff(start))
     cj = nbr
     d = pos[cj] - pos[ci] + np.stack([shx, shy], 1) * L
+    d[:, 0] += shy * xy
     r = np.sqrt((d**2).sum(1))
     h = pk.radius[ci] + pk.radius[cj] - r
     nrm = d / r[:, None]
@@ -126,7 +135,10 @@ def write_lammps_data(path, pk: Packing, title: str = "powderwaves packing") -> 
         with open(tmp, "w") as f:
             f.write(f"{title} (atom_style sphere; 2D density 4/pi: mass = 4 R^2)\n\n")
             f.write(f"{pk.n} atoms\n1 atom types\n\n")
-            f.write(f"0.0 {float(pk.lengths[0])!r} xlo xhi\n0.0 {float(pk.lengths[1])!r} ylo yhi\n-0.5 0.5 zlo zhi\n\n")
+            f.write(f"0.0 {float(pk.lengths[0])!r} xlo xhi\n0.0 {float(pk.lengths[1])!r} ylo yhi\n-0.5 0.5 zlo zhi\n")
+            if pk.tilt != 0.0:  # a triclinic box (LAMMPS remaps the atoms into it on reading)
+                f.write(f"{float(pk.tilt)!r} 0.0 0.0 xy xz yz\n")
+            f.write("\n")
             f.write("Atoms # sphere\n\n")
             for i in range(pk.n):
                 f.write(f"{i + 1} 1 {float(2 * pk.radius[i])!r} {dens!r} {float(pk.position[i, 0])!r} {float(pk.position[i, 1])!r} 0.0\n")

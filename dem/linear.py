@@ -63,6 +63,7 @@ import scipy.sparse as sp
 from powderwaves.errors import InputError
 from dem.contact import normal_force as contact_normal_force
 from dem.io import GrainsInCell, Packing
+from dem.neighbors import nearest_image
 from dem.params import KN_DEFAULT, ContactParams
 
 ZERO_TOL = 1e-9  # eigenvalue counted as zero if |λ| < ZERO_TOL · λ_max (generalized, M-weighted)
@@ -89,6 +90,7 @@ class Network(GrainsInCell):
     info: dict = field(default_factory=dict)
     lever_i: np.ndarray | None = None  # (Nc,) lever arm of grain i [d_max] (default R_i)
     lever_j: np.ndarray | None = None  # (Nc,) lever arm of grain j [d_max] (default R_j)
+    tilt: float = 0.0  # xy of the periodic cell [d_max] (dem.neighbors): a_2 = (xy, L_y)
 
     def __post_init__(self):
         if self.lever_i is None:
@@ -126,7 +128,7 @@ class Network(GrainsInCell):
             mass=self.mass[keep], inertia=self.inertia[keep], ci=new[self.ci[cm]], cj=new[self.cj[cm]],
             normal=self.normal[cm], branch=self.branch[cm], normal_force=self.normal_force[cm],
             tangential_force=self.tangential_force[cm], Kn=self.Kn, Kt=self.Kt, F0=self.F0,
-            info=dict(self.info), lever_i=self.lever_i[cm], lever_j=self.lever_j[cm],
+            info=dict(self.info), lever_i=self.lever_i[cm], lever_j=self.lever_j[cm], tilt=self.tilt,
         )
 
 
@@ -153,9 +155,8 @@ def network_from_packing(pk, cut_x_seam: bool = False, lever: str = "radius") ->
     cj = np.asarray(pk.cj, np.int64)
     if ci.min() < 0 or cj.max() >= pk.n or ci.max() >= pk.n or cj.min() < 0:
         raise InputError("packing contact indices out of range")
-    raw = pos[cj] - pos[ci]
-    shift = np.round(raw / L)
-    br = raw - shift * L
+    tilt = float(getattr(pk, "tilt", 0.0))
+    br, sx, _ = nearest_image(pos[cj] - pos[ci], L, tilt)
     ell = np.hypot(br[:, 0], br[:, 1])
     if np.any(ell <= 0):
         raise InputError("packing has a contact between coincident grains")
@@ -173,7 +174,7 @@ def network_from_packing(pk, cut_x_seam: bool = False, lever: str = "radius") ->
         li, lj = R[ci] - 0.5 * h, R[cj] - 0.5 * h
     keep = np.ones(len(ci), bool)
     if cut_x_seam:
-        keep = shift[:, 0] == 0
+        keep = sx == 0
     net = Network(
         lengths=L.copy(), position=pos.copy(), radius=np.asarray(pk.radius, float).copy(),
         mass=np.asarray(pk.mass, float).copy(), inertia=np.asarray(pk.inertia, float).copy(),
@@ -182,7 +183,7 @@ def network_from_packing(pk, cut_x_seam: bool = False, lever: str = "radius") ->
         tangential_force=np.asarray(pk.tangential_force, float)[keep],
         Kn=Kn, Kt=Kt, F0=cp.F0,
         info={"n_cut_seam": int((~keep).sum()), "lever": lever},
-        lever_i=li[keep], lever_j=lj[keep],
+        lever_i=li[keep], lever_j=lj[keep], tilt=tilt,
     )
     return net
 

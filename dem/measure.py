@@ -99,6 +99,8 @@ def summary(pk, eq: dict | None = None) -> dict:
         "max_torque_imbalance": eq["max_torque_imbalance"],
         "n_contacts": int(pk.n_contacts),
         "lengths": [float(x) for x in pk.lengths],
+        "tilt": float(pk.tilt),
+        "shear_strain": float(pk.tilt / pk.lengths[1]),
         "aspect": float(pk.lengths[0] / pk.lengths[1]),
         "steps": int(pk.steps),
         "time_t0": float(pk.time),
@@ -106,10 +108,12 @@ def summary(pk, eq: dict | None = None) -> dict:
     return out
 
 
-def live_metrics(sim, target=None, mean_only=False):
+def live_metrics(sim, target=None, mean_only=False, shear=False):
     """Equilibrium figures of the live state; with ``target`` the relative stress error (the
     larger of the two normal stresses, or of their mean with ``mean_only``, for the
-    aspect-holding cell) and the deviator (σ_xx − σ_yy)/(2 P)."""
+    aspect-holding cell; with ``shear``, the larger of that and |σ_xy|/P, for the cell with a
+    shear degree of freedom), the deviator (σ_xx − σ_yy)/(2 P), the shear stress σ_xy/P and
+    the cell's shear strain xy/L_y."""
     Kn = sim.params.Kn
     f = np.sqrt((sim.force**2).sum(1)) * Kn
     tq = np.abs(sim.torque) / sim.radius * Kn
@@ -122,6 +126,11 @@ def live_metrics(sim, target=None, mean_only=False):
             out["stress_err"] = float(abs(0.5 * (s[0] + s[1]) - target) / target)
         else:
             out["stress_err"] = float(max(abs(s[0] - target), abs(s[1] - target)) / target)
+        sxy = 0.5 * (s[2] + s[3]) / target
+        if shear:
+            out["stress_err"] = max(out["stress_err"], float(abs(sxy)))
         out["deviator"] = float(0.5 * (s[0] - s[1]) / target)
+        out["shear"] = float(sxy)
+        out["shear_strain"] = sim.shear_strain
     out["z"] = 2.0 * int(np.count_nonzero(sim.act)) / len(sim.radius)
     return out

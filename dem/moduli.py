@@ -242,7 +242,8 @@ def long_wave_modes(pk, n_modes: int = 60, min_weight: float = 0.5) -> dict:
     """
     net, w, V, s, n_zero = _lowest_modes(pk, n_modes)
     kx = 2 * np.pi / net.lengths[0]
-    c = np.exp(1j * kx * net.position[:, 0])
+    # x − γ y: periodic under both cell vectors of a tilted cell (γ = xy/L_y, dem.neighbors)
+    c = np.exp(1j * kx * (net.position[:, 0] - net.tilt / net.lengths[1] * net.position[:, 1]))
     m = net.mass
     shear, comp = [], []
     spec = {"x": [0.0, 0.0], "y": [0.0, 0.0]}  # Σ weight², Σ weight² ω
@@ -318,7 +319,8 @@ def bloch_spectrum(pk, harmonics=((1, 0), (2, 0), (0, 1), (1, 1), (1, -1)), n_mo
     rho = float(mod["rho"])
     waves = []
     for h, l in harmonics:
-        k = 2 * np.pi * np.array([h / L[0], l / L[1]])
+        # the reciprocal vector (h, l) of the cell (L_x, 0), (xy, L_y): k·a_1 = 2πh, k·a_2 = 2πl
+        k = 2 * np.pi * np.array([h / L[0], (l - h * net.tilt / L[0]) / L[1]])
         kn = float(np.linalg.norm(k))
         c_static, pol = christoffel_velocities(mod["C_tensor"], rho, k)
         ph = np.exp(1j * (net.position @ k))

@@ -13,8 +13,9 @@ import numpy as np
 
 from dem import contact, integrate
 from dem.integrate import (BARO_DAMPING, BARO_GAIN_X, BARO_GAIN_Y, BARO_KEEP_ASPECT, BARO_MASS, BARO_MODE,
-                           BARO_P, BARO_RATE_MAX, BARO_SLOTS, FIRE_ALPHA, FIRE_ALPHA0, FIRE_FALPHA, FIRE_NMIN,
-                           FIRE_NPOS, FIRE_ON, FIRE_SLOTS, MODE_GAIN, MODE_PR)
+                           BARO_P, BARO_RATE_MAX, BARO_SHEAR, BARO_SLOTS, BARO_TILT_MAX, FIRE_ALPHA, FIRE_ALPHA0,
+                           FIRE_FALPHA, FIRE_NMIN, FIRE_NPOS, FIRE_ON, FIRE_SLOTS, MODE_GAIN, MODE_PR, TILT_RATE,
+                           TILT_REF, TILT_SLOTS, TILT_XY)
 from dem.params import DT_SAFETY, ContactParams
 
 # Below this many grains the step runs as plain loops even with several numba threads: the
@@ -37,7 +38,7 @@ class Sim:
     """A live DEM state. Attributes in engine units (see module docstring)."""
 
     def __init__(self, lengths, position, radius, params: ContactParams, mass=None, inertia=None,
-                 velocity=None, omega=None, rotation=None, skin=None):
+                 velocity=None, omega=None, rotation=None, skin=None, tilt=0.0):
         self.params = params
         self.par = self._scaled_par(params)
         self.radius = np.ascontiguousarray(radius, float)
@@ -52,6 +53,10 @@ class Sim:
         self.omega = np.zeros(n) if omega is None else np.array(omega, float).copy()
         self.theta = np.zeros(n) if rotation is None else np.array(rotation, float).copy()
         self.edot = np.zeros(2)
+        # the cell's tilt: a_2 = (xy, L_y) [d_max], its shear rate γ̇ [1/t0] and the tilt at the
+        # last list build (slots dem.integrate.TILT_*)
+        self.tilt = np.zeros(TILT_SLOTS)
+        self.tilt[TILT_XY] = float(tilt)
         self.force = np.zeros((n, 2))
         self.torque = np.zeros(n)
         self.stress = np.zeros(4)
@@ -92,8 +97,9 @@ class Sim:
         rmax = float(self.radius.max())
         D0 = self.params.D0
         lmin = float(self.L.min())
-        # each pair must have a single periodic image inside the list cutoff
-        smax = 0.5 * lmin - 2 * rmax - D0
+        # each pair must have a single periodic image inside the list cutoff (a tilt offsets
+        # the images across the y boundary along x)
+        smax = 0.5 * lmin - 2 * rmax - D0 - abs(float(self.tilt[TILT_XY]))
         if smax <= 0:
             from powderwaves.errors import InputError
 
@@ -105,7 +111,8 @@ class Sim:
         self.cutmax = 2 * rmax + self.extra
 
     # ---- barostat ---------------------------------------------------------------------
-    def set_barostat(self, pressure, cell_mass=1.0, damping_rate=2.0, inertial_number=1e-2, keep_aspect=False):
+    def set_barostat(self, pressure, cell_mass=1.0, damping_rate=2.0, inertial_number=1e-2, keep_aspect=False,
+                     shear=False, tilt_max=None):
         """Drive L_x, L_y to the isotropic stress ``pressure`` [P*] (None: fixed cell).
 
         Parrinello–Rahman-like: the strain rates ε̇_a = L̇_a/L_a [1/t0] are dynamic variables,
@@ -117,10 +124,15 @@ class Sim:
         ``keep_aspect``: one strain rate for both axes, driven by the mean stress,
             M_c ε̈ = (σ_xx + σ_yy)/2 − P − M_c γ ε̇, so that L_x/L_y stays fixed and
             σ_xx − σ_yy is free (not controlled).
+        ``shear``: the cell's tilt is a degree of freedom too, its shear rate driven by the
+            symmetric shear stress s = (σ_xy + σ_yx)/2 towards 0 (the same cell mass, damping
+            and rate cap; with :meth:`set_gain`, γ̇ = g_x s), |xy| ≤ ``tilt_max`` [d_max]
+            (None: 1e-2 L_y); without it the tilt stays where it is.
         """
         if pressure is None:
             self.baro[:] = 0.0
             self.edot[:] = 0.0
+            self.tilt[TILT_RATE] = 0.0
             return
         Ps = float(pressure) / self.params.Kn
         rmax = float(inertial_number) * math.sqrt(Ps / 1.0)
@@ -132,6 +144,10 @@ class Sim:
         self.baro[BARO_DAMPING] = gam
         self.baro[BARO_RATE_MAX] = rmax
         self.baro[BARO_KEEP_ASPECT] = 1.0 if keep_aspect else 0.0
+        self.baro[BARO_SHEAR] = 1.0 if shear else 0.0
+        self.baro[BARO_TILT_MAX] = 1e-2 * float(self.L[1]) if tilt_max is None else float(tilt_max)
+        if not shear:
+            self.tilt[TILT_RATE] = 0.0
         self.p_target = float(pressure)
 
     def set_gain(self, gx, gy):
@@ -164,12 +180,13 @@ class Sim:
             setattr(self, name, value)
 
     def rebuild(self):
-        """Wrap positions into [0, L), rebuild the list, carry the history (a no-op physically)."""
+        """Wrap positions into the cell, rebuild the list, carry the history (a no-op physically)."""
         self._set_cut()
         self._set_list(integrate.rebuild(self.pos, self.radius, self.mass, self.L, self.extra, self.cell_size,
-                                         self.start, self.nbr, self.act, self.xi, self.psi))
+                                         self.start, self.nbr, self.act, self.xi, self.psi, self.tilt[TILT_XY]))
         self.pos_ref = self.pos.copy()
         self.L_ref = self.L.copy()
+        self.tilt[TILT_REF] = self.tilt[TILT_XY]
 
     def set_history(self, ci, cj, xi, psi=None):
         """Install contact history from a contact table (i < j) and rebuild the list."""
@@ -196,7 +213,7 @@ class Sim:
         integrate.scatter_forces(self.pos, self.vel, self.omega, self.radius, self.L, self.edot, self.start,
                                  self.nbr, self.shx, self.shy, act, xi, psi, self.cm, par, self.dt, update,
                                  self.sstart, self.srows, self.nstripes, force, torque, srow, stress,
-                                 self._serial())
+                                 self._serial(), self.tilt[TILT_XY], self.tilt[TILT_RATE])
 
     def compute_forces(self, update=False):
         """Forces, torques and stress of the current state (history frozen unless update)."""
@@ -231,7 +248,7 @@ class Sim:
             return
         grains = (self.pos, self.vel, self.omega, self.theta, self.force, self.torque, self.minv, self.iinv,
                   self.radius, self.mass, self.srow, self.disp2)
-        cell = (self.L, self.edot, self.stress, self.baro, self.par)
+        cell = (self.L, self.edot, self.stress, self.baro, self.par, self.tilt)
         geometry = (self.extra, self.cell_size, self.skin, self.cutmax, self.pos_ref, self.L_ref)
         nlist = tuple(getattr(self, name) for name in self.LIST_ARRAYS)
         out = integrate.advance(int(n), self.dt, self.drag, grains, cell, geometry, nlist, self._serial(), self.fire)
@@ -242,6 +259,11 @@ class Sim:
         self.time += n * self.dt
 
     # ---- observables (F0 units) ---------------------------------------------------------
+    @property
+    def shear_strain(self) -> float:
+        """Tilt of the cell as a shear strain γ = xy / L_y [1]."""
+        return float(self.tilt[TILT_XY] / self.L[1])
+
     def pressure(self) -> float:
         """Measured P* = (σ_xx + σ_yy)/2 [F0/d_max] (contact part, compression positive)."""
         return 0.5 * (self.stress[0] + self.stress[1]) * self.params.Kn
@@ -258,7 +280,8 @@ class Sim:
     def elastic_energy(self) -> float:
         """Contact potential energy [F0 d_max] (dem.contact.elastic_energy)."""
         return float(contact.elastic_energy(self.pos, self.radius, self.L, self.start, self.nbr, self.shx, self.shy,
-                                            self.act, self.xi, self.psi, contact.param_vector(self.params)))
+                                            self.act, self.xi, self.psi, contact.param_vector(self.params),
+                                            self.tilt[TILT_XY]))
 
     def force_F0(self):
         return self.force * self.params.Kn, self.torque * self.params.Kn
@@ -266,7 +289,7 @@ class Sim:
     def contact_arrays(self) -> dict:
         ci, cj, nrm, h, N, T, M, X, P = contact.contact_table(
             self.pos, self.radius, self.L, self.start, self.nbr, self.shx, self.shy, self.act, self.xi, self.psi,
-            contact.param_vector(self.params))
+            contact.param_vector(self.params), self.tilt[TILT_XY])
         return {"i": ci, "j": cj, "normal": nrm, "overlap": h, "normal_force": N, "tangential_force": T,
                 "rolling_moment": M, "tangential_spring": X, "rolling_spring": P}
 
@@ -281,7 +304,8 @@ class Sim:
         if damping is not None:
             params.damping = float(damping)
         sim = cls(pk.lengths, pk.position, pk.radius, params, mass=pk.mass, inertia=pk.inertia,
-                  velocity=pk.velocity, omega=pk.angular_velocity, rotation=pk.rotation, skin=skin)
+                  velocity=pk.velocity, omega=pk.angular_velocity, rotation=pk.rotation, skin=skin, tilt=pk.tilt)
+        sim.tilt[TILT_RATE] = float(pk.tilt_rate)
         es = getattr(pk, "engine_strain_rate", None)
         if es is not None:
             sim.edot[:] = es
@@ -311,7 +335,8 @@ class Sim:
         pk = Packing(
             lengths=self.L.copy(), position=self.pos.copy(), radius=self.radius.copy(), params=self.params.as_dict(),
             rotation=self.theta.copy(), velocity=self.vel.copy(), angular_velocity=self.omega.copy(),
-            cell_velocity=self.edot * self.L, mass=self.mass.copy(), inertia=self.inertia.copy(),
+            cell_velocity=self.edot * self.L, tilt=float(self.tilt[TILT_XY]), tilt_rate=float(self.tilt[TILT_RATE]),
+            mass=self.mass.copy(), inertia=self.inertia.copy(),
             ci=c["i"], cj=c["j"], normal=c["normal"], overlap=c["overlap"], normal_force=c["normal_force"],
             tangential_force=c["tangential_force"], tangential_spring=c["tangential_spring"],
             rolling_spring=c["rolling_spring"] if self.params.Kr > 0 else None,

@@ -54,6 +54,7 @@ from powderwaves import drive
 from powderwaves.errors import InputError
 
 from . import linear
+from .neighbors import nearest_image
 
 SAFETY = 0.5
 PARALLEL_MIN_DOFS = 150_000  # below this the serial twins run (module doc: the prange launch and
@@ -542,7 +543,7 @@ def compare_nonlinear(pk, amplitude: float, duration: float = 20.0, dt: float | 
     errs, times = [], []
     for k in range(1, len(lin)):
         d = pert[k] - base[k]
-        d[:, :2] -= np.round(d[:, :2] / L) * L
+        d[:, :2] = nearest_image(d[:, :2], L, net.tilt)[0]
         d[:, 2] *= R
         ql = lin[k].reshape(-1, 3).copy()
         ql[:, 2] *= R

@@ -38,12 +38,15 @@ KN = 1e5
 
 
 def _write_lattice_data(path, nx, ny, a, d=1.0):
+    """nx × ny triangular lattice; an odd ny closes only in a tilted cell, a_2 = (a/2, L_y)
+    (the 'xy xz yz' line of a LAMMPS triclinic box)."""
     j, i = np.meshgrid(np.arange(ny), np.arange(nx), indexing="ij")
     x = a * (i + 0.5 * (j % 2)) + 0.3
     y = a * np.sqrt(3) / 2 * j + 0.2
     Lx, Ly = float(nx * a), float(ny * a * np.sqrt(3) / 2)
+    tilt = [f"{0.5 * a!r} 0.0 0.0 xy xz yz"] if ny % 2 else []
     lines = ["triangular lattice (test)", "", f"{nx * ny} atoms", "1 atom types", "",
-             f"0.0 {Lx!r} xlo xhi", f"0.0 {Ly!r} ylo yhi", "-0.5 0.5 zlo zhi", "", "Atoms # sphere", ""]
+             f"0.0 {Lx!r} xlo xhi", f"0.0 {Ly!r} ylo yhi", "-0.5 0.5 zlo zhi", *tilt, "", "Atoms # sphere", ""]
     for k, (xx, yy) in enumerate(zip(x.ravel().tolist(), y.ravel().tolist())):
         lines.append(f"{k + 1} 1 {d!r} {4 / np.pi!r} {xx!r} {yy!r} 0.0")
     path.write_text("\n".join(lines) + "\n")
@@ -55,17 +58,20 @@ def _dem(*args):
     return r.stdout
 
 
-@pytest.mark.parametrize("kt", [1.0, 0.5])
-def test_triangular_lattice_exact_moduli(tmp_path, kt):
+@pytest.mark.parametrize("kt,ny", [(1.0, 8), (0.5, 8), (1.0, 9)])
+def test_triangular_lattice_exact_moduli(tmp_path, kt, ny):
+    """ny = 9: the same lattice in a tilted periodic cell (its contacts across the y boundary
+    close only through the tilt); its moduli are the lattice's, exactly."""
     F0 = 1.0
     a = 1.0 - F0 / KN
     data = tmp_path / "tri.data"
-    _write_lattice_data(data, 12, 8, a)
+    _write_lattice_data(data, 12, ny, a)
     h5 = tmp_path / "tri.h5"
     _dem("import", data, "--format", "lammps-data", "--out", h5, "--Kn", KN, "--Kt", kt * KN)
     out = json.loads(_dem("moduli", h5, "--json", "--omega0-duration", 60).strip().splitlines()[-1])
     s3 = np.sqrt(3)
-    assert out["n_grains"] == 96 and out["n_contacts"] == 3 * 96
+    n = 12 * ny
+    assert out["n_grains"] == n and out["n_contacts"] == 3 * n
     assert out["n_rattlers"] == 0 and out["n_floppy_backbone"] == 0
     lam, mu = s3 / 4 * (1 - kt), s3 / 4 * (1 + kt)
     assert out["C11"] == pytest.approx(lam + 2 * mu, rel=1e-9)

@@ -39,8 +39,10 @@ def test_scenes_exist():
 def test_seed_preset_is_the_map_point_and_options_override_it():
     """scenes/seed.toml is the protocol map's point preset_v0.05 (bench/protocol_map.py): the
     ladder of dem.params (drag only on grains that touch something, cell damping 0.5) with
-    D0 = 1e-3, the aspect held, the ladder P* = 0.1, 0.3, 1 and v0 = 0.05, nothing else changed; ``--n`` and ``--seed`` on the command
-    line override the scene."""
+    D0 = 1e-3, the aspect held, the ladder P* = 0.1, 0.3, 1 and v0 = 0.05, plus the release
+    of the shear stress at the final equilibrium (cell_shear = "release", after the map's
+    state: it tilts the cell by the elastic strain σ_xy/G), nothing else changed; ``--n`` and
+    ``--seed`` on the command line override the scene."""
     import importlib.util
     from dataclasses import asdict
 
@@ -57,6 +59,8 @@ def test_seed_preset_is_the_map_point_and_options_override_it():
     got = pack.build_params(args)
     assert got[2].n == 1600 and got[2].seed == 2
     want = pm.params_of("preset_v0.05", 1600, 2)
+    assert want[2].cell_shear == "off" and got[2].cell_shear == "release"
+    want[2].cell_shear = "release"
     for g, w in zip(got, want):
         assert asdict(g) == asdict(w)
     d = AssemblyParams()
@@ -69,10 +73,10 @@ def test_seed_preset_packing_touches_everything_and_holds_its_aspect():
     """A cohesive packing of the seed preset at P* = 1 (N = 300): every rung converged, no
     grain without a contact (the ladder's drag spares free grains, which fly on to a wall),
     L_x/L_y = 2 held by the cell, the mean stress at P* = 1 within the ladder's tolerance,
-    and the stress it reports equal to the contact virial recomputed here from the packing's
-    contact table, σ_ab = (1/A) Σ_c ℓ_a f_b (ℓ = (R_i + R_j − h) n, f = N n + T t, t = (n_y, −n_x)).
-    The residual |σ_xy|/P itself is a finite-size fluctuation of a cell with no shear degree of
-    freedom (docs/dem-packing.md): bounded here only by its measured size at this N."""
+    the shear stress released (|σ_xy| < 1e-2 P, by a tilt of the cell of the elastic size
+    |γ| < 1e-4; the same ladder without the release leaves 0.10 P at this N and seed), and
+    the stress it reports equal to the contact virial recomputed here from the packing's
+    contact table, σ_ab = (1/A) Σ_c ℓ_a f_b (ℓ = (R_i + R_j − h) n, f = N n + T t, t = (n_y, −n_x))."""
     import numpy as np
 
     from dem import measure
@@ -98,4 +102,5 @@ def test_seed_preset_packing_touches_everything_and_holds_its_aspect():
     sig = (ell[:, :, None] * f[:, None, :]).sum(0) / final.area
     assert [s["stress_xx"], s["stress_yy"], s["stress_xy"]] == pytest.approx(
         [sig[0, 0], sig[1, 1], 0.5 * (sig[0, 1] + sig[1, 0])], rel=1e-6, abs=1e-9)
-    assert s["shear_stress_ratio"] < 0.15
+    assert s["shear_stress_ratio"] < 1e-2
+    assert 0.0 < abs(s["shear_strain"]) < 1e-4
