@@ -146,7 +146,9 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
     mods = {s: pl.moduli[s].load()["moduli"] for s in seeds}
     packing = {"samples": {str(s): {k: packs[s].get(k) for k in ("n", "phi", "z", "z_nonrattler", "rattler_fraction",
                                                                    "pressure", "max_force_imbalance", "converged",
-                                                                   "steps", "seconds", "lengths")} for s in seeds},
+                                                                   "steps", "seconds", "lengths", "stress_xx",
+                                                                   "stress_yy", "shear_stress_ratio", "shear_strain")}
+                             for s in seeds},
                **{k: _mean_std([packs[s][k] for s in seeds]) for k in ("phi", "z", "rattler_fraction")}}
     moduli = {"samples": {str(s): {k: mods[s].get(k) for k in MODULI_KEYS} for s in seeds},
               **{k: _mean_std([mods[s].get(k) for s in seeds]) for k in MODULI_KEYS}}
@@ -435,12 +437,20 @@ def _html(r, figs) -> str:
 
     out.append("<h2 id='packing'>Packings</h2>")
     pk = r["packing"]
-    out.append(_tbl(["seed", "N", "Φ", "z", "z (non-rattlers)", "rattlers", "P*", "max |F| [F0]", "converged", "steps"],
+    def _dev(d):
+        if d.get("stress_xx") is None or not d.get("pressure"):
+            return None
+        return 0.5 * (d["stress_xx"] - d["stress_yy"]) / d["pressure"]
+
+    out.append(_tbl(["seed", "N", "Φ", "z", "z (non-rattlers)", "rattlers", "P*", "|σ<sub>xy</sub>|/P",
+                     "(σ<sub>xx</sub> − σ<sub>yy</sub>)/2P", "cell shear γ", "max |F| [F0]", "converged", "steps"],
                     [[s, _n(d["n"]), _n(d["phi"], 4), _n(d["z"], 4), _n(d["z_nonrattler"], 4), _n(d["rattler_fraction"]),
-                      _n(d["pressure"], 4), _n(d["max_force_imbalance"], 2), _n(d["converged"]), _n(d["steps"], 6)]
+                      _n(d["pressure"], 4), _n(d.get("shear_stress_ratio"), 2), _n(_dev(d), 2),
+                      _n(d.get("shear_strain"), 2), _n(d["max_force_imbalance"], 2), _n(d["converged"]),
+                      _n(d["steps"], 6)]
                      for s, d in pk["samples"].items()]
                     + [["mean ± sd", "", _ms(pk["phi"], 4), _ms(pk["z"], 4), "", _ms(pk["rattler_fraction"]), "", "",
-                        "", ""]]))
+                        "", "", "", "", ""]]))
     if "force_network" in figs:
         out.append(_img(figs["force_network"], "Force network of the first sample (seed Fig. 1): width ∝ |N|, "
                                                "red compressive, green tensile, blue ≈ 0"))

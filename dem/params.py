@@ -194,7 +194,7 @@ class AssemblyParams:
     cell_shear: str = param("off", "the cell's tilt as a degree of freedom, driven by the shear stress to "
                                    "sigma_xy = 0 (Sim.set_barostat): freed once the last rung is in equilibrium "
                                    "(release) or on every rung (all); |sigma_xy| < stress_tol P then joins the "
-                                   "rung's equilibrium", choices=("off", "release", "all"))
+                                   "rung's equilibrium", cli="--cell-shear", choices=("off", "release", "all"))
     shear_max: float = param(0.01, "bound on the cell's shear strain |xy|/L_y with cell_shear", "1", "positive")
     cell_mass: float = param(0.5, "barostat cell mass factor (Sim.set_barostat); x4 on a detected Nyquist "
                                   "oscillation", "1", "positive")
