@@ -274,3 +274,29 @@ def test_assembly_stages_one_by_one_equal_assemble():
     for name in ("position", "rotation", "velocity", "normal_force", "tangential_spring"):
         assert np.array_equal(getattr(final_a, name), getattr(final_b, name)), name
     assert [p.steps for p in ladder_a] == [p.steps for p in ladder_b]
+
+
+def test_shear_release_ends_shear_free_and_resumes_through_it(tmp_path):
+    """cell_shear = "release" (the seed preset's protocol at N = 80): the last rung, once in
+    equilibrium in the rectangle, frees the cell's tilt and ends with |σ_xy| < stress_tol P by
+    a small tilt; a run interrupted after the release resumes bitwise (the release step, the
+    tilt and its rate are checkpointed)."""
+    ap = AssemblyParams(n=80, seed=1, pressures=[0.1, 0.3, 1.0], v0=0.05, cell_shape="aspect",
+                        cell_shear="release", checkpoint_steps=500)
+    cp, sp = ContactParams(Kn=1e5, Kt=1e5, mu=0.3, D0=1e-3), SizeParams(d_min=0.5)
+    final_a, _, info_a = assemble(ap, cp, sp, out=tmp_path / "a.h5")
+    agg, r0, r1, r2 = info_a["history"]
+    assert r2["converged"] and r2["shear_at"] is not None and r0["shear_at"] is None
+    s = final_a.engine_stress
+    assert abs(0.5 * (s[2] + s[3])) < ap.stress_tol * 0.5 * (s[0] + s[1])
+    assert final_a.tilt != 0.0 and abs(final_a.tilt / final_a.lengths[1]) < 1e-3
+    stop = agg["steps"] + r0["steps"] + r1["steps"] + r2["shear_at"] + ap.check_every
+    assert stop < final_a.steps  # the interruption falls after the release, before the end
+    out_b = tmp_path / "b.h5"
+    assert assemble(ap, cp, sp, out=out_b, stop_after_steps=stop) is None
+    with h5py.File(str(out_b) + ".ckpt.h5") as f:
+        assert json.loads(f.attrs["assembly_state"])["shear_at"] == r2["shear_at"]
+    final_b, _, _ = assemble(ap, cp, sp, out=out_b, resume=True)
+    assert final_a.steps == final_b.steps and final_a.tilt == final_b.tilt
+    assert np.array_equal(final_a.position, final_b.position)
+    assert np.array_equal(final_a.tangential_spring, final_b.tangential_spring)
