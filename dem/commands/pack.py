@@ -77,7 +77,8 @@ def run(args):
         emit_json(summary)
     else:
         print(f"{args.out}: n={summary['n']} phi={summary['phi']:.4f} z={summary['z']:.3f} "
-              f"P*={summary['pressure']:.4g} max|F|={summary['max_force_imbalance']:.2e} "
+              f"P*={summary['pressure']:.4g} |sxy|/P={summary['shear_stress_ratio'] or 0:.1e} "
+              f"max|F|={summary['max_force_imbalance']:.2e} "
               f"steps={summary['steps']} {summary['seconds']:.1f}s converged={summary['converged']}", file=sys.stdout)
     agg_ok = summary["aggregation_one_cluster"] and summary["aggregation_static"]
     check_converged((["aggregation (not one static cluster)"] if not agg_ok else [])
