@@ -199,3 +199,14 @@ def test_shear_degree_of_freedom_nulls_the_shear_stress(small_packing):
     C = compute_moduli(pk, with_omega0=False)["C_tensor"]
     G = 0.5 * (C[1][1] + C[1][2]) * pk.params["Kn"]  # [F0/d_max]
     assert g_on == pytest.approx(sxy0 / G, rel=0.5)  # the elastic strain, in sign and size
+
+
+def test_tilted_packing_round_trips_through_a_lammps_triclinic_data_file(tmp_path):
+    from dem.lammps import read_lammps_data, write_lammps_data
+
+    pk = tilted_lattice()
+    write_lammps_data(tmp_path / "t.data", pk)
+    assert "xy xz yz" in (tmp_path / "t.data").read_text()
+    back = read_lammps_data(tmp_path / "t.data", pk.params)
+    assert back.tilt == pk.tilt and back.n_contacts == pk.n_contacts == 3 * pk.n
+    assert np.allclose(back.position, pk.position, atol=1e-12)
