@@ -247,7 +247,7 @@ def main(argv=None) -> int:
              "omega0": mat.omega0, "Cp": mat.Cp, "Cs": mat.Cs, "near_wall": NEAR, "wall_width": WALL,
              "dem_setup_s": _inputs(pack, moduli)[2], "wall_s": wall, "rows": rows,
              "units": {"omega": "omega*", "cost_s": "s", "velocity": "d_max omega*", "errors": "relative (energy_fraction: rms of the fraction)"}}
-    from powderwaves.cli import write_text_atomic
+    from powderwaves.files import write_text_atomic
 
     write_text_atomic(os.path.join(args.out, "model_levels.json"), json.dumps(chart, indent=1) + "\n")
     print(f"material: C_p = {mat.Cp:.4g}, C_s = {mat.Cs:.4g} d_max omega*, band gap from {gap:.4g} to "

@@ -173,7 +173,7 @@ def load(path: str) -> dict:
 
 
 def save(path: str, data: dict) -> None:
-    from powderwaves.cli import dumps, write_text_atomic
+    from powderwaves.files import dumps, write_text_atomic
 
     write_text_atomic(path, dumps(data) + "\n")
 

@@ -12,7 +12,7 @@ import json
 import os
 from dataclasses import dataclass
 
-from powderwaves.cli import dumps, write_text_atomic
+from powderwaves.files import dumps, write_text_atomic
 
 # the packages (folders, or files) whose source files make the code version of each stage
 STAGE_CODE = {"packing": ("dem", "powderwaves"), "moduli": ("dem", "powderwaves"),

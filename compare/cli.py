@@ -51,7 +51,8 @@ def _dispersion(args) -> int:
     import os
 
     from dem.io import read_packing
-    from powderwaves.cli import check_out, emit_json, make_folder, write_json
+    from powderwaves.cli import emit_json
+    from powderwaves.files import check_out, make_folder, write_json
     from powderwaves.inputs import expect
     from powderwaves.style import figure_style, save_formats
 
@@ -124,7 +125,8 @@ def _add_fit_contrast(sub):
 
 
 def _fit(args) -> int:
-    from powderwaves.cli import check_out, emit_json, make_folder, write_json
+    from powderwaves.cli import emit_json
+    from powderwaves.files import check_out, make_folder, write_json
     from powderwaves.inputs import expect
     from powderwaves.style import figure_style, save_formats
 
@@ -177,7 +179,8 @@ def _fit(args) -> int:
 
 
 def _contrast(args) -> int:
-    from powderwaves.cli import check_out, emit_json, make_folder, write_json
+    from powderwaves.cli import emit_json
+    from powderwaves.files import check_out, make_folder, write_json
     from powderwaves.errors import float_list
     from powderwaves.inputs import expect
 
@@ -226,7 +229,8 @@ def _observables(args) -> int:
 
 
 def _plot_waves(args) -> int:
-    from powderwaves.cli import check_out, emit_json
+    from powderwaves.cli import emit_json
+    from powderwaves.files import check_out
     from powderwaves.inputs import expect
 
     from .plot_waves import plot_file

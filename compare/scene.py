@@ -306,7 +306,7 @@ def from_dict(scene: dict, where: str = "scene", overrides: dict | None = None) 
 
 def load_scene(path, overrides: dict | None = None) -> Scene:
     """Read and validate a scene file (one-line InputError: not TOML, unknown key, bad value)."""
-    from powderwaves.cli import load_toml
+    from powderwaves.files import load_toml
 
     return from_dict(load_toml(path), where=str(path), overrides=overrides)
 

@@ -24,7 +24,7 @@ count but not raise it past what the worker loaded with. Start such workers with
 the scheduler tolerates ``distributed.scheduler.allowed-failures`` deaths per task (3 by
 default); a task that *raises* is retried ``retries`` times before the sweep fails. A task
 may therefore run more than once: a ``fn`` that writes files must write them atomically
-(:func:`powderwaves.cli.atomic_path`) so that a killed attempt leaves no partial file.
+(:func:`powderwaves.files.atomic_path`) so that a killed attempt leaves no partial file.
 
 **Results** are the objects ``fn`` returns, pickled back: identical (bitwise) to the serial
 run's for a deterministic ``fn`` (Numba reductions that depend on the thread count aside).
@@ -90,7 +90,7 @@ def _call(fn, item, threads):
 
 
 def _bar(total, desc, progress):
-    from powderwaves.cli import progress as make_bar
+    from powderwaves.progress import progress as make_bar
 
     return make_bar(total=total, desc=desc, disable=None if progress else True, unit="item")
 

@@ -247,7 +247,7 @@ def run_waves(args) -> int:
     from powderwaves.observables import summarize
     from powderwaves.wavefile import write_waves
 
-    from powderwaves.cli import check_out
+    from powderwaves.files import check_out
     from powderwaves.inputs import expect
 
     check_out(args.out)
@@ -283,7 +283,7 @@ def run_waves(args) -> int:
     runs, results, infos = [], [], []
     xdmf_frames = None
     t0 = time.perf_counter()
-    from powderwaves.cli import progress_iter
+    from powderwaves.progress import progress_iter
 
     for w in progress_iter(omegas, desc=f"cosserat waves {pol} omega"):
         nps = args.elements_per_slice or default_resolution(mat, w, args.order)
@@ -357,7 +357,7 @@ def run_plot(args) -> int:
 
     from .plot import plot_dispersion
 
-    from powderwaves.cli import check_out
+    from powderwaves.files import check_out
 
     check_out(args.out)
     mat = material_from_args(args)

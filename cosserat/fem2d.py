@@ -52,7 +52,7 @@ def load_moduli_grid(path: str) -> dict:
             with np.load(path) as f:
                 d = {k: np.asarray(f[k], float) for k in f.files}
         else:
-            from powderwaves.cli import open_h5_read
+            from powderwaves.files import open_h5_read
 
             with open_h5_read(path) as f:
                 d = {k: np.asarray(f[k][()], float) for k in f.keys()}

@@ -137,7 +137,7 @@ def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, s
             frames(t, u)
 
     info["setup_s"] = time.perf_counter() - t_setup
-    from powderwaves.cli import progress
+    from powderwaves.progress import progress
     from powderwaves.errors import InputError
 
     if scheme not in ("explicit", "newmark"):

@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from powderwaves.cli import atomic_path, open_h5_read
+from powderwaves.files import atomic_path, open_h5_read
 
 from powderwaves.errors import InputError
 

@@ -128,7 +128,7 @@ def fill_contacts(pk: Packing, tol: float = TOUCH_TOL) -> Packing:
 
 def write_lammps_data(path, pk: Packing, title: str = "powderwaves packing") -> None:
     """Write ``pk`` as a LAMMPS atom_style sphere data file (2D: z = 0, box z in [-0.5, 0.5])."""
-    from powderwaves.cli import atomic_path
+    from powderwaves.files import atomic_path
 
     dens = 4.0 / np.pi
     with atomic_path(path, suffix=".data") as tmp:

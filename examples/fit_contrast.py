@@ -30,7 +30,7 @@ def compute(path=None, omegas=OMEGAS, kmax: float = 1.5, free=("alpha", "J", "be
     from compare.dispersion import Dispersion
     from compare.fit import CosseratFit
     from dem.moduli import compute_moduli
-    from powderwaves.cli import dumps
+    from powderwaves.files import dumps
     from powderwaves.moduli import ModuliRecord
     from powderwaves.wavefile import write_waves
 

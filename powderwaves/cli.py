@@ -1,5 +1,4 @@
-"""Shared command-line plumbing: one-line errors, exit statuses, JSON output, atomic files,
-progress bars, checked reading of TOML and HDF5 files.
+"""Shared command-line plumbing: one-line errors, exit statuses, ``--json`` output, Ctrl-C.
 
 Every CLI of the project (``python -m dem``, ``python -m cosserat``, ``python -m compare``)
 goes through :func:`run_cli`, so that
@@ -11,21 +10,19 @@ goes through :func:`run_cli`, so that
   its checkpoint is and the command that resumes) and exit status 130;
 - ``--json`` prints one JSON object as the last line of stdout.
 
-Output files are written atomically (:func:`atomic_path`) with the mode the user's umask
-gives; an output into a directory that does not exist is refused (:func:`check_out`).
+Only command-line modules (a package's ``cli``, ``commands``, ``__main__``) import this one;
+library code writes its files with :mod:`powderwaves.files` and reports with
+:mod:`powderwaves.progress`.
 """
 from __future__ import annotations
 
-import contextlib
-import json
-import math
 import os
 import sys
-import tempfile
-import time
-from typing import Callable, Iterator
+from typing import Callable
 
 from .errors import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_UNCONVERGED, InputError, Unconverged
+from .files import dumps
+from .progress import check_interrupt, mark_interrupt, warn
 
 
 def plain(text: str) -> str:
@@ -34,35 +31,6 @@ def plain(text: str) -> str:
 
     text = re.sub(r":[a-z]+:`~?([^`]+)`", r"\1", str(text))
     return text.replace("``", "").replace("`", "")
-
-
-def _json_default(o):
-    try:
-        import numpy as np
-
-        if isinstance(o, np.generic):
-            return o.item()
-        if isinstance(o, np.ndarray):
-            return o.tolist()
-    except ImportError:  # pragma: no cover
-        pass
-    raise TypeError(f"not JSON serializable: {type(o)}")
-
-
-def _clean(o):
-    """Replace non-finite floats by None so the output is strict JSON."""
-    if isinstance(o, float):
-        return o if math.isfinite(o) else None
-    if isinstance(o, dict):
-        return {k: _clean(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_clean(v) for v in o]
-    return o
-
-
-def dumps(obj) -> str:
-    """Strict JSON (NaN/inf become null), numpy scalars and arrays converted."""
-    return json.dumps(_clean(json.loads(json.dumps(obj, default=_json_default))), allow_nan=False)
 
 
 def emit_json(obj) -> None:
@@ -77,12 +45,6 @@ def fail(message: str, status: int = EXIT_BAD_INPUT, prefix: str = "error") -> "
     sys.stderr.write(f"{prefix}: {first}\n")
     sys.stderr.flush()
     raise SystemExit(status)
-
-
-def warn(message: str) -> None:
-    """One ``warning: ...`` line on stderr."""
-    sys.stderr.write("warning: " + " ".join(str(message).split()) + "\n")
-    sys.stderr.flush()
 
 
 _hint: "str | Callable[[], str] | None" = None
@@ -114,23 +76,12 @@ def resume_hint(checkpoint: "str | os.PathLike", prog: str, flag: str = "--resum
     return hint
 
 
-_pending = False
-
-
 def _on_sigint(signum, frame):
     # remembered as well as raised: a KeyboardInterrupt raised while a C library calls back
     # into Python (numba loading its cache through llvmlite's ctypes callback) is printed and
     # dropped, and the run would go on; check_interrupt() raises it again at the next chance
-    global _pending
-    _pending = True
+    mark_interrupt()
     raise KeyboardInterrupt
-
-
-def check_interrupt() -> None:
-    """Raise KeyboardInterrupt if a Ctrl-C arrived that was swallowed on the way (called by
-    the progress bars, so every long loop that reports progress checks it)."""
-    if _pending:
-        raise KeyboardInterrupt
 
 
 def _interrupted() -> None:
@@ -167,8 +118,7 @@ def run_cli(main: Callable[[list[str] | None], int | None], argv: list[str] | No
     """
     import signal
 
-    global _pending
-    _pending = False
+    mark_interrupt(False)
     try:
         own = signal.getsignal(signal.SIGINT) is signal.default_int_handler
         if own:
@@ -199,7 +149,7 @@ def run_cli(main: Callable[[list[str] | None], int | None], argv: list[str] | No
         fail(f"{e.strerror or e}: {e.filename}" if getattr(e, "filename", None) else str(e))
     finally:
         interrupt_hint(None)
-        _pending = False
+        mark_interrupt(False)
         sys.unraisablehook = unraisable
         if own:
             signal.signal(signal.SIGINT, signal.default_int_handler)
@@ -226,197 +176,9 @@ def check_converged(unconverged: "list[str]", accept: bool, what: str) -> None:
     raise Unconverged(msg + " (the output is written; --accept-unconverged exits 0)")
 
 
-def _umask() -> int:
-    m = os.umask(0o022)
-    os.umask(m)
-    return m
-
-
-def check_out(path: "str | os.PathLike | None", folder: bool = False, option: str = "--out") -> None:
-    """Refuse an output path early (before any work): its directory must exist, and it must
-    not be an existing directory (``folder``: the output is a folder, which may exist or is
-    created, but only inside an existing directory). None: nothing to check."""
-    if path is None:
-        return
-    path = os.fspath(path)
-    if not path:
-        raise InputError(f"{option}: empty path")
-    parent = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(parent):
-        raise InputError(f"{option} {path}: directory {os.path.dirname(path) or parent} does not exist "
-                         "(create it first)")
-    if folder:
-        if os.path.exists(path) and not os.path.isdir(path):
-            raise InputError(f"{option} {path}: exists and is not a directory")
-    elif os.path.isdir(path):
-        raise InputError(f"{option} {path}: is a directory (give a file name)")
-
-
-@contextlib.contextmanager
-def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[str]:
-    """Yield a temporary path beside ``path``; on success rename it onto ``path``.
-
-    If the block raises, the temporary file is removed and ``path`` is untouched, so
-    nothing already written is ever lost or half-overwritten. The file gets the mode the
-    user's umask gives a new file (0644 under umask 022), not mkstemp's private 0600. A
-    directory that does not exist is refused (InputError), never created.
-    """
-    path = os.fspath(path)
-    check_out(path, option="output")
-    d = os.path.dirname(os.path.abspath(path))
-    base = os.path.basename(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{base}.", suffix=suffix or ".tmp", dir=d)
-    os.close(fd)
-    try:
-        yield tmp
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.remove(tmp)
-        raise
-
-
-def write_text_atomic(path: str | os.PathLike, text: str) -> None:
-    with atomic_path(path) as tmp:
-        with open(tmp, "w") as f:
-            f.write(text)
-
-
-def make_folder(path: str | os.PathLike, option: str = "--out") -> str:
-    """Create an output folder that :func:`check_out` (``folder=True``) accepted before the
-    work began; InputError (one line) if it cannot be made. Returns the path."""
-    try:
-        os.makedirs(path, exist_ok=True)
-    except OSError as e:
-        raise InputError(f"cannot create {option} {path}: {e}")
-    return os.fspath(path)
-
-
-def write_json(folder: str | os.PathLike, name: str, obj) -> str:
-    """Write ``obj`` as strict JSON to ``folder/name`` atomically; the path written."""
-    path = os.path.join(os.fspath(folder), name)
-    write_text_atomic(path, dumps(obj) + "\n")
-    return path
-
-
-def progress(total=None, desc: str = "", disable: bool | None = None, **kw):
-    """A tqdm progress bar that is silent when stderr is not a terminal (or when disable=True).
-
-    With a known ``total`` it shows the count, the percentage and the estimated time left."""
-    from tqdm.auto import tqdm
-
-    class _Bar(tqdm):
-        def update(self, n=1):
-            check_interrupt()
-            return super().update(n)
-
-    if disable is None:
-        disable = not sys.stderr.isatty()
-    return _Bar(total=total, desc=desc, disable=disable, leave=False, dynamic_ncols=True, **kw)
-
-
-def progress_iter(items, desc: str = "", disable: bool | None = None):
-    """Iterate over ``items`` (a sweep of known length) with a :func:`progress` bar: the
-    item shown, k of n, the time left; checks for a swallowed Ctrl-C between items."""
-    items = list(items)
-    with progress(total=len(items), desc=desc, disable=disable) as bar:
-        for it in items:
-            bar.set_postfix_str(str(it))
-            yield it
-            bar.update(1)
-
-
-class StageProgress:
-    """Progress of a run made of a known list of stages of unknown length (a pressure ladder).
-
-    The bar counts the stages (``stage_done``), so it shows stage k of n, the percentage and
-    an estimate of the time left; the steps inside the stage (``update``) and the run's own
-    status text (``set_postfix_str``) follow as the postfix. It has the ``update`` /
-    ``set_postfix_str`` / ``close`` methods of a tqdm bar, so it can be passed where one is.
-    Silent off a terminal, as :func:`progress`."""
-
-    def __init__(self, stages: "list[str]", desc: str = "", disable: bool | None = None, interval: float = 0.5):
-        self.stages = list(stages)
-        self.bar = progress(total=len(self.stages), desc=desc, disable=disable, unit="stage")
-        self.desc = desc
-        self.steps = 0
-        self.status = ""
-        self.interval = interval
-        self._shown = 0.0
-        self._describe()
-
-    def _describe(self) -> None:
-        k = min(self.bar.n, len(self.stages) - 1)
-        if self.stages:
-            self.bar.set_description_str(f"{self.desc} {self.stages[k]}".strip(), refresh=False)
-
-    def _refresh(self, force: bool = False) -> None:
-        now = time.monotonic()
-        if force or now - self._shown >= self.interval:
-            self.bar.set_postfix_str(f"steps={self.steps} {self.status}".strip(), refresh=True)
-            self._shown = now
-
-    def update(self, n: int = 1) -> None:
-        """``n`` more steps inside the current stage."""
-        check_interrupt()
-        self.steps += int(n)
-        self._refresh()
-
-    def set_postfix_str(self, s: str = "", refresh: bool = True) -> None:
-        self.status = str(s)
-
-    def stage_done(self, done: int | None = None) -> None:
-        """A stage ended; ``done``: the number of stages now done (default one more)."""
-        n = self.bar.n + 1 if done is None else int(done)
-        self.bar.update(max(0, min(n, len(self.stages)) - self.bar.n))
-        self._describe()
-        self._refresh(force=True)
-
-    def close(self) -> None:
-        self.bar.close()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-        return False
-
-
-def load_toml(path: str | os.PathLike) -> dict:
-    """Read a TOML scene file, with a one-line error on failure (a binary or HDF5 file is
-    named as what it is)."""
-    try:
-        import tomllib  # type: ignore[import-not-found]
-    except ModuleNotFoundError:  # pragma: no cover - python < 3.11
-        import tomli as tomllib  # type: ignore[no-redef]
-    from .inputs import expect, sniff
-
-    if sniff(path).kind == "missing":
-        raise InputError(f"scene file not found: {path}")
-    expect(path, "toml")
-    try:
-        with open(path, "rb") as f:
-            return tomllib.load(f)
-    except tomllib.TOMLDecodeError as e:
-        raise InputError(f"{path}: not valid TOML ({e})")
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not valid TOML (not UTF-8 text)")
-
-
-def open_h5_read(path: str | os.PathLike):
-    """Open an HDF5 file for reading with a one-line InputError on failure (naming what the
-    file is when it is not HDF5: empty, text, JSON, truncated)."""
-    import h5py
-
-    from .inputs import sniff
-
-    path = os.fspath(path)
-    if not os.path.exists(path):
-        raise InputError(f"file not found: {path}")
-    try:
-        return h5py.File(path, "r")
-    except OSError:
-        s = sniff(path)
-        raise InputError(f"{path}: not a readable HDF5 file (this is {s.describe()})")
+# the names that moved to powderwaves.files and powderwaves.progress, importable from here
+# until every importer takes them from their own module
+from .files import (  # noqa: E402,F401
+    _clean, _json_default, _umask, atomic_path, check_out, load_toml, make_folder, open_h5_read,
+    write_json, write_text_atomic)
+from .progress import StageProgress, progress, progress_iter  # noqa: E402,F401

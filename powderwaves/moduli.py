@@ -26,7 +26,7 @@ import os
 from dataclasses import asdict, dataclass, field, fields
 
 from . import units
-from .cli import dumps, write_text_atomic
+from .files import dumps, write_text_atomic
 from .errors import InputError
 
 FORMAT = "powderwaves-moduli"

@@ -48,7 +48,7 @@ def figure_style():
 
 def savefig(fig, path) -> None:
     """Save a figure atomically (PNG or PDF by extension)."""
-    from .cli import atomic_path
+    from .files import atomic_path
 
     ext = os.path.splitext(str(path))[1] or ".png"
     with atomic_path(path, suffix=ext) as tmp:

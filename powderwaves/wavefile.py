@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import drive, units
-from .cli import atomic_path, open_h5_read
+from .files import atomic_path, open_h5_read
 
 from .errors import InputError
 

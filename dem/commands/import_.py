@@ -25,7 +25,7 @@ def run(args):
 
     if not os.path.exists(args.file):
         raise InputError(f"file not found: {args.file}")
-    from powderwaves.cli import check_out
+    from powderwaves.files import check_out
     from powderwaves.inputs import expect
 
     check_out(args.out)

@@ -28,7 +28,7 @@ def run(args):
     from dem.moduli import compute_moduli
 
     positive("--omega0-duration", args.omega0_duration)
-    from powderwaves.cli import check_out
+    from powderwaves.files import check_out
     from powderwaves.inputs import expect
 
     check_out(args.out)

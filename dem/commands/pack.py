@@ -24,7 +24,7 @@ def add_arguments(p):
 def build_params(args):
     """(ContactParams, SizeParams, AssemblyParams) from the scene ``--config`` (if any) with the
     command-line options on top; InputError naming an unknown table or key."""
-    from powderwaves.cli import load_toml
+    from powderwaves.files import load_toml
     from powderwaves.errors import InputError
     from dem.params import SECTIONS, from_table, given_options
 
@@ -47,7 +47,9 @@ def run(args):
 
     import numba
 
-    from powderwaves.cli import StageProgress, check_converged, check_out, emit_json, interrupt_hint, resume_hint
+    from powderwaves.cli import check_converged, emit_json, interrupt_hint, resume_hint
+    from powderwaves.files import check_out
+    from powderwaves.progress import StageProgress
     from powderwaves.errors import positive
 
     check_out(args.out)

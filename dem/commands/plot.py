@@ -14,7 +14,7 @@ def run(args):
     from dem.io import read_packing
     from dem.plot import force_network
 
-    from powderwaves.cli import check_out
+    from powderwaves.files import check_out
     from powderwaves.inputs import expect
 
     check_out(args.out)

@@ -68,13 +68,15 @@ def run(args):
     import time
 
     from powderwaves import units
-    from powderwaves.cli import emit_json, progress
+    from powderwaves.cli import emit_json
+    from powderwaves.progress import progress
     from powderwaves.wavefile import write_waves
     from dem import waves
     from dem.io import read_packing
     from dem.moduli import compute_moduli
 
-    from powderwaves.cli import check_out, interrupt_hint, resume_hint
+    from powderwaves.cli import interrupt_hint, resume_hint
+    from powderwaves.files import check_out
     from powderwaves.inputs import expect
 
     check_out(args.out)
