@@ -208,37 +208,7 @@ def add_waves(p):
     p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
 
 
-def sample_size(record, length, height, wall_width):
-    """(length, height, what sized it) of the continuum sample [d_max].
-
-    With a moduli record the sample is the packing's: the DEM wave experiment (``dem waves``)
-    drives the grains of a ``wall_width`` strip at each end of the cell of length L_x, so the
-    medium between the walls is L = L_x − 2 wall_width long, the ``length`` that ``dem waves``
-    writes; the height is L_y. ``--length`` / ``--height`` override. Without a record: the
-    seed's 6300-grain sample (:func:`cosserat.material.seed_sample_size`, length rounded: 85)."""
-    from powderwaves.errors import InputError, positive
-
-    from .material import seed_sample_size
-
-    if record is not None:
-        L, H, by = record.L_x - 2 * wall_width, record.L_y, "moduli record (L_x - 2 wall_width, L_y)"
-        if length is None and L < 2:
-            raise InputError(f"the record's L_x = {record.L_x:.4g} d_max leaves {L:.4g} d_max between walls of "
-                             f"width {wall_width:g}; give --length")
-    else:
-        Lx, H = seed_sample_size()
-        L, by = float(round(Lx)), "seed sample (6300 grains)"
-    if length is not None:
-        L, by = positive("--length", length), "--length"
-    if height is not None:
-        H = positive("--height", height)
-    if L < 2:
-        raise InputError("--length must be at least 2 d_max")
-    return float(L), float(H), by
-
-
 def run_waves(args) -> int:
-    import math
     import time
 
     from powderwaves.cli import emit_json
@@ -257,6 +227,8 @@ def run_waves(args) -> int:
     mat, record = moduli_from_args(args)
     omegas = [positive("--omega", w) for w in float_list(args.omega, "--omega")]
     wall_width = positive("--wall-width", args.wall_width)
+    from .waves import sample_size
+
     length, height, sized_by = sample_size(record, args.length, args.height, wall_width)
     if args.from_moduli and record is None and args.length is None:
         import sys
@@ -278,7 +250,7 @@ def run_waves(args) -> int:
     if args.dim == 1 and (args.moduli_grid or args.xdmf):
         raise InputError("--moduli-grid and --xdmf need --dim 2")
     pol = args.polarization.upper()
-    from .waves import default_resolution, run_waves as _run
+    from .waves import build_model, run_waves as _run
 
     runs, results, infos = [], [], []
     xdmf_frames = None
@@ -286,23 +258,16 @@ def run_waves(args) -> int:
     from powderwaves.progress import progress_iter
 
     for w in progress_iter(omegas, desc=f"cosserat waves {pol} omega"):
-        nps = args.elements_per_slice or default_resolution(mat, w, args.order)
-        if args.dim == 1:
-            from .fem1d import Model1D
+        grid = None
+        if args.dim == 2 and args.moduli_grid:
+            from .fem2d import load_moduli_grid
 
-            try:
-                model = Model1D(mat, length, order=args.order, n_per_slice=nps, height=height)
-            except ValueError as e:
-                raise InputError(str(e))
-        else:
-            from .fem2d import Model2D, load_moduli_grid
-
-            grid = load_moduli_grid(args.moduli_grid) if args.moduli_grid else None
-            ny = args.ny or max(1, int(math.ceil(height * nps)))
-            model = Model2D(mat, length, height, order=args.order, n_per_slice=nps, ny=ny, grid=grid,
-                            shape=args.mesh)
-            if args.xdmf:
-                xdmf_frames = model.xdmf_collector()
+            grid = load_moduli_grid(args.moduli_grid)
+        model = build_model(mat, length, height, w, dim=args.dim, order=args.order,
+                            n_per_slice=args.elements_per_slice, ny=args.ny, grid=grid,
+                            shape=args.mesh if args.dim == 2 else None)
+        if args.dim == 2 and args.xdmf:
+            xdmf_frames = model.xdmf_collector()
         run, info = _run(model, pol, w, amplitude=amp, scheme=args.scheme, dt=args.dt, t_end=args.t_end,
                          dt_out=args.dt_out, force=args.force, frames=xdmf_frames)
         if info["blew_up"]:
@@ -370,6 +335,15 @@ def run_plot(args) -> int:
         print(f"wrote {path}")
     return 0
 
+
+def __getattr__(name):
+    # sample_size moved to cosserat.waves; importable from here until its importers are
+    # rewired, loaded on first use so that --help stays instant
+    if name == "sample_size":
+        from .waves import sample_size
+
+        return sample_size
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 COMMANDS = {
     "dispersion": (add_dispersion, run_dispersion, "plane-wave branches, cut-off, band gap (analytic or FE Bloch)"),

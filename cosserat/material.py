@@ -240,3 +240,36 @@ def seed_material(**kw) -> Material:
     vals = dict(C11=0.46, G=0.16, alpha=0.158, rho=rho, J=J)
     vals.update(kw)
     return make_material(**vals)
+
+
+def fitted_material(fit) -> Material:
+    """The medium of a fit of the Cosserat continuum to a DEM dispersion (``compare fit``):
+    a Material as it is, an object with a ``material`` attribute (a ``compare.fit.CosseratFit``),
+    a fit.json path (its last line a JSON object with a ``material`` table) or such a dict
+    (``C11``, ``G``, ``alpha``, ``rho``, ``J`` and optional ``beta``, ``gamma``; units as
+    :class:`Material`'s). InputError naming what is missing or wrong."""
+    if isinstance(fit, Material):
+        return fit
+    if hasattr(fit, "material"):
+        return fit.material
+    if isinstance(fit, (str, os.PathLike)):
+        import json
+
+        path = os.fspath(fit)
+        if not os.path.exists(path):
+            raise InputError(f"fit file not found: {path}")
+        with open(path) as f:
+            text = f.read()
+        try:
+            d = json.loads(text.strip().splitlines()[-1])
+        except (ValueError, IndexError):
+            raise InputError(f"{path}: not a fit JSON (compare fit's fit.json)")
+        fit = d
+    if isinstance(fit, dict):
+        m = fit.get("material", fit)
+        try:
+            return make_material(**{q: m[q] for q in ("C11", "G", "alpha", "rho", "J")},
+                                 beta=m.get("beta", 0.0) or 0.0, gamma=m.get("gamma", 0.0) or 0.0)
+        except KeyError as e:
+            raise InputError(f"fit lacks the material parameter {e}")
+    raise InputError(f"fit must be a fit.json path, a CosseratFit or a Material, got {type(fit).__name__}")

@@ -159,3 +159,62 @@ def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, s
                   extra={"scheme": scheme, "dt": dt, "dt_crit": dt_crit if dt_crit is not None else float("nan"),
                          "dt_crit_bound": dt_bound, "cycles": float(cycles)})
     return run, info
+
+
+def sample_size(record, length=None, height=None, wall_width: float = 2.0):
+    """(length, height, what sized it) of the continuum sample [d_max].
+
+    With a moduli record (:class:`powderwaves.moduli.ModuliRecord`) the sample is the
+    packing's: the DEM wave experiment (``dem waves``) drives the grains of a ``wall_width``
+    [d_max] strip at each end of the cell of length L_x, so the medium between the walls is
+    L = L_x − 2 wall_width long, the ``length`` that ``dem waves`` writes; the height is L_y.
+    ``length`` / ``height`` (``--length`` / ``--height``) override. Without a record: the seed's
+    6300-grain sample (:func:`cosserat.material.seed_sample_size`, length rounded: 85)."""
+    from powderwaves.errors import InputError, positive
+
+    from .material import seed_sample_size
+
+    if record is not None:
+        L, H, by = record.L_x - 2 * wall_width, record.L_y, "moduli record (L_x - 2 wall_width, L_y)"
+        if length is None and L < 2:
+            raise InputError(f"the record's L_x = {record.L_x:.4g} d_max leaves {L:.4g} d_max between walls of "
+                             f"width {wall_width:g}; give --length")
+    else:
+        Lx, H = seed_sample_size()
+        L, by = float(round(Lx)), "seed sample (6300 grains)"
+    if length is not None:
+        L, by = positive("--length", length), "--length"
+    if height is not None:
+        H = positive("--height", height)
+    if L < 2:
+        raise InputError("--length must be at least 2 d_max")
+    return float(L), float(H), by
+
+
+def build_model(mat: Material, length: float, height: float, omega: float, dim: int = 1, order: int = 1,
+                n_per_slice: int | None = None, ny: int | None = None, grid: dict | None = None,
+                shape: str | None = None):
+    """The finite-element sample of the wall-driven experiment at ω [ω*]: a
+    :class:`cosserat.fem1d.Model1D` (``dim`` 1) or :class:`cosserat.fem2d.Model2D` (``dim`` 2)
+    of ``length`` × ``height`` [d_max], elements of ``order`` 1 or 2.
+
+    ``n_per_slice``: elements per d_max (default :func:`default_resolution` at ω); 2D only:
+    ``ny`` elements across the height (default ⌈height · n_per_slice⌉, at least 1), ``grid``
+    a moduli grid (:func:`cosserat.fem2d.load_moduli_grid`), ``shape`` the mesh's cells
+    ("tri" or "quad", default Model2D's). A 1D sample the material cannot have is an
+    InputError."""
+    nps = n_per_slice or default_resolution(mat, omega, order)
+    if dim == 1:
+        from .fem1d import Model1D
+
+        try:
+            return Model1D(mat, length, order=order, n_per_slice=nps, height=height)
+        except ValueError as e:
+            from powderwaves.errors import InputError
+
+            raise InputError(str(e))
+    from .fem2d import Model2D
+
+    ny = ny or max(1, int(math.ceil(height * nps)))
+    kw = {} if shape is None else {"shape": shape}
+    return Model2D(mat, length, height, order=order, n_per_slice=nps, ny=ny, grid=grid, **kw)

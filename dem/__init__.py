@@ -13,6 +13,8 @@ The Python API (loaded on first use, so that ``python -m dem --help`` stays inst
 - ``run(pk, n_steps, ...)``, ``evaluate(pk)`` (dem.simulate): the nonlinear dynamics and the
   forces of a state;
 - ``assemble(ap, cp, sp)`` (dem.assemble): a packing by the assembly protocol;
+- ``pack(ap, cp, sp, out)`` (dem.packing): the assembly written to a packing file, with the
+  summary ``dem pack`` reports;
 - ``ContactParams``, ``SizeParams``, ``AssemblyParams`` (dem.params): every parameter, with
   its default, unit and help.
 """
@@ -20,7 +22,7 @@ _API = {
     "read_packing": "dem.io", "write_packing": "dem.io", "Packing": "dem.io",
     "read_lammps_data": "dem.lammps", "write_lammps_data": "dem.lammps", "fill_contacts": "dem.lammps",
     "run": "dem.simulate", "evaluate": "dem.simulate", "RunResult": "dem.simulate", "Forces": "dem.simulate",
-    "assemble": "dem.assemble",
+    "assemble": "dem.assemble", "pack": "dem.packing",
     "ContactParams": "dem.params", "SizeParams": "dem.params", "AssemblyParams": "dem.params",
 }
 

@@ -42,14 +42,12 @@ def build_params(args):
 
 
 def run(args):
-    import os
     import sys
 
     import numba
 
     from powderwaves.cli import check_converged, emit_json, interrupt_hint, resume_hint
     from powderwaves.files import check_out
-    from powderwaves.progress import StageProgress
     from powderwaves.errors import positive
 
     check_out(args.out)
@@ -58,20 +56,9 @@ def run(args):
     threads = args.threads if args.threads is not None else numba.config.NUMBA_NUM_THREADS
     positive("--threads", threads)
     numba.set_num_threads(min(int(threads), numba.config.NUMBA_NUM_THREADS))
-    from dem import measure
-    from dem.assemble import assemble
-    from dem.io import write_packing
+    from dem.packing import contactless_warning, pack
 
-    with StageProgress(["aggregation"] + [f"P*={p:g}" for p in ap.pressures], desc="pack") as bar:
-        final, ladder, info = assemble(ap, cp, sp, out=args.out, resume=args.resume, progress=bar,
-                                       log=lambda h: bar.stage_done(h.get("rung", -1) + 2), keep_checkpoint=True)
-    summary = measure.summary(final)
-    final.config = dict(final.config, history=info["history"], rebuilds=info["rebuilds"])
-    write_packing(args.out, final, ladder)
-    if os.path.exists(f"{args.out}.ckpt.h5"):
-        os.remove(f"{args.out}.ckpt.h5")
-    summary.update(steps=int(info["steps"]), seconds=float(info["seconds"]), seed=ap.seed,
-                   **_history_summary(info["history"]))
+    summary = pack(ap, cp, sp, out=args.out, resume=args.resume)
     warning = contactless_warning(summary, cp)
     if warning:
         print(f"warning: {warning}", file=sys.stderr)
@@ -89,27 +76,6 @@ def run(args):
     return 0
 
 
-def contactless_warning(summary: dict, cp) -> str | None:
-    """The warning for a cohesive final state (F0 > 0) at P* >= 0.1 with grains that touch
-    nothing (None when there is none to give)."""
-    frac = summary.get("contactless_fraction", 0.0)
-    if cp.F0 > 0 and summary["pressure_target"] >= 0.1 and frac > 0:
-        k = round(frac * summary["n"])
-        return (f"{k} of {summary['n']} grains ({100 * frac:.1f} %) touch nothing in a cohesive packing at "
-                f"P* = {summary['pressure_target']:g}: held in their pores by the protocol (lab-frame drag?), "
-                "not by a contact")
-    return None
-
-
-def _history_summary(history) -> dict:
-    """The figures of the stages' history entries that the JSON summary reports."""
-    rungs = [h for h in history if h.get("stage") == "ladder"]
-    agg = next((h for h in history if h.get("stage") == "aggregate"), {})
-    return dict(converged=bool(rungs) and all(h.get("converged", False) for h in rungs),
-                rungs_converged=[bool(h.get("converged", False)) for h in rungs],
-                rung_steps=[int(h["steps"]) for h in rungs],
-                aggregation_one_cluster=bool(agg.get("one_cluster", False)),
-                aggregation_static=bool(agg.get("static", False)),
-                aggregation_clusters=agg.get("clusters"),
-                aggregation_largest_cluster_fraction=agg.get("largest_cluster_fraction"),
-                aggregation_steps=agg.get("steps"), aggregation_flights=agg.get("flights", 0))
+# the names that moved to dem.packing, importable from here until their importers are rewired
+from dem.packing import contactless_warning  # noqa: E402,F401
+from dem.packing import history_summary as _history_summary  # noqa: E402,F401
