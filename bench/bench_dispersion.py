@@ -1,4 +1,4 @@
-"""Cost against agreement of the two dispersion estimators of ``compare.dispersion``.
+"""Cost against agreement of the two dispersion estimators of ``dem.dispersion``.
 
 For one packing and one direction, runs the ``modes`` estimator (dense eigh, N ≤ ``--modes-max``
 network grains) at each Lorentzian broadening b (η_k = b·k) and the ``time`` estimator at each
@@ -49,7 +49,7 @@ def run_one(packing, method, direction, kmax, broadening, decay):
     broadening: they are computed once per packing and reused, and each later modes run is
     charged the measured cost of that first decomposition (so every modes row is the cost
     of a run from scratch)."""
-    from compare.dispersion import Dispersion
+    from dem.dispersion import Dispersion
 
     d = Dispersion(direction=direction, kmax=kmax, method=method, broadening=broadening, decay=decay)
     extra_wall = extra_cpu = 0.0

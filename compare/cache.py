@@ -19,7 +19,7 @@ STAGE_CODE = {"packing": ("dem", "powderwaves"), "moduli": ("dem", "powderwaves"
               "waves": ("dem", "powderwaves"),
               "continuum": ("cosserat", "powderwaves", "compare/study.py", "compare/contrast.py"),
               "dispersion": ("dem", "powderwaves", "compare/dispersion.py"),
-              "fit": ("cosserat", "powderwaves", "compare/fit.py", "compare/dispersion.py"),
+              "fit": ("cosserat", "powderwaves", "compare/fit.py", "compare/dispersion.py", "dem/dispersion.py"),
               "contrast": ("cosserat", "powderwaves", "compare/contrast.py", "compare/fit.py"),
               "report": ("compare", "dem", "cosserat", "powderwaves")}
 # figure code, and the stages that draw no figure: an edit of a plot's style recomputes only

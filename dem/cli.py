@@ -1,4 +1,4 @@
-"""``python -m dem``: packings, import, plots, moduli and waves.
+"""``python -m dem``: packings, import, plots, moduli, waves and dispersion.
 
 Each subcommand lives in ``dem/commands/<name>.py`` with two functions:
 ``add_arguments(parser)`` (argparse only, imports nothing heavy) and ``run(args)``
@@ -17,6 +17,7 @@ COMMANDS = {
     "plot": ("plot", "draw the force network of a packing (seed Fig. 1)"),
     "moduli": ("moduli", "linearized moduli C11, G, alpha, omega0 of a packing"),
     "waves": ("waves", "wall-driven linear elastic waves in a packing"),
+    "dispersion": ("dispersion", "spectral functions S_L, S_T, S_R(k, omega) of a packing's linear network"),
 }
 
 
@@ -25,11 +26,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (mod, help_) in COMMANDS.items():
         sp = sub.add_parser(name, help=help_, description=help_)
-        try:
-            m = importlib.import_module(f"dem.commands.{mod}")
-        except ModuleNotFoundError:
-            sp.set_defaults(_module=None)
-            continue
+        m = importlib.import_module(f"dem.commands.{mod}")
         m.add_arguments(sp)
         sp.set_defaults(_module=m)
     return p
@@ -43,8 +40,4 @@ def main(argv=None) -> int:
 
         raise InputError("the waves figures are drawn by: python -m compare plot-waves WAVES.h5 --out DIR")
     args = build_parser().parse_args(argv)
-    if args._module is None:
-        from powderwaves.errors import InputError
-
-        raise InputError(f"command {args.command!r} is not implemented yet")
     return args._module.run(args) or 0

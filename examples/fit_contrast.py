@@ -4,7 +4,7 @@ the DEM's dispersion, and the DEM's waves against the classical, static and fitt
     python examples/fit_contrast.py [PACKING.h5] [OUTDIR]
 
 The fit (compare.fit.CosseratFit): the peaks ω_L(k), ω_T(k), ω_R(k) of the DEM's spectral
-functions (compare.dispersion) are matched by the branches of the reduced Cosserat medium
+functions (dem.dispersion) are matched by the branches of the reduced Cosserat medium
 (C11, G held at the static moduli; α, J, β free) in weighted least squares, each point
 weighted by its peak width. The contrast (compare.contrast.Contrast): one-period wall drives
 of the DEM network (dem.waves) and of three 1D continua on the same length and duration —
@@ -27,7 +27,7 @@ def compute(path=None, omegas=OMEGAS, kmax: float = 1.5, free=("alpha", "J", "be
     """The fit (as compare.fit's dict: params, stderr, chi2_red, omega0) and the contrast
     (compare.contrast's errors per model and polarization, and its runs)."""
     from compare.contrast import Contrast
-    from compare.dispersion import Dispersion
+    from dem.dispersion import Dispersion
     from compare.fit import CosseratFit
     from dem.moduli import compute_moduli
     from powderwaves.files import dumps
