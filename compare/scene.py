@@ -24,8 +24,9 @@ It extends the packing scenes of ``scenes/*.toml`` (tables ``[contact]``, ``[siz
 
 Every table and key is optional (defaults below); an unknown table or key, or a bad value, is
 refused with one :class:`~powderwaves.errors.InputError` line naming it (exit status 2).
-:func:`load_scene` reads a file, :func:`resolve` applies the command-line overrides, and
-:meth:`Scene.as_dict` is the resolved configuration stored in every output.
+:func:`load_scene` reads a file and :func:`from_dict` validates its tables, with the
+command-line overrides (:func:`overrides_from_args`) on top; :meth:`Scene.as_dict` is the
+resolved configuration stored in every output.
 """
 from __future__ import annotations
 
@@ -281,7 +282,10 @@ def from_dict(scene: dict, where: str = "scene", overrides: dict | None = None) 
     for k in scene:
         if k not in known:
             raise InputError(f"{where}: unknown table [{k}] (known: {', '.join(known)})")
-    tables = {k: dict(scene.get(k, {}) if isinstance(scene.get(k, {}), dict) else scene[k]) for k in known}
+    for k in known:
+        if not isinstance(scene.get(k, {}), dict):
+            raise InputError(f"{where}: [{k}] must be a table, got {scene[k]!r}")
+    tables = {k: dict(scene.get(k, {})) for k in known}
     for t, kv in (overrides or {}).items():
         tables[t].update({k: v for k, v in kv.items() if v is not None})
     if "seed" in tables["assembly"]:  # a packing scene's one seed is the study's one sample
