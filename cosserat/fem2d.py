@@ -115,6 +115,107 @@ def energy_tensor(c: dict) -> np.ndarray:
     return D
 
 
+def _tensor_mesh(length: float, height: float, h: float, ny: int, shape: str, order: int, theta: str):
+    """(mesh, u element, θ element): a tensor mesh of the sample with edges every ``h`` along x
+    (on the slice boundaries; a last, shorter column up to ``length``) and ``ny`` rows."""
+    import skfem as fe
+
+    nfull = int(math.floor(length / h + 1e-9))
+    xs = np.arange(nfull + 1) * h
+    if length - xs[-1] > 1e-9 * max(1.0, length):
+        xs = np.append(xs, length)
+    ys = np.linspace(0.0, height, ny + 1)
+    if shape == "tri":
+        mesh = fe.MeshTri.init_tensor(xs, ys)
+        eu = fe.ElementTriP1() if order == 1 else fe.ElementTriP2()
+        et = (fe.ElementTriP0() if order == 1 else fe.ElementDG(fe.ElementTriP1())) if theta == "dg" else eu
+    elif shape == "quad":
+        mesh = fe.MeshQuad.init_tensor(xs, ys)
+        eu = fe.ElementQuad1() if order == 1 else fe.ElementQuad2()
+        et = (fe.ElementQuad0() if order == 1 else fe.ElementDG(fe.ElementQuad1())) if theta == "dg" else eu
+    else:
+        raise InputError(f"mesh shape must be tri or quad, got {shape!r}")
+    return mesh, eu, et
+
+
+def _assemble(bu, bt, c: dict, theta: str):
+    """(K, M) of (u, θ) on the full (not yet periodic) dofs, u first: the energy of
+    :mod:`cosserat.material` with the coefficients ``c`` at the quadrature points."""
+    import skfem as fe
+    from skfem.helpers import ddot, sym_grad
+
+    def curl(u):
+        return u.grad[1][0] - u.grad[0][1]
+
+    def div(u):
+        return u.grad[0][0] + u.grad[1][1]
+
+    @fe.BilinearForm
+    def k_uu(u, v, w):
+        lam = w.C11 - 2 * w.G
+        return (lam * div(u) * div(v) + 2 * w.G * ddot(sym_grad(u), sym_grad(v))
+                + w.alpha * curl(u) * curl(v) - 0.5 * w.beta * (div(u) * curl(v) + div(v) * curl(u)))
+
+    @fe.BilinearForm
+    def k_tu(t, v, w):  # θ trial, v test: −2α θ curl v + β θ div v
+        return -2 * w.alpha * t * curl(v) + w.beta * t * div(v)
+
+    @fe.BilinearForm
+    def k_tt(t, s, w):
+        out = 4 * w.alpha * t * s
+        if theta == "cg":
+            out = out + w.gamma * (t.grad[0] * s.grad[0] + t.grad[1] * s.grad[1])
+        return out
+
+    @fe.BilinearForm
+    def m_uu(u, v, w):
+        return w.rho * (u[0] * v[0] + u[1] * v[1])
+
+    @fe.BilinearForm
+    def m_tt(t, s, w):
+        return w.J * t * s
+
+    kw = {k: c[k] for k in ("C11", "G", "alpha", "beta", "gamma", "rho", "J")}
+    Kuu = fe.asm(k_uu, bu, **kw)
+    Kut = fe.asm(k_tu, bt, bu, **kw)  # rows u-test, cols θ-trial
+    Ktt = fe.asm(k_tt, bt, **kw)
+    Kf = sp.bmat([[Kuu, Kut], [Kut.T, Ktt]], format="csr")
+    Mf = sp.block_diag([fe.asm(m_uu, bu, **kw), fe.asm(m_tt, bt, **kw)], format="csr")
+    return Kf, Mf
+
+
+def _periodic_y(bu, bt, height: float, theta: str):
+    """Periodicity in y: the dofs on y = H identified with those on y = 0 (a discontinuous θ
+    shares none). Returns (dof locations, kept full dofs, full → reduced column (−1 for an
+    identified dof), {identified dof: its partner}, T) with full = T @ reduced."""
+    Nu, Nt = bu.N, bt.N
+    Nf = Nu + Nt
+    loc = np.hstack([bu.doflocs, bt.doflocs])
+    comp = np.empty(Nf, int)
+    for ci, idx in enumerate(bu.split_indices()):
+        comp[idx] = ci
+    comp[Nu:] = 2
+    top = np.where(np.isclose(loc[1], height))[0]
+    bot = np.where(np.isclose(loc[1], 0.0))[0]
+    if theta == "dg":  # discontinuous θ: no shared dofs
+        top = top[top < Nu]
+        bot = bot[bot < Nu]
+    key = {(round(float(loc[0, i]), 9), int(comp[i])): i for i in bot}
+    slave = {}
+    for i in top:
+        kk = (round(float(loc[0, i]), 9), int(comp[i]))
+        if kk not in key:
+            raise RuntimeError("periodic dof matching failed")  # pragma: no cover
+        slave[i] = key[kk]
+    keep = np.setdiff1d(np.arange(Nf), np.fromiter(slave.keys(), int, len(slave)))
+    col = -np.ones(Nf, int)
+    col[keep] = np.arange(keep.size)
+    rows = np.concatenate([keep, np.fromiter(slave.keys(), int, len(slave))])
+    cols = np.concatenate([col[keep], col[np.fromiter(slave.values(), int, len(slave))]])
+    T = sp.csr_matrix((np.ones(rows.size), (rows, cols)), shape=(Nf, keep.size))
+    return loc, keep, col, slave, T
+
+
 class Model2D:
     """The 2D sample for the wall-driven experiment (see module docstring).
 
@@ -127,32 +228,16 @@ class Model2D:
     def __init__(self, mat: Material, length: float, height: float, order: int = 1, n_per_slice: int = 4,
                  ny: int | None = None, grid: dict | None = None, shape: str = "tri", theta: str = "auto"):
         import skfem as fe
-        from skfem.helpers import ddot, sym_grad
 
         from .fem1d import resolve_theta
-        from .slices import SliceRecorder, hrz_lump, qp_operator
 
         self.mat, self.length, self.height = mat, float(length), float(height)
         self.order, self.n_per_slice, self.shape = int(order), int(n_per_slice), shape
         self.theta = resolve_theta(mat, theta)
         self.grid = grid
         h = 1.0 / self.n_per_slice
-        nfull = int(math.floor(self.length / h + 1e-9))
-        xs = np.arange(nfull + 1) * h
-        if self.length - xs[-1] > 1e-9 * max(1.0, self.length):
-            xs = np.append(xs, self.length)
         self.ny = int(ny) if ny else max(1, int(math.ceil(self.height / h)))
-        ys = np.linspace(0.0, self.height, self.ny + 1)
-        if shape == "tri":
-            mesh = fe.MeshTri.init_tensor(xs, ys)
-            eu = fe.ElementTriP1() if order == 1 else fe.ElementTriP2()
-            et = (fe.ElementTriP0() if order == 1 else fe.ElementDG(fe.ElementTriP1())) if self.theta == "dg" else eu
-        elif shape == "quad":
-            mesh = fe.MeshQuad.init_tensor(xs, ys)
-            eu = fe.ElementQuad1() if order == 1 else fe.ElementQuad2()
-            et = (fe.ElementQuad0() if order == 1 else fe.ElementDG(fe.ElementQuad1())) if self.theta == "dg" else eu
-        else:
-            raise InputError(f"mesh shape must be tri or quad, got {shape!r}")
+        mesh, eu, et = _tensor_mesh(self.length, self.height, h, self.ny, shape, order, self.theta)
         self.mesh, self.h = mesh, h
         io = 2 * order + (1 if grid is not None else 0)
         bu = fe.Basis(mesh, fe.ElementVector(eu), intorder=io)
@@ -161,73 +246,23 @@ class Model2D:
         X = bu.mapping.F(bu.X)  # (2, nel, nqp)
         c = _coefficients(mat, grid, X[0], X[1])
         self.coef = c
-
-        def curl(u):
-            return u.grad[1][0] - u.grad[0][1]
-
-        def div(u):
-            return u.grad[0][0] + u.grad[1][1]
-
-        @fe.BilinearForm
-        def k_uu(u, v, w):
-            lam = w.C11 - 2 * w.G
-            return (lam * div(u) * div(v) + 2 * w.G * ddot(sym_grad(u), sym_grad(v))
-                    + w.alpha * curl(u) * curl(v) - 0.5 * w.beta * (div(u) * curl(v) + div(v) * curl(u)))
-
-        @fe.BilinearForm
-        def k_tu(t, v, w):  # θ trial, v test: −2α θ curl v + β θ div v
-            return -2 * w.alpha * t * curl(v) + w.beta * t * div(v)
-
-        @fe.BilinearForm
-        def k_tt(t, s, w):
-            out = 4 * w.alpha * t * s
-            if self.theta == "cg":
-                out = out + w.gamma * (t.grad[0] * s.grad[0] + t.grad[1] * s.grad[1])
-            return out
-
-        @fe.BilinearForm
-        def m_uu(u, v, w):
-            return w.rho * (u[0] * v[0] + u[1] * v[1])
-
-        @fe.BilinearForm
-        def m_tt(t, s, w):
-            return w.J * t * s
-
-        kw = {k: c[k] for k in ("C11", "G", "alpha", "beta", "gamma", "rho", "J")}
-        Kuu = fe.asm(k_uu, bu, **kw)
-        Kut = fe.asm(k_tu, bt, bu, **kw)  # rows u-test, cols θ-trial
-        Ktt = fe.asm(k_tt, bt, **kw)
-        Kf = sp.bmat([[Kuu, Kut], [Kut.T, Ktt]], format="csr")
-        Mf = sp.block_diag([fe.asm(m_uu, bu, **kw), fe.asm(m_tt, bt, **kw)], format="csr")
-        Nu, Nt = bu.N, bt.N
-        Nf = Nu + Nt
-        # ---- periodicity in y: identify dofs on y = H with those on y = 0 --------------
-        loc = np.hstack([bu.doflocs, bt.doflocs])
-        comp = np.empty(Nf, int)
-        for ci, idx in enumerate(bu.split_indices()):
-            comp[idx] = ci
-        comp[Nu:] = 2
-        top = np.where(np.isclose(loc[1], self.height))[0]
-        bot = np.where(np.isclose(loc[1], 0.0))[0]
-        if self.theta == "dg":  # discontinuous θ: no shared dofs
-            top = top[top < Nu]
-            bot = bot[bot < Nu]
-        key = {(round(float(loc[0, i]), 9), int(comp[i])): i for i in bot}
-        slave = {}
-        for i in top:
-            kk = (round(float(loc[0, i]), 9), int(comp[i]))
-            if kk not in key:
-                raise RuntimeError("periodic dof matching failed")  # pragma: no cover
-            slave[i] = key[kk]
-        keep = np.setdiff1d(np.arange(Nf), np.fromiter(slave.keys(), int, len(slave)))
-        col = -np.ones(Nf, int)
-        col[keep] = np.arange(keep.size)
-        rows = np.concatenate([keep, np.fromiter(slave.keys(), int, len(slave))])
-        cols = np.concatenate([col[keep], col[np.fromiter(slave.values(), int, len(slave))]])
-        T = sp.csr_matrix((np.ones(rows.size), (rows, cols)), shape=(Nf, keep.size))
-        self.T, self.Nf, self.N = T, Nf, keep.size
+        Kf, Mf = _assemble(bu, bt, c, self.theta)
+        loc, keep, col, slave, T = _periodic_y(bu, bt, self.height, self.theta)
+        self.T, self.Nf, self.N = T, bu.N + bt.N, keep.size
         self.K = (T.T @ Kf @ T).tocsr()
         self.M = (T.T @ Mf @ T).tocsr()
+        self._lump(Mf, keep)
+        self._walls(loc, col, slave)
+        self._slices(X, c)
+
+    def _lump(self, Mf, keep) -> None:
+        """The lumped mass of the explicit scheme (HRZ-diagonal u; θ block-diagonal when
+        discontinuous) on the reduced dofs, its inverse and its diagonal for the recorder."""
+        from .slices import hrz_lump
+
+        bu, bt, T = self.bu, self.bt, self.T
+        Nu, Nt = bu.N, bt.N
+        Nf = Nu + Nt
         groups = [np.asarray(i) for i in bu.split_indices()] + [np.arange(Nu, Nf)]
         dfull = hrz_lump(Mf, groups)
         if self.theta == "dg":
@@ -245,7 +280,12 @@ class Model2D:
             self.M_lumped = sp.diags(md).tocsr()
             self.M_lumped_inv = sp.diags(1 / md).tocsr()
         self.m_lumped = md
-        # ---- walls ------------------------------------------------------------------
+
+    def _walls(self, loc, col, slave) -> None:
+        """The reduced dofs of the driven wall (x = 0: u_x for P, u_y for S) and of the fixed
+        wall (x = L; θ too on both walls for a continuous θ with γ > 0)."""
+        bu = self.bu
+        Nu, Nf = bu.N, self.Nf
         sx, sy = bu.split_indices()
         x0 = np.isclose(loc[0], 0.0)
         x1 = np.isclose(loc[0], self.length)
@@ -258,11 +298,17 @@ class Model2D:
 
         self.drive_dofs = {"P": red(sx[x0[sx]]), "S": red(sy[x0[sy]])}
         fixed = [red(sx[x1[sx]]), red(sy[x1[sy]])]
-        if self.theta == "cg" and mat.gamma > 0:
+        if self.theta == "cg" and self.mat.gamma > 0:
             it = np.arange(Nu, Nf)
             fixed += [red(it[x0[it]]), red(it[x1[it]])]
         self.fixed_dofs = np.unique(np.concatenate(fixed))
-        # ---- slices -------------------------------------------------------------------
+
+    def _slices(self, X, c) -> None:
+        """The slices of width d_max from the driven wall and the recorder's operators."""
+        from .slices import SliceRecorder, qp_operator
+
+        bu, bt, mesh = self.bu, self.bt, self.mesh
+        Nu, Nf = bu.N, self.Nf
         self.n_slices = int(math.ceil(self.length - 1e-9))
         self.slice_x = np.arange(self.n_slices) + 0.5
         nel, nqp = bu.dx.shape
@@ -276,7 +322,7 @@ class Model2D:
         self._rec_args = dict(x_qp=X[0].ravel(), dx=bu.dx.ravel(), elem_slice=np.repeat(es, nqp),
                               n_slices=self.n_slices, Qvals=Qv, strain_ops=strain,
                               D=energy_tensor({k: v.ravel() for k, v in c.items()}),
-                              rho=c["rho"].ravel(), J=c["J"].ravel(), T=T)
+                              rho=c["rho"].ravel(), J=c["J"].ravel(), T=self.T)
         self._SliceRecorder = SliceRecorder
 
     def recorder(self, lumped: bool):
