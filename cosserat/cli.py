@@ -208,6 +208,28 @@ def add_waves(p):
     p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
 
 
+def _checked_run_options(args) -> float:
+    """Refuse a bad option of ``cosserat waves``' runs before any work (one line each); the
+    drive amplitude [d_max]."""
+    from powderwaves.errors import InputError, positive
+
+    amp = positive("--amplitude", args.amplitude)
+    if args.dt is not None:
+        positive("--dt", args.dt)
+    if args.t_end is not None:
+        positive("--t-end", args.t_end)
+    if args.elements_per_slice is not None and args.elements_per_slice < 1:
+        raise InputError("--elements-per-slice must be >= 1")
+    if args.dt_out is not None:
+        positive("--dt-out", args.dt_out)
+    positive("--near-wall", args.near_wall)
+    if args.ny is not None and args.ny < 1:
+        raise InputError("--ny must be >= 1")
+    if args.dim == 1 and (args.moduli_grid or args.xdmf):
+        raise InputError("--moduli-grid and --xdmf need --dim 2")
+    return amp
+
+
 def run_waves(args) -> int:
     import time
 
@@ -235,20 +257,7 @@ def run_waves(args) -> int:
 
         print(f"note: {args.from_moduli} is not a moduli record (no sample size): the sample is the seed's; "
               "'python -m dem moduli PACK.h5 --out MODULI.json' writes one", file=sys.stderr)
-    amp = positive("--amplitude", args.amplitude)
-    if args.dt is not None:
-        positive("--dt", args.dt)
-    if args.t_end is not None:
-        positive("--t-end", args.t_end)
-    if args.elements_per_slice is not None and args.elements_per_slice < 1:
-        raise InputError("--elements-per-slice must be >= 1")
-    if args.dt_out is not None:
-        positive("--dt-out", args.dt_out)
-    positive("--near-wall", args.near_wall)
-    if args.ny is not None and args.ny < 1:
-        raise InputError("--ny must be >= 1")
-    if args.dim == 1 and (args.moduli_grid or args.xdmf):
-        raise InputError("--moduli-grid and --xdmf need --dim 2")
+    amp = _checked_run_options(args)
     pol = args.polarization.upper()
     from .waves import build_model, run_waves as _run
 
