@@ -47,7 +47,7 @@ _CACHE = {}
 def _inputs(pack, moduli):
     key = (pack, moduli)
     if key not in _CACHE:
-        from cosserat.cli import sample_size
+        from cosserat.waves import sample_size
         from cosserat.material import material_from_record
         from dem.io import read_packing
         from dem.waves import WaveSetup

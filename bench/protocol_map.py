@@ -127,7 +127,7 @@ def measure_point(point: str, n: int, seed: int, workdir: str, omega: float = 0.
     from powderwaves.observables import tof_velocity
     from dem import measure, waves
     from dem.assemble import assemble
-    from dem.commands.pack import _history_summary
+    from dem.packing import history_summary
     from dem.io import read_packing, write_packing
     from dem.moduli import compute_moduli
 
@@ -152,7 +152,7 @@ def measure_point(point: str, n: int, seed: int, workdir: str, omega: float = 0.
         r = waves.run_wave(setup, pol, omega, cp=mod["Cp"])
         for rel in (1, 30):
             vel[f"v{pol}_{rel}"] = tof_velocity(r, rel=rel / 100.0)
-    hist = _history_summary(info["history"])
+    hist = history_summary(info["history"])
     return dict(point=point, n=n, seed=seed, packing=os.path.basename(path), phi=s["phi"], z=s["z"], z_backbone=mod["z_backbone"],
                 z_nonrattler=s["z_nonrattler"], contactless_fraction=float(np.mean(deg == 0)),
                 single_contact_fraction=float(np.mean(deg == 1)), rattler_fraction=s["rattler_fraction"],
