@@ -90,7 +90,7 @@ def _measure(item) -> dict:
     level, pol, omega, pack, moduli = item
     mat, setup, setup_s, L, H = _inputs(pack, moduli)
     # until the classical front of the drive's polarization reaches the fixed wall
-    t_end = setup.default_t_end(omega, classical_velocity(mat, pol))
+    t_end = setup.default_t_end(omega, mat.Cp, mat.Cs, pol)
     t = time.perf_counter()
     if level in ("classical", "cosserat"):
         from compare.select import cosserat_velocity

@@ -149,7 +149,7 @@ def measure_point(point: str, n: int, seed: int, workdir: str, omega: float = 0.
     setup = waves.WaveSetup(final)
     vel = {}
     for pol in "PS":
-        r = waves.run_wave(setup, pol, omega, cp=mod["Cp"])
+        r = waves.run_wave(setup, pol, omega, cp=mod["Cp"], cs=mod["Cs"])
         for rel in (1, 30):
             vel[f"v{pol}_{rel}"] = tof_velocity(r, rel=rel / 100.0)
     hist = _history_summary(info["history"])

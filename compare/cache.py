@@ -14,13 +14,19 @@ from dataclasses import dataclass
 
 from powderwaves.cli import dumps, write_text_atomic
 
-# the packages (folders, or files) whose source files make the code version of each stage
-STAGE_CODE = {"packing": ("dem", "powderwaves"), "moduli": ("dem", "powderwaves"),
-              "waves": ("dem", "powderwaves"),
-              "continuum": ("cosserat", "powderwaves", "compare/study.py", "compare/contrast.py"),
-              "dispersion": ("dem", "powderwaves", "compare/dispersion.py"),
-              "fit": ("cosserat", "powderwaves", "compare/fit.py", "compare/dispersion.py"),
-              "contrast": ("cosserat", "powderwaves", "compare/contrast.py", "compare/fit.py"),
+# the packages (folders, or files) whose source files make the code version of each stage: the
+# models' packages and every compare module that runs the stage (its compare.stages module and
+# what that imports), so that a change of the code that computes a stage changes its key. The
+# orchestration (compare.study) passes everything a stage computes from through the entry's
+# parameters and dependencies, which the key hashes as well.
+STAGE_CODE = {"packing": ("dem", "powderwaves", "compare/stages/packing.py"),
+              "moduli": ("dem", "powderwaves", "compare/stages/moduli.py"),
+              "waves": ("dem", "powderwaves", "compare/stages/waves.py"),
+              "continuum": ("cosserat", "powderwaves", "compare/stages/continuum.py", "compare/media.py"),
+              "dispersion": ("dem", "powderwaves", "compare/dispersion.py", "compare/stages/dispersion.py"),
+              "fit": ("cosserat", "powderwaves", "compare/fit.py", "compare/dispersion.py", "compare/stages/fit.py"),
+              "contrast": ("cosserat", "powderwaves", "compare/contrast.py", "compare/media.py", "compare/fit.py",
+                           "compare/stages/contrast.py"),
               "report": ("compare", "dem", "cosserat", "powderwaves")}
 # figure code, and the stages that draw no figure: an edit of a plot's style recomputes only
 # the stages that draw (contrast, report), not the packings and wave runs

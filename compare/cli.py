@@ -112,7 +112,7 @@ def _add_fit_contrast(sub):
                    "continuum's P wave does not depend on alpha)")
     f.add_argument("--out", required=True, help="output folder (fit.json, fit.png, fit.pdf; created if missing, its parent must exist)")
     f.add_argument("--json", action="store_true", help="print one JSON object as the last line")
-    c = sub.add_parser("contrast", help="DEM waves against classical, static-moduli and fitted continua")
+    c = sub.add_parser("contrast", help="DEM waves against the classical, cosserat-static, cosserat-omega0 and cosserat-fit continua")
     c.add_argument("waves", help="DEM waves HDF5 (dem waves)")
     c.add_argument("--moduli", required=True, help="moduli JSON of the packing (dem moduli --json / --out)")
     c.add_argument("--fit", default=None, help="fit.json of compare fit (adds the fitted medium)")

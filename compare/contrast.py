@@ -15,11 +15,12 @@ free length (``run.length``, distances from the driven wall's face), drive ampli
   kinetic energy while it is driven, t < 2π/ω, and not after, when the wall is at rest);
 * the largest coherent (slice-mean) and incoherent (within-slice, DEM only) rotation [rad].
 
-Models (``models`` overrides): ``classical``: isotropic elasticity with the moduli's C11 and
-G (the reduced Cosserat medium with α = 10⁻⁹ G, β = γ = 0: the rotation decouples and u
-obeys classical elasticity, C_p = √(C11/ρ), C_s = √(G/ρ)); ``static``: the reduced Cosserat
-medium with the static moduli (C11, G, α static, ρ, J); ``fitted``: the medium of
-``compare fit`` (its fit.json, a :class:`compare.fit.CosseratFit` or a Material), when given.
+Media (``models`` overrides; the names of :mod:`compare.media`): ``classical`` (isotropic
+elasticity with the moduli's C11 and G), ``cosserat-static`` (the reduced Cosserat medium
+with the body-moment α), ``cosserat-omega0`` (α = J ω0²/4 from the measured free rotation,
+when the moduli have ω0) and ``cosserat-fit`` (the medium of ``compare fit``: its fit.json, a
+:class:`compare.fit.CosseratFit` or a Material), when given. A medium given as runs (a waves
+path or a list of WaveRun: the study passes its continuum stage's) is read, not solved.
 
 Error metrics, per model and observable: for a velocity v, the relative error
 v_model/v_DEM − 1 at each (polarization, ω), summarized by its root mean square over the
@@ -30,24 +31,19 @@ times (f is dimensionless, in [0, 1]), the model's curve interpolated on the DEM
 """
 from __future__ import annotations
 
-import json
 import math
 import os
 
 import numpy as np
 
-from cosserat.material import Material, make_material
+from cosserat.material import Material
 from powderwaves import observables as obs
 from powderwaves.errors import InputError
 
+from .media import CLASSICAL_ALPHA, COLORS, fitted_material  # noqa: F401 - one vocabulary (compare.media)
+from .media import material as medium_material
+
 THRESHOLDS = (0.01, 0.02, 0.05, 0.1, 0.3, 0.5)
-COLORS = {"dem": "k", "classical": "C0", "static": "C1", "fitted": "C2"}
-
-
-# "classical": the reduced Cosserat medium with a vanishing couple modulus, α = 1e-9 G: the
-# rotations decouple and u obeys classical elasticity with the same C11, G, ρ (one definition,
-# also used by compare.study)
-CLASSICAL_ALPHA = 1e-9
 
 def _runs_of(src):
     """(attrs, runs) of a waves path, an (attrs, runs) pair or a list of WaveRun."""
@@ -65,29 +61,7 @@ def _runs_of(src):
 
 
 def _fitted_material(fit) -> Material:
-    if isinstance(fit, Material):
-        return fit
-    if hasattr(fit, "material"):
-        return fit.material
-    if isinstance(fit, (str, os.PathLike)):
-        path = os.fspath(fit)
-        if not os.path.exists(path):
-            raise InputError(f"fit file not found: {path}")
-        with open(path) as f:
-            text = f.read()
-        try:
-            d = json.loads(text.strip().splitlines()[-1])
-        except (ValueError, IndexError):
-            raise InputError(f"{path}: not a fit JSON (compare fit's fit.json)")
-        fit = d
-    if isinstance(fit, dict):
-        m = fit.get("material", fit)
-        try:
-            return make_material(**{q: m[q] for q in ("C11", "G", "alpha", "rho", "J")},
-                                 beta=m.get("beta", 0.0) or 0.0, gamma=m.get("gamma", 0.0) or 0.0)
-        except KeyError as e:
-            raise InputError(f"fit lacks the material parameter {e}")
-    raise InputError(f"fit must be a fit.json path, a CosseratFit or a Material, got {type(fit).__name__}")
+    return fitted_material(fit)
 
 
 def measure(run, thresholds=THRESHOLDS, width: float = 10.0, skip: float = 5.0) -> dict:
@@ -169,16 +143,16 @@ class Contrast:
         if models is None:
             if mod is None:
                 raise InputError("moduli are needed to build the continuum models")
-            G = float(mod.get("G", mod.get("mu")))
-            base = dict(C11=float(mod["C11"]), G=G, rho=float(mod["rho"]), J=float(mod["J"]))
             if mod.get("alpha") is None:
                 raise InputError("moduli lack the static couple modulus 'alpha'")
-            models = {"classical": make_material(alpha=CLASSICAL_ALPHA * G, **base),
-                      "static": make_material(alpha=float(mod["alpha"]), **base)}
+            models = {"classical": medium_material("classical", mod),
+                      "cosserat-static": medium_material("cosserat-static", mod)}
+            if mod.get("omega0"):
+                models["cosserat-omega0"] = medium_material("cosserat-omega0", mod)
             if fit is not None:
-                models["fitted"] = _fitted_material(fit)
+                models["cosserat-fit"] = _fitted_material(fit)
         elif fit is not None:
-            models = {**models, "fitted": _fitted_material(fit)}
+            models = {**models, "cosserat-fit": _fitted_material(fit)}
         self.materials = {n: (m.to_dict() if isinstance(m, Material) else None) for n, m in models.items()}
         given = {}
         for name, m in models.items():
@@ -371,6 +345,13 @@ class Contrast:
                             a.plot(w[miss], np.full(miss.sum(), 0.03 + 0.05 * n_s), marker="v", mfc="none", ls="none", color=c,
                                    transform=a.get_xaxis_transform(), clip_on=False)
                     a.set_xscale("log")
+                    if len(w) > 1:  # only the swept ω labelled: the log axis's minor labels overlap
+                        from matplotlib.ticker import FixedLocator, NullFormatter, NullLocator
+
+                        a.xaxis.set_major_locator(FixedLocator(sorted(set(w))))
+                        a.set_xticklabels([f"{x:g}" for x in sorted(set(w))], fontsize=7)
+                        a.xaxis.set_minor_locator(NullLocator())
+                        a.xaxis.set_minor_formatter(NullFormatter())
                     a.set_xlabel(r"$\omega$ [$\omega^*$]")
                     cl = r"$C_p$" if pol == "P" else r"$C_s$"
                     a.set_ylabel(rf"$v_{{\rm {lab.split('-')[0]}}}$ / {cl}" if rows[0]["C"] else

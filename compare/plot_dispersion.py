@@ -117,3 +117,47 @@ def density_of_states(d, ax=None):
     ax.plot([], [], ".", ms=4, color="tab:blue", label="$P_n$ of each mode")
     sty.legend_outside(ax, side="below")
     return ax
+
+
+def dispersion_map_media(d, materials: dict, ax=None, **kw):
+    """:func:`dispersion_map` with every continuum medium's branches and band gap overlaid, one
+    colour per medium (compare.media.COLORS): L on S_L; the transverse acoustic (dashed) and
+    optical (dotted) branches on S_T and S_R; the gap's edges as thin horizontal lines on the
+    right edge of S_T and S_R (a filled band per medium would hide the map). ``materials``:
+    {medium: Material}. Returns the axes."""
+    from cosserat.dispersion import branches
+
+    from .media import COLORS
+
+    ax = dispersion_map(d, ax=ax, material=None, **kw)
+    k_top = float(ax[0].get_xlim()[1])
+    kk = np.linspace(0.0, k_top, 300)
+    for m, mat in materials.items():
+        if mat is None:
+            continue
+        c = COLORS.get(m, "gray")
+        br = branches(mat, kk)
+        ax[0].plot(kk, br["L"], "-", lw=1.1, color=c, label=m)
+        gap = mat.band_gap
+        for a in ax[1:]:
+            a.plot(kk, br["T_acoustic"], "--", lw=1.0, color=c)
+            a.plot(kk, br["T_optical"], ":", lw=1.3, color=c)
+            if gap[1] > gap[0] and m != "classical":  # the classical medium's α → 0 leaves no gap
+                for g in gap:
+                    a.plot([0.8 * k_top, k_top], [g, g], "-", lw=2.2, color=c, solid_capstyle="butt")
+    for a in ax:
+        a.set_xlim(0.0, k_top)
+    fig = ax[0].figure
+    for leg in list(fig.legends):
+        leg.remove()
+    seen = {}
+    for a in ax:
+        for h, lab in zip(*a.get_legend_handles_labels()):
+            seen.setdefault(lab, h)
+    from matplotlib.lines import Line2D
+
+    seen["transverse acoustic (dashed), optical (dotted)"] = Line2D([], [], color="0.3", ls="--")
+    seen["band gap edges (bars at the right)"] = Line2D([], [], color="0.3", lw=2.2)
+    loc = "outside lower center" if fig.get_layout_engine() is not None else "lower center"
+    fig.legend(list(seen.values()), list(seen), loc=loc, ncol=min(len(seen), 4), fontsize=8)
+    return ax

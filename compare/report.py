@@ -26,6 +26,9 @@ from powderwaves.cli import dumps, write_text_atomic
 from powderwaves.style import figure_style, savefig
 
 MODULI_KEYS = ("C11", "C22", "C12", "G", "B", "alpha", "alpha_affine", "omega0", "rho", "J", "Cp", "Cs")
+# how well the static (body-moment) α is posed: dem.moduli.static_alpha_conditioning
+ALPHA_KEYS = ("alpha", "alpha_floppy_fraction", "alpha_near_floppy_share", "alpha_without_near_floppy",
+              "alpha_omega0", "alpha_ill_posed")
 # the seed's published numbers (Buklakov, Roux & Grekova 2023, §2.2 and §3.3)
 SEED = {"phi": 0.80, "z": 3.5, "C11": 0.46, "C11_spread": 0.02, "G": 0.16, "alpha": 0.158, "omega0": 4.7,
         "Cp": 0.640, "Cs": 0.385, "energy_drop_S": 0.25, "energy_drop_P": 1.0}
@@ -44,7 +47,6 @@ def seed_note(packing: dict) -> str:
         text += (" They are not the seed's material state: every comparison with the seed's numbers is "
                  "provisional, a prediction of a different state.")
     return text
-COST_ORDER = ("classical", "cosserat-static", "cosserat-fit")  # cheapest first
 
 
 def _mean_std(vals):
@@ -55,11 +57,15 @@ def _mean_std(vals):
 
 
 def _observe(run, o) -> dict:
+    """The observables of one run: the time of flight at ``rel`` (the bulk), the DEM's
+    precursors (the front at ``front_rel`` × A, the first signal at ``first_rel`` × each slice's
+    maximum), the energy velocity, the final near-wall energy fraction."""
     frac = obs.energy_fraction_near_wall(run, o.near_wall)
     fin = frac[np.isfinite(frac)]
     return {"tof_velocity": obs.tof_velocity(run, rel=o.rel, skip=o.skip),
+            "front_velocity": obs.tof_velocity(run, rel=o.front_rel, skip=o.skip),
             "energy_velocity": obs.energy_velocity(run, rel_energy=o.rel_energy, skip=o.skip),
-            "first_signal_velocity": obs.first_signal_velocity(run, rel=o.rel, skip=o.skip),
+            "first_signal_velocity": obs.first_signal_velocity(run, rel=o.first_rel, skip=o.skip),
             "energy_fraction_near_wall": float(fin[-1]) if len(fin) else float("nan"),
             "energy_drift": obs.energy_drift(run), "t_end": float(run.time[-1]) if len(run.time) else float("nan")}
 
@@ -88,20 +94,17 @@ def energy_drop(omegas, v):
     return None
 
 
-# the study's continuum run that stands for each model level of compare.select
-LEVEL_RUN = {"classical": "classical", "cosserat": "cosserat-static", "fem1d": "cosserat-static",
-             "fem2d": "cosserat-static", "dem": "dem"}
+# the wave observables a continuum is asked (the DEM's precursors are reported, not asked)
+WAVE_QUESTIONS = ("tof_velocity", "energy_velocity", "energy_fraction_near_wall")
 
 
-def model_selection(scene, material, checked: dict) -> list[dict]:
-    """For each question of the scene (polarization × ω × observable of ``[observables] which``
-    that compare.select answers), the cheapest model level whose estimated error is within the
-    scene's tolerance, and why (:func:`compare.select.choose` on ``material``, the reduced
-    Cosserat medium of the first sample's static moduli, with the chart that ships with the
-    package); ``[study] force_model`` forces the level of that model. ``checked`` (the
-    post-run comparison of this report): the measured error against the DEM of the study's run
-    that stands for the chosen level (:data:`LEVEL_RUN`), and whether it is within tolerance."""
+def before_the_runs(scene, material, medium: str) -> list[dict]:
+    """For each wave question of the scene that compare.select answers, the level chosen before
+    the runs (:func:`compare.select.choose` on ``material``, the ``medium`` built from the
+    first sample's moduli, with the chart that ships with the package), as (level, medium) of
+    :mod:`compare.choice`; ``[study] force_model`` forces the level of that medium."""
     from . import select
+    from .choice import SELECT_LEVEL
 
     if material is None:
         return []
@@ -114,17 +117,166 @@ def model_selection(scene, material, checked: dict) -> list[dict]:
     for p in ex.polarizations:
         for w in ex.omegas:
             for n in o.which:
-                if select.ALIASES.get(n, n) not in select.OBSERVABLES:
-                    continue  # first_signal_velocity: no model level estimates it
+                if n not in WAVE_QUESTIONS:
+                    continue
                 q = select.Question(p, w, n, threshold=o.rel, width=o.near_wall)
                 c = select.choose(q, material, o.tolerance, force=force, chart=chart)
-                run = LEVEL_RUN[c.model]
-                chk = checked.get(f"{p}|{w:g}", {}).get(n, {})
-                meas = 0.0 if run == "dem" else (chk.get("relative_error") or {}).get(run)
-                out.append({"polarization": p, "omega": w, "observable": n, "level": c.model, "reason": c.reason,
-                            "estimated_error": c.estimate.get("error"), "run": run, "measured_error": meas,
-                            "within_tolerance": None if meas is None else bool(meas <= o.tolerance)})
+                lev, med = SELECT_LEVEL[c.model]
+                out.append({"polarization": p, "branch": None, "omega": w, "observable": n, "k": None,
+                            "level": lev, "medium": medium if med == "medium" else med, "select_level": c.model,
+                            "reason": c.reason, "estimated_error": c.estimate.get("error")})
     return out
+
+
+def _analytic(medium_mat, polarization: str, omega: float):
+    """(value, cost_s) of the plane-wave velocity of a medium [d_max ω*]: C_p or C_s for the
+    classical medium, the reduced Cosserat group velocity at ω otherwise (NaN in a band gap)."""
+    import time
+
+    from . import select
+
+    t0 = time.perf_counter()
+    v = select.cosserat_velocity(medium_mat, polarization, omega)
+    return v, time.perf_counter() - t0
+
+
+def _gap(medium: str, mat):
+    """The medium's band gap [ω*], None where it has none (the classical medium: α → 0 leaves a
+    gap of width ~√(α/J) at ω ~ 0, an artefact of the decoupling, not a gap)."""
+    g = mat.band_gap
+    return None if medium == "classical" or not g[1] > g[0] else list(g)
+
+
+def _n_within(rows, questions, tolerance) -> int:
+    """How many of ``questions`` some continuum level answers within ``tolerance``."""
+    from .choice import question_key
+
+    ok = {question_key(r) for r in rows if r["level"] != "dem" and r["error"] is not None and r["error"] <= tolerance}
+    return sum(question_key(q) in ok for q in questions)
+
+
+def cost_accuracy(scene, pl, summary: dict, materials: dict, dispersion_obj=None) -> list[dict]:
+    """One row per question and level (polarization, omega, observable, level, medium, cost_s,
+    error, value, dem): the wave questions answered by the analytic plane wave of each medium,
+    by the study's continuum runs (``fem{dim}d``, cost: the mean compute time of the runs of the
+    samples) and by the DEM (its runs' time); and, with ``dispersion_obj`` (the first sample's
+    compare.dispersion.Dispersion), each branch's ω and width at ``branch_k`` sampled k, answered
+    by each medium's dispersion relation and by the DEM's dispersion stage (its time)."""
+    import time
+
+    from .choice import absolute_error, relative_error
+
+    ex, o = scene.experiment, scene.observables
+    lev_fe = f"fem{scene.continuum.dim}d"
+    rows = []
+
+    def mean_seconds(entries):
+        v = [e.seconds() for e in entries if e.done]
+        return float(np.mean(v)) if v else None
+
+    for p in ex.polarizations:
+        for w in ex.omegas:
+            key = f"{p}|{w:g}"
+            dem_cost = mean_seconds([pl.waves[(s, p, w)] for s in ex.samples])
+            for n in o.which:
+                if n not in WAVE_QUESTIONS:
+                    continue
+                ref = summary["dem"][key][n]["mean"]
+                err = absolute_error if n == "energy_fraction_near_wall" else relative_error
+                base = {"polarization": p, "branch": None, "omega": w, "observable": n, "k": None, "dem": ref}
+                rows.append({**base, "level": "dem", "medium": "dem", "cost_s": dem_cost, "error": 0.0, "value": ref})
+                for m, mat in materials.items():
+                    if mat is None or m.endswith("_error"):
+                        continue
+                    if n != "energy_fraction_near_wall":
+                        v, c = _analytic(mat, p, w)
+                        v = v if math.isfinite(v) else None
+                        rows.append({**base, "level": "analytic", "medium": m, "cost_s": c,
+                                     "error": err(v, ref), "value": v})
+                    if key in summary.get(m, {}):
+                        v = summary[m][key][n]["mean"]
+                        rows.append({**base, "level": lev_fe, "medium": m,
+                                     "cost_s": mean_seconds([pl.continuum[(m, s, p, w)] for s in ex.samples]),
+                                     "error": err(v, ref), "value": v})
+    d = dispersion_obj
+    if d is not None and o.branches:
+        from cosserat.dispersion import branches as cbranches
+
+        disp_cost = mean_seconds(list(pl.dispersion.values()))
+        ks = np.asarray(d.k, float)
+        idx = np.unique(np.linspace(0, len(ks) - 1, o.branch_k).round().astype(int))
+        names = {"L": "L", "T": "T_acoustic", "R": "T_optical"}
+        for b in o.branches:
+            pol = "P" if b == "L" else "S"
+            for i in idx:
+                k = float(ks[i])
+                wd = float(d.omega[b][i])
+                if not math.isfinite(wd):
+                    continue
+                eta = float(d.eta[b][i]) if hasattr(d, "eta") else 0.0
+                wid = max(float(d.width[b][i]) - eta, 0.0) if math.isfinite(d.width[b][i]) else None
+                for obs_name, ref in ((f"omega_{b}", wd), (f"width_{b}", wid)):
+                    base = {"polarization": pol, "branch": b, "omega": wd, "observable": obs_name, "k": k,
+                            "dem": ref}
+                    rows.append({**base, "level": "dem", "medium": "dem", "cost_s": disp_cost, "error": 0.0,
+                                 "value": ref})
+                    for m, mat in materials.items():
+                        if mat is None or m.endswith("_error"):
+                            continue
+                        t0 = time.perf_counter()
+                        v = float(cbranches(mat, [k])[names[b]][0])
+                        c = time.perf_counter() - t0
+                        if obs_name.startswith("omega"):
+                            e = relative_error(v, ref)
+                            val = v
+                        else:  # a continuum line has no width: the error is the DEM's HWHM / ω
+                            val = 0.0
+                            e = None if ref is None else ref / wd
+                        rows.append({**base, "level": "analytic", "medium": m, "cost_s": c, "error": e, "value": val})
+    return rows
+
+
+IDENTIFIABLE_SPREAD = 0.3  # a fitted parameter is identified when its spread is below this fraction of it
+
+
+def identifiability(fit, models, material_errors) -> dict | None:
+    """Whether the fit identifies its free parameters on these samples, and why not: it
+    converged, no parameter at a bound, and each free parameter's bootstrap sd (else its
+    standard error) below :data:`IDENTIFIABLE_SPREAD` of its value."""
+    if fit is None:
+        return None
+    if "error" in fit:
+        return {"identifiable": False, "text": "The fit is not identifiable here: " + fit["error"]
+                + (" The medium cosserat-fit is therefore not run." if "cosserat-fit" in models else "")}
+    spread = fit.get("bootstrap_std") or fit.get("stderr") or {}
+    why = []
+    if not fit.get("success"):
+        why.append("the least squares did not converge")
+    if fit.get("at_bound"):
+        why.append(f"{', '.join(map(str, fit['at_bound']))} at a bound")
+    for k in fit.get("free") or []:
+        v, e = (fit.get("params") or {}).get(k), spread.get(k)
+        if v is None or e is None or not (math.isfinite(v) and math.isfinite(e)):
+            why.append(f"{k} has no measured spread")
+        elif abs(v) <= 1e-9 * max(abs(e), 1e-300) or abs(v) < 1e-12:
+            why.append(f"{k} fitted to 0 (± {e:.2g}): the data do not tell it from 0")
+        elif abs(e / v) > IDENTIFIABLE_SPREAD:
+            rel = abs(e / v)
+            why.append(f"{k} = {v:.3g} ± {e:.2g} ({'> 1000' if rel > 10 else f'{100 * rel:.0f}'} % > "
+                       f"{100 * IDENTIFIABLE_SPREAD:g} %)")
+    free = ", ".join(fit.get("free") or [])
+    held = ", ".join(k for k in (fit.get("params") or {}) if k not in (fit.get("free") or []))
+    n = fit.get("n_samples")
+    if why:
+        text = (f"The fit of {free} (held: {held}) is not identifiable on {n} sample(s): " + "; ".join(why) + ".")
+    else:
+        text = (f"The fit of {free} (held: {held}) is identifiable on {n} sample(s): every free parameter's spread "
+                f"is below {100 * IDENTIFIABLE_SPREAD:g} % of it.")
+    if "cosserat-fit" not in models:
+        text += " The medium cosserat-fit is not among the scene's [continuum] models."
+    elif "cosserat-fit" in material_errors:
+        text += " The medium cosserat-fit could not be built: " + material_errors["cosserat-fit"]
+    return {"identifiable": not why, "text": text, "reasons": why}
 
 
 def build_report(scene, pl, outdir: str, continuum_material) -> dict:
@@ -150,8 +302,14 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
                                                                    "stress_yy", "shear_stress_ratio", "shear_strain")}
                              for s in seeds},
                **{k: _mean_std([packs[s][k] for s in seeds]) for k in ("phi", "z", "rattler_fraction")}}
+    for s in seeds:  # the couple modulus of the free rotation, α = J ω0²/4 (medium cosserat-omega0)
+        w0, J = mods[s].get("omega0"), mods[s].get("J")
+        mods[s]["alpha_omega0"] = (J * w0 ** 2 / 4) if (w0 and J) else None
     moduli = {"samples": {str(s): {k: mods[s].get(k) for k in MODULI_KEYS} for s in seeds},
-              **{k: _mean_std([mods[s].get(k) for s in seeds]) for k in MODULI_KEYS}}
+              **{k: _mean_std([mods[s].get(k) for s in seeds]) for k in MODULI_KEYS + ("alpha_omega0",)},
+              "alpha_samples": {str(s): {k: mods[s].get(k) for k in ALPHA_KEYS} for s in seeds},
+              "alpha_ill_posed_rule": mods[seeds[0]].get("alpha_ill_posed_rule"),
+              "alpha_near_floppy_modes": mods[seeds[0]].get("alpha_near_floppy_modes")}
     if scene.report.force_network:
         from dem.io import read_packing
         from dem.plot import force_network
@@ -168,21 +326,20 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
     fit_entry = pl.fit.get("all")
     fit_res = fit_entry.load() if fit_entry is not None else None
     fit_file = fit_entry.path("fit.json") if fit_res and "file" in fit_res else None
-    materials = {}
+    materials, material_errors = {}, {}
     for m in scene.models:
         try:
             materials[m] = continuum_material(m, rec0, fit_file)
-        except Exception as e:  # noqa: BLE001 - a model that cannot run is reported, not fatal here
-            materials[m] = None
-            materials[m + "_error"] = str(e)
-    mat_static = materials.get("cosserat-static")
+        except Exception as e:  # noqa: BLE001 - a medium that cannot be built is reported, not fatal here
+            material_errors[m] = str(e)
 
     # ---- dispersion
     dispersion = {}
+    disp0 = None
     if pl.dispersion:
         import pickle
 
-        from cosserat.dispersion import band_gap
+        from .plot_dispersion import dispersion_map_media
 
         for s, e in pl.dispersion.items():
             with open(e.path("dispersion.pkl"), "rb") as f:
@@ -192,13 +349,12 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
                                   "omega0_shoulder": getattr(d, "omega0_shoulder", None), "method": d.method,
                                   "direction": d.direction}
             if s == seeds[0]:
+                disp0 = d
                 with figure_style() as plt:
-                    ax = d.plot(material=mat_static or materials.get("classical"))
+                    ax = dispersion_map_media(d, materials)
                     figs["dispersion_map"] = _save(ax[0].figure, figdir, "dispersion_map", fmts)
                     plt.close(ax[0].figure)
-        if mat_static is not None:
-            g = band_gap(mat_static)
-            dispersion["band_gap_cosserat_static"] = list(g) if g else None
+        dispersion["band_gaps"] = {m: _gap(m, x) for m, x in materials.items()}
 
     # ---- waves: observables of every run
     models = ["dem"] + scene.models
@@ -207,31 +363,47 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
         table["dem"].setdefault(f"{p}|{w:g}", {})[str(s)] = _observe(_read(e), o)
     for (m, s, p, w), e in pl.continuum.items():
         table[m].setdefault(f"{p}|{w:g}", {})[str(s)] = _observe(_read(e), o)
-    names = ("tof_velocity", "energy_velocity", "first_signal_velocity", "energy_fraction_near_wall")
+    names = ("tof_velocity", "front_velocity", "energy_velocity", "first_signal_velocity", "energy_fraction_near_wall")
     summary = {m: {k: {n: _mean_std([v[n] for v in per.values()]) for n in names} for k, per in t.items()}
                for m, t in table.items()}
 
-    # ---- model choice: the cheapest continuum within the tolerance of the DEM, per observable
-    choices = {}
-    for p in ex.polarizations:
-        for w in ex.omegas:
-            k = f"{p}|{w:g}"
-            for n in o.which:
-                ref = summary["dem"][k][n]["mean"]
-                errs = {}
-                for m in [m for m in COST_ORDER if m in scene.models]:
-                    v = summary[m][k][n]["mean"]
-                    errs[m] = (abs(v - ref) / abs(ref)) if (v is not None and ref not in (None, 0)) else None
-                ok = [m for m, er in errs.items() if er is not None and er <= o.tolerance]
-                choices.setdefault(k, {})[n] = {
-                    "dem": ref, "relative_error": errs, "choice": ok[0] if ok else "dem",
-                    "why": (f"{ok[0]} is the cheapest model within {o.tolerance:g} of the DEM" if ok else
-                            f"no continuum within {o.tolerance:g} of the DEM: the DEM is needed")
-                    if ref is not None else "the DEM measured nothing here"}
+    # ---- cost against accuracy of every level, measured in this study, and the choices made
+    # before the runs (compare.select) checked against it
+    from .choice import check, level_order, own_choice
 
-    # ---- the model each question needs, chosen before the runs (compare.select), and checked
-    # against the DEM by the runs of the study
-    selection = model_selection(scene, mat_static, choices)
+    rows = cost_accuracy(scene, pl, summary, materials, disp0)
+    before_medium = "cosserat-omega0" if "cosserat-omega0" in materials else "cosserat-static"
+    before = before_the_runs(scene, materials.get(before_medium), before_medium)
+    checked = check(before, rows, o.tolerance)
+    own = own_choice(rows, o.tolerance)
+    questions = []
+    for k, r in own.items():
+        if r is None:
+            continue
+        questions.append({"polarization": k[0], "branch": k[1], "omega": k[2], "observable": k[3], "k": k[4],
+                          "dem": r["dem"], "level": r["level"], "medium": r["medium"], "error": r["error"],
+                          "cost_s": r["cost_s"]})
+    wave_q = [q for q in questions if q["branch"] is None]
+    disp_q = [q for q in questions if q["branch"] is not None]
+    model_choice = {
+        "tolerance": o.tolerance, "questions": questions,
+        "answered_by_a_continuum": {"wave": sum(q["level"] != "dem" for q in wave_q), "wave_of": len(wave_q),
+                                    "dispersion": sum(q["level"] != "dem" for q in disp_q),
+                                    "dispersion_of": len(disp_q)},
+        # whatever its cost: some continuum level within the tolerance of the DEM
+        "within_tolerance_by_a_continuum": {
+            "wave": _n_within(rows, wave_q, o.tolerance), "wave_of": len(wave_q),
+            "dispersion": _n_within(rows, disp_q, o.tolerance), "dispersion_of": len(disp_q)},
+        "before_the_runs": {"medium": before_medium, **checked},
+        "level_order": level_order(rows),
+        "rule": ("After the runs: the cheapest level (levels ranked by the median of their measured costs in this "
+                 "study, the DEM among them) whose error against the DEM is within the tolerance (relative for "
+                 "velocities and frequencies, absolute for the energy fraction, HWHM/omega for a width). Before the runs: compare.select on the "
+                 f"{before_medium} medium of the first sample's moduli with the shipped chart; a continuum choice "
+                 "held when its measured error is within the tolerance, a DEM choice when no continuum level was")}
+    fca = cost_accuracy_figure(rows, own, o.tolerance, figdir, fmts)
+    if fca:
+        figs["cost_accuracy"] = fca
 
     # ---- energy velocity drop (DEM)
     drops = {}
@@ -241,7 +413,9 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
 
     # ---- wave figures (first sample): fields at the lowest and highest ω, DEM and continuum
     s0 = seeds[0]
-    cmodel = "cosserat-static" if "cosserat-static" in scene.models else scene.models[0]
+    # the wave figures set the DEM beside one medium: the first of these the study has
+    cmodel = next((m for m in ("cosserat-fit", "cosserat-omega0", "cosserat-static", "classical")
+                   if m in scene.models), scene.models[0])
     with figure_style() as plt:
         for p in ex.polarizations:
             for w in sorted({min(ex.omegas), max(ex.omegas)}):
@@ -287,12 +461,13 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
         # ---- velocities and energy fractions against ω, every model
         fig, ax = plt.subplots(len(ex.polarizations), 3, figsize=(14, 3.6 * len(ex.polarizations)), squeeze=False,
                                constrained_layout=True)
-        styles = {"dem": ("k", "o-"), "classical": ("tab:blue", "s--"), "cosserat-static": ("tab:red", "^--"),
-                  "cosserat-fit": ("tab:green", "v--")}
+        from .media import COLORS, MARKERS
+
+        styles = {m: (COLORS[m], MARKERS[m] + ("-" if m == "dem" else "--")) for m in COLORS}
         ws = sorted(ex.omegas)
         for row, p in zip(ax, ex.polarizations):
             for a, n, lab in zip(row, ("tof_velocity", "energy_velocity", "energy_fraction_near_wall"),
-                                 ("time of flight [$d_{\\max}\\omega^*$]", "energy front [$d_{\\max}\\omega^*$]",
+                                 (f"time of flight at {100 * o.rel:g} % of A [$d_{{\\max}}\\omega^*$]", "energy front [$d_{\\max}\\omega^*$]",
                                   f"final energy fraction within {o.near_wall:g} $d_{{\\max}}$")):
                 for m in models:
                     c, st = styles.get(m, ("gray", "x-"))
@@ -305,6 +480,12 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
                     if miss.any():  # a frequency with no measured value is shown, not dropped
                         a.plot(np.array(ws)[miss], np.zeros(miss.sum()), "x", color=c, ms=7,
                                label=f"{'DEM' if m == 'dem' else m}: not measured")
+                if n == "tof_velocity":  # the DEM's precursors beside its bulk arrival
+                    for pn, ls, lab_ in (("front_velocity", ":", f"DEM front at {100 * o.front_rel:g} % of A (precursor)"),
+                                         ("first_signal_velocity", "-.",
+                                          f"DEM first signal at {100 * o.first_rel:g} % of each slice's max (precursor)")):
+                        yv = [summary["dem"][f"{p}|{w:g}"][pn]["mean"] for w in ws]
+                        a.plot(ws, [np.nan if v is None else v for v in yv], ls=ls, color="0.35", lw=1.2, label=lab_)
                 if n != "energy_fraction_near_wall":
                     ref = moduli["Cp" if p == "P" else "Cs"]["mean"]
                     if ref:
@@ -364,15 +545,19 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
     if fit and "error" not in fit and "alpha" in (fit.get("params") or {}):
         alpha_fit = {"mean": fit["params"]["alpha"], "std": (fit.get("bootstrap_std") or fit.get("stderr") or {}).get("alpha"),
                      "n": fit.get("n_samples")}
-    ours = {"phi": packing["phi"], "z": packing["z"], **{k: moduli[k] for k in ("C11", "G", "alpha", "omega0", "Cp", "Cs")},
+    ours = {"phi": packing["phi"], "z": packing["z"],
+            **{k: moduli[k] for k in ("C11", "G", "alpha", "omega0", "Cp", "Cs", "alpha_omega0")},
+            "alpha_ill_posed_samples": [s for s, d in moduli["alpha_samples"].items() if d.get("alpha_ill_posed")],
+            "alpha_convention": "project: body moment m = 4 alpha <theta>; seed's alpha = m/<theta> = 4 alpha",
             "alpha_fit": alpha_fit, "tof_P_lowest_omega": tof_lo["P"], "tof_S_lowest_omega": tof_lo["S"],
             "lowest_omega": w_lo, "arrival_threshold": o.rel,
             "energy_drop_S": drops.get("S"), "energy_drop_P": drops.get("P")}
-    results = {"title": scene.report.title, "note": seed_note(packing), "scene": scene.as_dict(), "versions": versions,
-               "packing": packing, "moduli": moduli, "materials": {m: (v.to_dict() if hasattr(v, "to_dict") else v)
-                                                                   for m, v in materials.items()},
+    fit_identifiable = identifiability(fit, scene.models, material_errors)
+    results = {"title": scene.report.title, "fit_identifiable": fit_identifiable, "note": seed_note(packing), "scene": scene.as_dict(), "versions": versions,
+               "packing": packing, "moduli": moduli, "materials": {m: v.to_dict() for m, v in materials.items()},
+               "material_errors": material_errors,
                "dispersion": dispersion, "waves": {"per_sample": table, "summary": summary},
-               "energy_velocity_drop": drops, "model_choice": choices, "model_selection": selection, "fit": fit, "contrast": contrast, "seed_paper": SEED, "ours": ours,
+               "energy_velocity_drop": drops, "model_choice": model_choice, "cost_accuracy": rows, "fit": fit, "contrast": contrast, "seed_paper": SEED, "ours": ours,
                "timings": timings, "figures": {k: os.path.basename(v) for k, v in figs.items()},
                "units": {"moduli": "K_N", "velocity": "d_max omega*", "omega": "omega*", "length": "d_max",
                          "time": "t0", "rho": "m/d_max^2", "J": "m"}}
@@ -382,6 +567,120 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
 
 
 # ------------------------------------------------------------------------------ HTML
+def _x4(d):
+    """A {mean, std, n} in the project's α convention as the seed's (× 4)."""
+    if not d or d.get("mean") is None:
+        return d
+    return {"mean": 4 * d["mean"], "std": None if d.get("std") is None else 4 * d["std"], "n": d.get("n")}
+
+
+def _ill(o) -> str:
+    bad = o.get("alpha_ill_posed_samples") or []
+    return f" <b>(ill-posed on sample(s) {', '.join(bad)}: Moduli)</b>" if bad else ""
+
+
+def _choices_html(r, figs) -> str:
+    mc = r["model_choice"]
+    tol = mc["tolerance"]
+    a = mc["answered_by_a_continuum"]
+    w = mc["within_tolerance_by_a_continuum"]
+    b = mc["before_the_runs"]
+    out = ["<h2 id='choices'>Model choices: cost against accuracy, measured in this study</h2>",
+           "<p>Every question (an observable of one drive, or a point of a dispersion branch) answered by "
+           "each level — the analytic plane wave of each medium, the study's continuum runs, the DEM — with "
+           "its cost (wall seconds of this run on this machine: the compute time of its cache entries) and "
+           f"its error against the DEM. {html.escape(mc['rule'])}.</p>",
+           f"<p><b>Within {tol:g} of the DEM by some continuum level</b>: {w['wave']} of {w['wave_of']} wave "
+           f"questions, {w['dispersion']} of {w['dispersion_of']} dispersion questions; <b>chosen</b> (a continuum "
+           f"the cheapest level within the tolerance, levels ranked by their median cost here: "
+           f"{', '.join(mc.get('level_order', []))}): {a['wave']} wave and {a['dispersion']} dispersion "
+           "questions.</p>"]
+    if "cost_accuracy" in figs:
+        out.append(_img(figs["cost_accuracy"], "Cost against error of every level and question (colour: medium; "
+                                               "marker: level; ringed: the level the study chooses; dotted: the "
+                                               "tolerance; errors at the top edge: the level gives no answer)"))
+    rows = []
+    for q in mc["questions"]:
+        what = q["observable"] if q["branch"] is None else f"{q['observable']} at k = {q['k']:.3g}"
+        rows.append([q["polarization"], _n(q["omega"]), html.escape(what), _n(q["dem"]),
+                     html.escape(f"{q['level']} {q['medium']}" if q["level"] != "dem" else "dem"),
+                     _n(q["error"], 2), _n(q["cost_s"], 2)])
+    out.append("<details><summary>the study's choice for every question</summary>"
+               + _tbl(["pol.", "ω/ω*", "question", "DEM", "cheapest level within the tolerance", "error", "cost [s]"],
+                      rows) + "</details>")
+    if b.get("checked"):
+        sh = b.get("share_held")
+        out.append(f"<p><b>Before the runs</b> (compare.select on the {html.escape(b['medium'])} medium of the first "
+                   "sample's moduli and the chart shipped with the package): "
+                   f"{b['held']} of {b['n']} choices held when checked against this study's rows"
+                   + (f" ({100 * sh:.0f} %)" if sh is not None else "")
+                   + f"; {b['agree']} of {len(b['checked'])} are the level this study chooses.</p>")
+        out.append(_tbl(["pol.", "ω/ω*", "observable", "chosen before", "estimated error", "checked with",
+                         "measured error", "held", "this study's choice", "why"],
+                        [[x["polarization"], _n(x["omega"]), x["observable"],
+                          html.escape(f"{x['level']} {x['medium']}" if x["level"] != "dem" else "dem"),
+                          _n(x["estimated_error"], 2), html.escape(str(x["checked_with"])), _n(x["measured_error"], 2),
+                          _n(x["held"]), html.escape(f"{x['own_level']} {x['own_medium']}"
+                                                     if x["own_level"] not in (None, "dem") else str(x["own_level"])),
+                          f"<details class='why'><summary>{html.escape(x['reason'].split(':')[0])}</summary>"
+                          f"{html.escape(x['reason'])}</details>"]
+                         for x in b["checked"]]))
+    return "\n".join(out)
+
+
+def cost_accuracy_figure(rows: list, own: dict, tolerance: float, figdir: str, fmts) -> str | None:
+    """figures/cost_accuracy: error against cost, one point per level and question, in three
+    panels (velocities, energy fraction, dispersion), the study's chosen level ringed."""
+    from .media import COLORS
+
+    if not rows:
+        return None
+    marker = {"analytic": "s", "fem1d": "^", "fem2d": "D", "dem": "o"}
+    panels = [("velocities", lambda r: r["branch"] is None and r["observable"] != "energy_fraction_near_wall"),
+              ("energy fraction near the wall", lambda r: r["observable"] == "energy_fraction_near_wall"),
+              ("dispersion branches", lambda r: r["branch"] is not None)]
+    panels = [(t, f) for t, f in panels if any(f(r) for r in rows)]
+    chosen = {id(v) for v in own.values() if v is not None}
+    with figure_style() as plt:
+        fig, axs = plt.subplots(1, len(panels), figsize=(4.6 * len(panels) + 2.2, 4.0), squeeze=False,
+                                constrained_layout=True)
+        costs = [r["cost_s"] for r in rows if r["cost_s"]]
+        cmin = max(min(costs) / 3, 1e-7) if costs else 1e-6
+        floor, top = 1e-4, 10.0
+        for a, (title, f) in zip(axs[0], panels):
+            for r in rows:
+                if not f(r) or r["level"] == "dem":
+                    continue
+                x = r["cost_s"] or cmin
+                y = top if r["error"] is None else min(max(r["error"], floor), top)
+                a.plot(x, y, marker[r["level"]], color=COLORS.get(r["medium"], "gray"), ms=5, alpha=0.8, mfc="none"
+                       if r["error"] is None else None, ls="none")
+                if id(r) in chosen:
+                    a.plot(x, y, "o", ms=11, mfc="none", mec="k", mew=1.0, ls="none")
+            dem = [r for r in rows if f(r) and r["level"] == "dem" and r["cost_s"]]
+            for r in dem:
+                a.plot(r["cost_s"], floor, "o", color="k", ms=5, ls="none")
+                if id(r) in chosen:
+                    a.plot(r["cost_s"], floor, "o", ms=11, mfc="none", mec="k", mew=1.0, ls="none")
+            a.axhline(tolerance, color="0.4", ls=":", lw=1.0)
+            a.set_xscale("log")
+            a.set_yscale("log")
+            a.set_ylim(floor / 2, top * 2)
+            a.set(xlabel="cost [s, this run]", ylabel="error against the DEM", title=title)
+        from matplotlib.lines import Line2D
+
+        h = [Line2D([], [], color=c, marker="s", ls="none", label=m) for m, c in COLORS.items() if m != "dem"
+             and any(r["medium"] == m for r in rows)]
+        h += [Line2D([], [], color="0.3", marker=mk, ls="none", mfc="none", label=lv) for lv, mk in marker.items()
+              if any(r["level"] == lv for r in rows)]
+        h += [Line2D([], [], color="k", marker="o", ms=11, mfc="none", ls="none", label="chosen by this study"),
+              Line2D([], [], color="0.4", ls=":", label=f"tolerance {tolerance:g}")]
+        fig.legend(handles=h, loc="outside right upper", fontsize=8)
+        path = _save(fig, figdir, "cost_accuracy", fmts)
+        plt.close(fig)
+    return path
+
+
 def _n(v, digits=3):
     if v is None or (isinstance(v, float) and not math.isfinite(v)):
         return "—"
@@ -442,7 +741,7 @@ def _html(r, figs) -> str:
             return None
         return 0.5 * (d["stress_xx"] - d["stress_yy"]) / d["pressure"]
 
-    out.append(_tbl(["seed", "N", "Φ", "z", "z (non-rattlers)", "rattlers", "P*", "|σ<sub>xy</sub>|/P",
+    out.append(_tbl(["sample", "N", "Φ", "z", "z (non-rattlers)", "rattlers", "P*", "|σ<sub>xy</sub>|/P",
                      "(σ<sub>xx</sub> − σ<sub>yy</sub>)/2P", "cell shear γ", "max |F| [F0]", "converged", "steps"],
                     [[s, _n(d["n"]), _n(d["phi"], 4), _n(d["z"], 4), _n(d["z_nonrattler"], 4), _n(d["rattler_fraction"]),
                       _n(d["pressure"], 4), _n(d.get("shear_stress_ratio"), 2), _n(_dev(d), 2),
@@ -459,22 +758,46 @@ def _html(r, figs) -> str:
                "ω0 in ω*, C<sub>p</sub>, C<sub>s</sub> in d<sub>max</sub>ω*; spread: sample standard deviation "
                "over the samples.</p>")
     md = r["moduli"]
-    out.append(_tbl(["seed"] + list(MODULI_KEYS),
+    out.append(_tbl(["sample"] + list(MODULI_KEYS),
                     [[s] + [_n(d[k], 4) for k in MODULI_KEYS] for s, d in md["samples"].items()]
                     + [["mean ± sd"] + [_ms(md[k], 4) for k in MODULI_KEYS]]))
-    mats = {m: x for m, x in r["materials"].items() if isinstance(x, dict)}
-    if mats:
-        out.append(_tbl(["continuum model", "C11", "G", "α", "ρ", "J", "ω0 [ω*]", "band gap [ω*]"],
-                        [[m, _n(x["C11"]), _n(x["G"]), _n(x["alpha"]), _n(x["rho"]), _n(x["J"]), _n(x["omega0"]),
-                          f"{_n(x['band_gap'][0])} – {_n(x['band_gap'][1])}"] for m, x in mats.items()]))
+    out.append("<p>How well the static α is posed (dem.moduli.static_alpha_conditioning): the fraction of the "
+               "uniform body moment in the floppy modes of the backbone stiffness (no static rotation balances "
+               f"it), the share of the mean rotation carried by the {r['moduli'].get('alpha_near_floppy_modes')} "
+               "softest non-floppy modes, "
+               "and the α the moment gives without them; flagged ill-posed when "
+               + html.escape(r["moduli"].get("alpha_ill_posed_rule") or "") + ". α<sub>ω0</sub> = J ω0²/4 is the "
+               "couple modulus of the free rotation (medium cosserat-omega0). α in K<sub>N</sub>, the project's "
+               "convention (moment = 4α⟨θ⟩).</p>")
+    out.append(_tbl(["sample", "α static", "floppy fraction of the moment", "near-floppy share of ⟨θ⟩",
+                     "α without the near-floppy modes", "α(ω0) = J ω0²/4", "static α ill-posed"],
+                    [[s, _n(d.get("alpha"), 3), _n(d.get("alpha_floppy_fraction"), 2),
+                      _n(d.get("alpha_near_floppy_share"), 2), _n(d.get("alpha_without_near_floppy"), 3),
+                      _n(d.get("alpha_omega0"), 3), "<b>yes</b>" if d.get("alpha_ill_posed") else "no"]
+                     for s, d in r["moduli"]["alpha_samples"].items()]))
+    mats = r["materials"]
+    if mats or r.get("material_errors"):
+        from .media import ORIGIN
+
+        out.append(_tbl(["continuum medium", "where α comes from", "C11", "G", "α", "ρ", "J", "ω0 [ω*]",
+                         "band gap [ω*]"],
+                        [[m, html.escape(ORIGIN.get(m, "")), _n(x["C11"]), _n(x["G"]), _n(x["alpha"]), _n(x["rho"]),
+                          _n(x["J"]), _n(x["omega0"]),
+                          (f"{_n(x['band_gap'][0])} – {_n(x['band_gap'][1])}" if x["band_gap"][1] > x["band_gap"][0]
+                           and m != "classical" else "none")] for m, x in mats.items()]
+                        + [[m, html.escape(e), "", "", "", "", "", "", "not built"]
+                           for m, e in r.get("material_errors", {}).items()]))
 
     out.append("<h2 id='dispersion'>Dispersion</h2>")
     if "dispersion_map" in figs:
         out.append(_img(figs["dispersion_map"], "Spectral functions S_L, S_T, S_R of the first sample's linear "
-                                                "network, with the reduced Cosserat branches and band gap"))
-        bg = r["dispersion"].get("band_gap_cosserat_static")
+                                                "network (circles: their peaks), with each continuum medium's "
+                                                "branches and band-gap edges"))
+        bg = r["dispersion"].get("band_gaps") or {}
         if bg:
-            out.append(f"<p>Band gap of the cosserat-static continuum: {bg[0]:.3g} – {bg[1]:.3g} ω*.</p>")
+            out.append("<p>Band gaps of the media: " + "; ".join(
+                f"{html.escape(m)}: " + (f"{g[0]:.3g} – {g[1]:.3g} ω*" if g else "none") for m, g in bg.items())
+                + ".</p>")
     else:
         out.append("<p>Not computed ([dispersion] enabled = false).</p>")
 
@@ -488,9 +811,11 @@ def _html(r, figs) -> str:
             out.append(_img(figs[k], f"Fraction of the energy near the driven wall against time, {k[-1]} waves "
                                      "(seed Fig. 13); dashed: continuum"))
     out.append("<h2 id='velocities'>Velocities and energy fractions against ω</h2>")
-    out.append(_img(figs["velocities"], "Time-of-flight and energy-front velocities and the final near-wall energy "
-                                        "fraction against ω, DEM and each continuum (seed Figs. 14, 15); "
-                                        "× at zero: not measured"))
+    ob = r["scene"]["observables"]
+    out.append(_img(figs["velocities"], f"Time of flight (arrival at {100 * ob['rel']:g} % of A: the bulk of the "
+                                        "pulse) with the DEM's precursors, energy-front velocity and the final "
+                                        "near-wall energy fraction against ω, DEM and each continuum (seed Figs. "
+                                        "14, 15); × at zero: not measured"))
     summ = r["waves"]["summary"]
     rows = []
     for key in summ["dem"]:
@@ -498,9 +823,12 @@ def _html(r, figs) -> str:
         for m in summ:
             d = summ[m].get(key, {})
             rows.append([f"{p}", w, m] + [_ms(d.get(n)) for n in ("tof_velocity", "energy_velocity",
-                                                                  "first_signal_velocity", "energy_fraction_near_wall")])
-    out.append(_tbl(["pol.", "ω/ω*", "model", "time of flight", "energy front", "first signal", "final near-wall fraction"],
-                    rows))
+                                                                  "front_velocity", "first_signal_velocity",
+                                                                  "energy_fraction_near_wall")])
+    out.append(_tbl(["pol.", "ω/ω*", "model", f"time of flight ({100 * ob['rel']:g} % of A)", "energy front",
+                     f"front at {100 * ob['front_rel']:g} % of A (precursor)",
+                     f"first signal ({100 * ob['first_rel']:g} % of the slice max; precursor)",
+                     "final near-wall fraction"], rows))
     dr = r["energy_velocity_drop"]
     out.append("<p>Energy velocity drop (DEM; lowest ω at which the energy front is below half its value at the "
                "lowest ω): " + ", ".join(f"{p}: {_n(x)} ω*" for p, x in dr.items()) + ".</p>")
@@ -520,48 +848,29 @@ def _html(r, figs) -> str:
                         [[k, _n(v, 4), _n(ft["stderr"].get(k)), _n(bs.get(k)), "yes" if k in ft["free"] else "held"]
                          for k, v in ft["params"].items()]))
         out.append(f"<p>ω0 of the fitted medium: {_n(ft['omega0'])} ω*; at a bound: {html.escape(str(ft['at_bound']))}.</p>")
+        idn = r.get("fit_identifiable") or {}
+        if idn:
+            out.append("<p>" + html.escape(idn["text"]) + "</p>")
     ct = r.get("contrast") or {}
     if ct:
         out.append("<h2 id='contrast'>Contrast: the DEM waves against the continua on the DEM's durations</h2>"
-                   "<p>compare.contrast: rms over the runs of the relative error of each velocity, and the rms "
-                   "difference of the near-wall energy fraction against time.</p>")
+                   "<p>compare.contrast on the runs of the waves and continuum stages (the same durations: "
+                   "powderwaves.drive.run_length): rms over the runs of the relative error of each velocity, "
+                   "and the rms difference of the near-wall energy fraction against time.</p>")
         rows = []
         for s_, per in ct.items():
             for m, bypol in per.items():
                 for pol, d in bypol.items():
                     rows.append([s_, m, pol] + [_n((d.get(q) or {}).get("rms_relative_error"), 2)
-                                                for q in ("arrival_0.01", "first_signal", "energy_velocity")]
+                                                for q in ("arrival_0.3", "arrival_0.01", "first_signal",
+                                                          "energy_velocity")]
                                 + [_n((d.get("energy_fraction") or {}).get("rms_l2"), 2)])
-        out.append(_tbl(["seed", "model", "pol.", "arrival 1 %", "first signal", "energy front",
-                         "energy fraction (rms)"], rows))
+        out.append(_tbl(["sample", "medium", "pol.", "arrival 30 %", "arrival 1 % (precursor)",
+                         "first signal (precursor)", "energy front", "energy fraction (rms)"], rows))
         for k in sorted(figs):
             if k.startswith("contrast_"):
                 out.append(_img(figs[k], f"compare.contrast: {k[len('contrast_'):].replace('_', ' ')}"))
-    out.append("<h2 id='choices'>Model choices</h2><p>Per observable: the cheapest continuum (classical, then "
-               "reduced Cosserat with the static moduli) whose value is within the scene's tolerance of the DEM.</p>")
-    rows = []
-    for key, per in r["model_choice"].items():
-        p, w = key.split("|")
-        for n, c in per.items():
-            errs = ", ".join(f"{m}: {_n(e, 2)}" for m, e in c["relative_error"].items())
-            rows.append([p, w, n, _n(c["dem"]), errs, html.escape(c["choice"]), html.escape(c["why"])])
-    out.append(_tbl(["pol.", "ω/ω*", "observable", "DEM", "relative error", "choice", "why"], rows))
-    sel = r.get("model_selection") or []
-    if sel:
-        ok = [x for x in sel if x["within_tolerance"] is not None and x["run"] != "dem"]
-        out.append("<p>Chosen before the runs (compare.select: the cheapest level — classical elasticity, "
-                   "analytic reduced Cosserat, 1D FE, 2D FE, DEM — whose estimated error is within the "
-                   "tolerance, from the medium's band gap and the measured cost/error chart), then checked "
-                   f"against the DEM by the study's run of that level: {sum(x['within_tolerance'] for x in ok)} "
-                   f"of the {len(ok)} choices of a continuum level within "
-                   f"{r['scene']['observables']['tolerance']:g} (where the DEM is chosen it is the reference).</p>")
-        out.append(_tbl(["pol.", "ω/ω*", "observable", "level chosen", "estimated error", "run checked",
-                         "measured error vs DEM", "within", "why"],
-                        [[x["polarization"], _n(x["omega"]), x["observable"], x["level"], _n(x["estimated_error"], 2),
-                          x["run"], _n(x["measured_error"], 2), _n(x["within_tolerance"]),
-                          f"<details class='why'><summary>{html.escape(x['reason'].split(':')[0])}</summary>"
-                          f"{html.escape(x['reason'])}</details>"]
-                         for x in sel]))
+    out.append(_choices_html(r, figs))
     out.append("<h2 id='timings'>Timings</h2>")
     out.append(_tbl(["stage", "compute time [s]"], [[k, f"{x:.1f}"] for k, x in r["timings"].items()]))
 
@@ -570,10 +879,17 @@ def _html(r, figs) -> str:
     s, o = r["seed_paper"], r["ours"]
     rows = [["Φ", "0.80", _ms(o["phi"], 4)], ["z", "3.5", _ms(o["z"], 4)],
             ["C11 [K_N]", "0.46 ± 0.02", _ms(o["C11"])], ["μ = G [K_N]", "≈ 0.16", _ms(o["G"])],
-            ["α [K_N]", "0.158", _ms(o["alpha"])], ["ω0 [ω*]", "4.7", _ms(o["omega0"])],
+            ["α static [K_N], the project's convention (moment = 4α⟨θ⟩)", "0.158 / 4 = 0.040",
+             _ms(o["alpha"]) + _ill(o)],
+            ["α static [K_N], the seed's convention (moment / ⟨θ⟩ = 4α)", "0.158", _ms(_x4(o["alpha"])) + _ill(o)],
+            ["α<sub>ω0</sub> = J ω0²/4 [K_N], the project's convention", "— (the seed gives no J)",
+             _ms(o.get("alpha_omega0"))],
+            ["ω0 [ω*]", "4.7", _ms(o["omega0"])],
             ["C_p [d_max ω*]", "0.640", _ms(o["Cp"])], ["C_s [d_max ω*]", "0.385", _ms(o["Cs"])]]
     if o.get("alpha_fit"):
-        rows.append(["α fitted to the DEM dispersion [K_N]", "—", _ms(o["alpha_fit"])])
+        rows.append(["α fitted to the DEM dispersion [K_N], the project's convention", "—", _ms(o["alpha_fit"])])
+        rows.append(["α fitted to the DEM dispersion [K_N], the seed's convention (4α)", "—",
+                     _ms(_x4(o["alpha_fit"]))])
     for p, c in (("P", "C_p"), ("S", "C_s")):
         if o.get(f"tof_{p}_lowest_omega"):
             rows.append([f"DEM time of flight, {p}, ω = {o['lowest_omega']:g} ω*, arrival at "

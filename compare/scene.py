@@ -7,12 +7,16 @@ It extends the packing scenes of ``scenes/*.toml`` (tables ``[contact]``, ``[siz
                   [ω*], ``amplitude`` [d_max], ``samples`` (the packing seeds; one packing per
                   seed, the moduli spreads are over them), ``wall_width`` [d_max], ``records``,
                   ``safety``, ``t_end`` [t0] (0: the default run time of ``dem waves``);
-``[continuum]``   the continuum models compared with the DEM (``models``: "classical",
-                  "cosserat-static", "cosserat-fit"), ``dim`` (1 | 2), ``order`` (1 | 2),
-                  ``length`` [d_max] (0: the packing's, L_x − 2 wall_width);
-``[observables]`` ``which`` are compared, their ``tolerance`` (relative), the arrival thresholds
-                  ``rel`` (× A) and ``rel_energy`` (× the largest slice energy), ``skip`` [d_max]
-                  (slices nearer the wall are not fitted), ``near_wall`` [d_max];
+``[continuum]``   the continuum media compared with the DEM (``models``: "classical",
+                  "cosserat-static", "cosserat-omega0", "cosserat-fit": compare.media), ``dim``
+                  (1 | 2), ``order`` (1 | 2), ``length`` [d_max] (0: the packing's, L_x − 2 wall_width);
+``[observables]`` ``which`` are compared, their ``tolerance`` (relative), the arrival threshold
+                  ``rel`` (× A) of the time of flight (30 %: the bulk of the pulse), the thresholds
+                  of the DEM's precursors ``front_rel`` (× A: the earliest front) and
+                  ``first_rel`` (× each slice's own maximum: the first signal), ``rel_energy`` (×
+                  the largest slice energy), ``skip`` [d_max] (slices nearer the wall are not
+                  fitted), ``near_wall`` [d_max], ``branches`` (the dispersion branches asked:
+                  ω and width of L, T, R) at ``branch_k`` sampled wave numbers;
 ``[dispersion]``  ``enabled``, ``direction`` ("x" | "y"), ``kmax`` [1/d_max], ``method``
                   ("modes" | "time"), ``broadening`` [d_max ω*], ``samples`` ("first" | "all");
 ``[fit]``         ``enabled``, ``free`` (the fitted parameters), ``n_boot`` (compare.fit.CosseratFit);
@@ -34,8 +38,11 @@ from dataclasses import asdict, dataclass, field, fields
 
 from powderwaves.errors import InputError
 
-MODELS = ("classical", "cosserat-static", "cosserat-fit")
-OBSERVABLES = ("tof_velocity", "energy_velocity", "energy_fraction_near_wall", "first_signal_velocity")
+from .media import MEDIA as MODELS  # noqa: E402 - the continuum media, named by the origin of alpha
+
+OBSERVABLES = ("tof_velocity", "energy_velocity", "energy_fraction_near_wall", "front_velocity",
+               "first_signal_velocity")
+BRANCHES = ("L", "T", "R")
 
 
 def _f(default, help: str, unit: str = "1"):
@@ -84,7 +91,7 @@ class Experiment:
     wall_width: float = _f(2.0, "width of each wall strip", "d_max")
     records: int = _f(200, "recorded times per run")
     safety: float = _f(0.5, "time step as a fraction of the stable limit 2/omega_max")
-    t_end: float = _f(0.0, "run time (0: dem waves' default, max(L/C_p, 1.2 x 2pi/omega))", "t0")
+    t_end: float = _f(0.0, "run time (0: powderwaves.drive.run_length, max(L_free/C, 1.25 x 2pi/omega), C = C_p for P, C_s for S)", "t0")
 
     def check(self, w="experiment"):
         self.polarizations = [_choice(f"[{w}] polarizations", str(p).upper() if isinstance(p, str) else p, ("P", "S"))
@@ -124,21 +131,29 @@ class Continuum:
 class Observables:
     which: list = _f(["tof_velocity", "energy_velocity", "energy_fraction_near_wall"], "observables compared")
     tolerance: float = _f(0.1, "relative tolerance of a continuum against the DEM")
-    rel: float = _f(0.01, "arrival threshold of the displacement (x A)")
+    rel: float = _f(0.3, "arrival threshold of the time of flight (x A): the bulk of the pulse")
+    front_rel: float = _f(0.01, "arrival threshold of the DEM's earliest front, a precursor (x A)")
+    first_rel: float = _f(0.01, "threshold of the first signal (x each slice's own maximum), a precursor")
     rel_energy: float = _f(0.01, "arrival threshold of the energy (x the largest slice energy)")
     skip: float = _f(5.0, "slices nearer the wall than this are not fitted", "d_max")
     near_wall: float = _f(10.0, "width of the near-wall strip of the energy fraction", "d_max")
+    branches: list = _f(["L", "T", "R"], "dispersion branches asked (frequency and width at sampled k)")
+    branch_k: int = _f(4, "wave numbers sampled per branch (evenly over the computed k)")
 
     def check(self, w="observables"):
         self.which = [_choice(f"[{w}] which", o, OBSERVABLES) for o in _list(f"[{w}] which", self.which)]
         self.tolerance = _pos(f"[{w}] tolerance", self.tolerance)
-        for k in ("rel", "rel_energy"):
+        for k in ("rel", "front_rel", "first_rel", "rel_energy"):
             v = _pos(f"[{w}] {k}", getattr(self, k))
             if v >= 1:
                 raise InputError(f"[{w}] {k} must be below 1, got {v!r}")
             setattr(self, k, v)
         self.skip = _pos(f"[{w}] skip", self.skip, zero_ok=True)
         self.near_wall = _pos(f"[{w}] near_wall", self.near_wall)
+        if not isinstance(self.branches, list):
+            raise InputError(f"[{w}] branches must be a list, got {self.branches!r}")
+        self.branches = [_choice(f"[{w}] branches", b, BRANCHES) for b in self.branches]
+        self.branch_k = _int(f"[{w}] branch_k", self.branch_k, 1)
 
 
 @dataclass
@@ -191,7 +206,7 @@ class ModuliScene:
 @dataclass
 class StudyScene:
     accept_unconverged: bool = _f(False, "use a packing that ended unconverged (warned, recorded)")
-    force_model: str = _f("", "run only this continuum model ('' : all of [continuum] models)")
+    force_model: str = _f("", "run only this continuum medium ('' : all of [continuum] models)")
 
     def check(self, w="study"):
         self.accept_unconverged = _bool(f"[{w}] accept_unconverged", self.accept_unconverged)

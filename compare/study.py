@@ -67,183 +67,27 @@ def _cached(entry: Entry, compute) -> dict:
 
 
 # ------------------------------------------------------------------------------ stage work
-def compute_packing(entry: Entry) -> dict:
-    """The packing of one sample (dem.assemble), resumed from its checkpoint if one is there."""
-    from dem import measure
-    from dem.assemble import assemble
-    from dem.commands.pack import _history_summary
-    from dem.io import checkpoint_path, write_packing
-    from dem.params import SECTIONS
-    from powderwaves.cli import StageProgress
-
-    p = entry.params
-    cp, sp, ap = (SECTIONS[s](**p[s]) for s in ("contact", "sizes", "assembly"))
-    out = entry.path("packing.h5")
-    resume = os.path.exists(checkpoint_path(out))
-    with StageProgress(["aggregation"] + [f"P*={x:g}" for x in ap.pressures], desc=f"pack seed {ap.seed}") as bar:
-        final, ladder, info = assemble(ap, cp, sp, out=out, resume=resume, progress=bar,
-                                       log=lambda h: bar.stage_done(h.get("rung", -1) + 2), keep_checkpoint=True)
-    final.config = dict(final.config, history=info["history"], rebuilds=info["rebuilds"])
-    write_packing(out, final, ladder)
-    if os.path.exists(checkpoint_path(out)):
-        os.remove(checkpoint_path(out))
-    s = measure.summary(final)
-    s.update(seed=ap.seed, steps=int(info["steps"]), seconds=float(info["seconds"]), resumed=resume,
-             **_history_summary(info["history"]))
-    s["converged"] = bool(s["converged"] and s["aggregation_one_cluster"] and s["aggregation_static"])
-    return {"file": "packing.h5", "summary": s}
-
-
-def compute_moduli(entry: Entry, packing_file: str) -> dict:
-    from dem.io import read_packing
-    from dem.moduli import compute_moduli as moduli
-    from powderwaves.moduli import ModuliRecord
-
-    pk = read_packing(packing_file)
-    r = moduli(pk, omega0_duration=entry.params["omega0_duration"])
-    r["source"] = packing_file
-    ModuliRecord.from_moduli(r, pk.lengths, source=packing_file).write(entry.path("moduli.json"))
-    return {"file": "moduli.json", "moduli": r}
-
-
-_setups: dict = {}
-
-
-def _wave_setup(packing_file: str, wall_width: float):
-    from dem.io import read_packing
-    from dem.waves import WaveSetup
-
-    k = (packing_file, wall_width)
-    if k not in _setups:
-        _setups.clear()  # one packing at a time: the linear network of 6300 grains is large
-        _setups[k] = WaveSetup(read_packing(packing_file), wall_width=wall_width)
-    return _setups[k]
+# each stage's work lives in its own module of compare.stages, whose code its cache key hashes
+from .media import material as continuum_material  # noqa: E402,F401 - (medium, record, fit) -> Material
+from .stages.contrast import compute_contrast  # noqa: E402
+from .stages.dispersion import compute_dispersion  # noqa: E402
+from .stages.fit import compute_fit  # noqa: E402
+from .stages.moduli import compute_moduli  # noqa: E402
+from .stages.packing import compute_packing  # noqa: E402
 
 
 def wave_item(item: dict) -> dict:
     """One DEM wave run (sample, polarization, ω) into its cache entry; returns its result."""
-    entry = Entry(**item["entry"])
+    from .stages.waves import compute_wave
 
-    def compute(e):
-        from dem.waves import run_wave
-        from powderwaves.wavefile import write_waves
-
-        p = e.params
-        setup = _wave_setup(item["packing"], p["wall_width"])
-        r = run_wave(setup, p["polarization"], p["omega"], amplitude=p["amplitude"],
-                     t_end=p["t_end"] or None, cp=item["Cp"], safety=p["safety"], n_records=p["records"])
-        write_waves(e.path("waves.h5"), [r], model="dem-linear", config={"study": p, "packing": item["packing"]},
-                    source=item["packing"])
-        x = {k: r.extra[k] for k in ("dt", "steps", "t_end", "blew_up", "shadow_energy_drift") if k in r.extra}
-        return {"file": "waves.h5", "run": x}
-
-    return _cached(entry, compute)
-
-
-def continuum_material(model: str, rec, fit: str | None = None):
-    """The Material of a continuum ``model`` for a moduli record; ``fit``: the fit.json of
-    the fit stage (model "cosserat-fit": its fitted medium)."""
-    from cosserat.material import material_from_record
-
-    if model == "cosserat-fit":
-        from compare.contrast import _fitted_material
-
-        if fit is None:
-            raise InputError("continuum model 'cosserat-fit' needs the fit stage")
-        return _fitted_material(fit)
-    if model == "classical":
-        from compare.contrast import CLASSICAL_ALPHA
-
-        return material_from_record(rec, alpha=CLASSICAL_ALPHA * rec.G)
-    if model == "cosserat-static":
-        if rec.alpha is None or not rec.alpha > 0:
-            raise InputError(f"{rec.source}: the packing has no positive static couple modulus alpha "
-                             f"({rec.alpha!r}); model 'cosserat-static' cannot run")
-        return material_from_record(rec)
-    raise InputError(f"continuum model {model!r} is not available in this version")
+    return _cached(Entry(**item["entry"]), lambda e: compute_wave(e, item["packing"], item["moduli"]))
 
 
 def continuum_item(item: dict) -> dict:
-    """One continuum run (model, sample, polarization, ω) into its cache entry."""
-    entry = Entry(**item["entry"])
+    """One continuum run (medium, sample, polarization, ω) into its cache entry."""
+    from .stages.continuum import compute_continuum
 
-    def compute(e):
-        import math
-
-        from cosserat.cli import sample_size
-        from cosserat.waves import default_resolution, run_waves
-        from powderwaves.moduli import ModuliRecord
-        from powderwaves.wavefile import write_waves
-
-        p = e.params
-        rec = ModuliRecord.read(item["moduli"])
-        mat = continuum_material(p["model"], rec, item.get("fit"))
-        L, H, _ = sample_size(rec, p["length"] or None, None, p["wall_width"])
-        nps = default_resolution(mat, p["omega"], p["order"])
-        if p["dim"] == 1:
-            from cosserat.fem1d import Model1D
-
-            model = Model1D(mat, L, order=p["order"], n_per_slice=nps, height=H)
-        else:
-            from cosserat.fem2d import Model2D
-
-            model = Model2D(mat, L, H, order=p["order"], n_per_slice=nps, ny=max(1, int(math.ceil(H * nps))))
-        run, info = run_waves(model, p["polarization"], p["omega"], amplitude=p["amplitude"])
-        write_waves(e.path("waves.h5"), [run], model=f"{p['model']}-{p['dim']}d",
-                    config={"study": p, "material": mat.to_dict(), "length": L, "height": H},
-                    source=item["moduli"])
-        return {"file": "waves.h5", "material": mat.to_dict(), "length": L, "height": H,
-                "solver": {k: info[k] for k in ("dt", "steps", "blew_up", "t_end") if k in info}}
-
-    return _cached(entry, compute)
-
-
-def compute_dispersion(entry: Entry, packing_file: str) -> dict:
-    import pickle
-
-    from compare.dispersion import Dispersion
-    from dem.io import read_packing
-
-    p = entry.params
-    d = Dispersion(direction=p["direction"], kmax=p["kmax"], method=p["method"],
-                   broadening=p["broadening"]).compute(read_packing(packing_file))
-    tmp = entry.path("dispersion.pkl.tmp")
-    with open(tmp, "wb") as f:
-        pickle.dump(d, f)
-    os.replace(tmp, entry.path("dispersion.pkl"))
-    return {"file": "dispersion.pkl", "summary": d.as_dict(maps=False)}
-
-
-def compute_fit(entry: Entry, dispersions: list, moduli_file: str) -> dict:
-    """The reduced Cosserat medium fitted to the DEM dispersions (compare.fit); a fit that
-    cannot be made (no finite branch point) is recorded as such, not fatal."""
-    from compare.fit import CosseratFit
-
-    p = entry.params
-    try:
-        f = CosseratFit(free=p["free"], n_boot=p["n_boot"], seed=0).compute(dispersions, moduli_file)
-    except InputError as e:
-        return {"error": str(e)}
-    d = f.as_dict()
-    from powderwaves.cli import dumps, write_text_atomic
-
-    write_text_atomic(entry.path("fit.json"), dumps(d) + "\n")
-    return {"file": "fit.json", "fit": d}
-
-
-def compute_contrast(entry: Entry, waves_files: list, moduli_file: str, fit_file: str | None) -> dict:
-    """compare.contrast: the DEM runs of one sample against the continua on the DEM's durations."""
-    from compare.contrast import Contrast
-    from powderwaves.cli import dumps, write_text_atomic
-    from powderwaves.wavefile import read_waves
-
-    p = entry.params
-    runs = [read_waves(f)[1][0] for f in waves_files]
-    c = Contrast(width=p["near_wall"], skip=p["skip"], order=p["order"]).compute(runs, moduli_file, fit=fit_file)
-    d = c.as_dict()
-    write_text_atomic(entry.path("contrast.json"), dumps(d) + "\n")
-    c.save_figures(entry.path("figures"))
-    return {"file": "contrast.json", "errors": d["errors"]}
+    return _cached(Entry(**item["entry"]), lambda e: compute_continuum(e, item["moduli"], item.get("fit")))
 
 
 # ------------------------------------------------------------------------------ the study
@@ -292,12 +136,14 @@ def plan(scene, out: str) -> Plan:
                     pl.continuum[(m, seed, pol, w)] = Entry(
                         "continuum", {"model": m, "dim": co.dim, "order": co.order, "length": co.length,
                                       "polarization": pol, "omega": w, "amplitude": ex.amplitude,
-                                      "wall_width": ex.wall_width}, [me.key] + (fit_keys if m == "cosserat-fit" else []),
-                        root)
+                                      "wall_width": ex.wall_width, "t_end": ex.t_end, "records": ex.records},
+                        [me.key] + (fit_keys if m == "cosserat-fit" else []), root)
         if scene.contrast.enabled:
+            # the contrast reads the DEM and the continuum stages' runs: it solves nothing again
             wk = [pl.waves[(seed, p, w)].key for p in ex.polarizations for w in ex.omegas]
+            ck = [pl.continuum[(m, seed, p, w)].key for m in scene.models for p in ex.polarizations for w in ex.omegas]
             cp_ = {"near_wall": scene.observables.near_wall, "skip": scene.observables.skip, "order": co.order}
-            pl.contrast[seed] = Entry("contrast", cp_, wk + [me.key] + fit_keys, root)
+            pl.contrast[seed] = Entry("contrast", cp_, wk + ck + [me.key], root)
     deps = [e.key for s in STAGES[:-1] for e in pl.entries(s)]
     rp = {"report": asdict(scene.report), "observables": asdict(scene.observables), "scene": scene.as_dict()}
     pl.report = Entry("report", rp, deps, root)
@@ -348,7 +194,7 @@ def run_study(scene, out: str, runner=None, dry_run: bool = False, progress_disa
         packs = stage("packing", lambda: {s: _cached(e, compute_packing) for s, e in pl.packing.items()})
         bad = [s for s, r in packs.items() if not r["summary"]["converged"]]
         if bad:
-            msg = f"packing of seed(s) {', '.join(map(str, bad))} ended unconverged at the step cap"
+            msg = f"packing of sample(s) {', '.join(map(str, bad))} ended unconverged at the step cap"
             if not scene.study.accept_unconverged:
                 raise Unconverged(msg + " (kept in the cache; [study] accept_unconverged = true or "
                                         "--accept-unconverged uses it)")
@@ -357,8 +203,8 @@ def run_study(scene, out: str, runner=None, dry_run: bool = False, progress_disa
         mods = stage("moduli", lambda: {s: _cached(e, lambda en, s=s: compute_moduli(en, pfile[s]))
                                         for s, e in pl.moduli.items()})
         mfile = {s: pl.moduli[s].path("moduli.json") for s in mods}
-        items = [{"entry": _spec(e), "packing": pfile[k[0]], "Cp": mods[k[0]]["moduli"]["Cp"],
-                  "label": f"seed {k[0]} {k[1]} ω={k[2]:g}"} for k, e in pl.waves.items()]
+        items = [{"entry": _spec(e), "packing": pfile[k[0]], "moduli": mfile[k[0]],
+                  "label": f"sample {k[0]} {k[1]} ω={k[2]:g}"} for k, e in pl.waves.items()]
         stage("waves", lambda: runner(wave_item, items, desc="DEM waves"))
         stage("dispersion", lambda: {s: _cached(e, lambda en, s=s: compute_dispersion(en, pfile[s]))
                                      for s, e in pl.dispersion.items()})
@@ -384,11 +230,12 @@ def run_study(scene, out: str, runner=None, dry_run: bool = False, progress_disa
             raise InputError("the fit stage made no fit (" + fits.get("all", {}).get("error", "no dispersion")
                              + "): continuum model 'cosserat-fit' cannot run")
         citems = [{"entry": _spec(e), "moduli": mfile[k[1]], "fit": fit_file,
-                   "label": f"{k[0]} seed {k[1]} {k[2]} ω={k[3]:g}"} for k, e in pl.continuum.items()]
+                   "label": f"{k[0]} sample {k[1]} {k[2]} ω={k[3]:g}"} for k, e in pl.continuum.items()]
         stage("continuum", lambda: runner(continuum_item, citems, desc="continuum"))
         stage("contrast", lambda: {s: _cached(e, lambda en, s=s: compute_contrast(
             en, [pl.waves[(s, p, w)].path("waves.h5") for p in ex.polarizations for w in ex.omegas], mfile[s],
-            fit_file)) for s, e in pl.contrast.items()})
+            {m: [pl.continuum[(m, s, p, w)].path("waves.h5") for p in ex.polarizations for w in ex.omegas]
+             for m in scene.models})) for s, e in pl.contrast.items()})
 
         def report():
             from compare.report import build_report

@@ -197,7 +197,7 @@ def add_waves(p):
     p.add_argument("--dt", type=float, default=None, help="time step [t0] (default 0.9 of the CFL limit)")
     p.add_argument("--force", "--force-dt", dest="force", action="store_true",
                    help="run an explicit step above the CFL limit anyway (a blow-up is then reported, exit 2)")
-    p.add_argument("--t-end", type=float, default=None, help="duration [t0] (default max(L / c, 1.25 x 2pi/omega), c the front speed for P, C_s for S)")
+    p.add_argument("--t-end", type=float, default=None, help="duration [t0] (default max(L/C, 1.25 x 2pi/omega), C = static C_p for P, C_s for S: powderwaves.drive.run_length)")
     p.add_argument("--dt-out", type=float, default=None, help="recording interval [t0] (default min(0.5, drive period/40), at most 4000 records)")
     p.add_argument("--amplitude", type=float, default=1e-6,
                    help="drive amplitude A [d_max] (default 1e-6, as the DEM's; the model is linear)")

@@ -9,10 +9,11 @@ measures DEM and continuum identically.
 
 Defaults (documented choices, each overridable):
 
-* duration t_end = L / c_front: the fastest characteristic (discontinuity) speed of the
-  medium reaches the fixed wall at t_end, so nothing reflected is recorded (the seed
-  "restricts attention to times for which the wave front has not reached the fixed
-  right wall"); at least 1.25 drive periods so that the energy after the drive exists;
+* duration t_end (:func:`default_t_end`, the rule of :func:`powderwaves.drive.run_length`
+  shared with ``dem waves``): the static C_p (P) or C_s (S) front crosses the length L (the
+  seed "restricts attention to times for which the wave front has not reached the fixed
+  right wall"), and at least a quarter of a drive period after the drive ends so that the
+  energy after the drive exists;
 * mesh: ``n_per_slice`` elements per d_max chosen so that the shortest propagating
   wavelength at 2ω (the one-period pulse's spectrum extends to ~2ω) has at least
   ``per_wavelength`` elements (16 for P1, 8 for P2), between 4 and 32 per slice;
@@ -57,13 +58,15 @@ def default_resolution(mat: Material, omega: float, order: int, per_wavelength: 
 
 
 def default_t_end(mat: Material, length: float, omega: float, polarization: str = "P") -> float:
-    """max(L/c, 1.25 × 2π/ω) [t0]: c the fastest front (``front_speed``, C_p for β = 0) for a
-    P drive, the static C_s for an S drive (as ``dem waves``), so that the transverse energy,
-    which travels at about C_s, has left the wall region before the run ends. The transverse
-    discontinuity front, at √((μ+α)/ρ) > C_s, then reflects at the far wall before the end;
-    the observables time first arrivals, which come before it."""
-    c = mat.Cs if str(polarization).upper() == "S" and mat.Cs > 0 else mat.front_speed
-    return max(length / c, 1.25 * 2 * math.pi / omega)
+    """How long a run lasts [t0]: :func:`powderwaves.drive.run_length` (the rule of ``dem waves``)
+    over ``length`` with the medium's static C_p for a P drive and C_s for an S drive, so that
+    the transverse energy, which travels at about C_s, has left the wall region before the run
+    ends. A faster discontinuity front (√((μ+α)/ρ) > C_s for S, the front speed with β > 0 for
+    P) may then reflect at the far wall before the end; the observables time first arrivals,
+    which come before it."""
+    from powderwaves.drive import driven_velocity, run_length
+
+    return run_length(length, driven_velocity(polarization, mat.Cp, mat.Cs), omega)
 
 
 def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, scheme: str = "explicit",

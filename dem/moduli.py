@@ -116,6 +116,74 @@ def couple_modulus(bb: linear.Network, solver: linear.StaticSolver, m_body: floa
             "moment_unbalanced_fraction": unb, "theta_mean": mean_m}
 
 
+# the static α is flagged ill-posed when more than this fraction of the uniform body moment falls
+# in the floppy modes (the static problem has no answer there), or when the NEAR_FLOPPY_MODES
+# softest non-floppy modes carry more than this fraction of the mean rotation (α then hangs on
+# a handful of modes, not on the backbone as a medium)
+ILL_POSED_FLOPPY = 0.01
+ILL_POSED_NEAR_FLOPPY = 0.5
+NEAR_FLOPPY_MODES = 10
+
+
+def static_alpha_conditioning(bb: linear.Network, K, null: np.ndarray, n_modes: int = NEAR_FLOPPY_MODES) -> dict:
+    """How well the body-moment (static) α is posed on the backbone stiffness K.
+
+    With the mass-proportional moment f = m A w (w_i = m_i/Σm on the rotation dofs) the
+    static mean rotation is ⟨θ⟩ = w·K⁺f = m A Σ_k (w·φ_k)²/λ_k over the M-orthonormal modes
+    φ_k of K φ = λ M φ off the null space: every mode adds a non-negative share, the softest
+    the most. Returned: ``alpha_floppy_fraction`` (|f − f_projected|/|f|, the part of the
+    moment that falls in the floppy modes and that no static rotation balances),
+    ``alpha_near_floppy_share`` (the share of ⟨θ⟩ carried by the ``n_modes`` softest
+    non-floppy modes, their ω = √λ [ω*] in ``alpha_near_floppy_omegas``),
+    ``alpha_without_near_floppy`` (the α the moment gives with those modes left out [K_N],
+    = α / (1 − share)) and ``alpha_ill_posed`` (floppy fraction above
+    :data:`ILL_POSED_FLOPPY` or near-floppy share above :data:`ILL_POSED_NEAR_FLOPPY`)."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spl
+
+    md = bb.mass_diag()
+    ndof = K.shape[0]
+    w = np.zeros(ndof)
+    w[2::3] = bb.mass / bb.mass.sum()
+    f = w.copy()  # the moment's load, up to the factor m A
+    fp = f - (md[:, None] * null) @ (null.T @ f)
+    floppy = float(np.linalg.norm(f - fp) / np.linalg.norm(f))
+    s = 1.0 / np.sqrt(md)
+    A = sp.diags(s) @ K @ sp.diags(s)
+    n0 = null.shape[1]
+    k = min(n0 + n_modes, ndof - 2)
+    if ndof <= 900:
+        import scipy.linalg as sla
+
+        lam, V = sla.eigh(A.toarray())
+    else:
+        lmax = float(spl.eigsh(A, k=1, which="LA", return_eigenvectors=False, tol=1e-6)[0])
+        sigma = -1e-7 * lmax
+        lu = spl.splu((A - sigma * sp.identity(ndof)).tocsc())
+        op = spl.LinearOperator((ndof, ndof), matvec=lu.solve, dtype=float)
+        lam, V = spl.eigsh(A, k=k, sigma=sigma, which="LM", OPinv=op, tol=1e-10)
+        order = np.argsort(lam)
+        lam, V = lam[order], V[:, order]
+    Phi = V * s[:, None]  # M-orthonormal modes
+    Phi = Phi - null @ (null.T @ (md[:, None] * Phi))  # off the null space
+    norms = np.sqrt(np.einsum("ij,ij->j", Phi, md[:, None] * Phi))
+    keep = norms > 0.5  # the null modes project to ~0
+    lam, Phi = lam[keep][:n_modes], Phi[:, keep][:, :n_modes] / norms[keep][:n_modes]
+    # the full static response, once: theta_mean per unit m A
+    solver = linear.StaticSolver(K, md, null)
+    x, _ = solver.solve(fp)
+    theta = float(w @ x)
+    part = float(np.sum((w @ Phi) * (Phi.T @ fp) / lam))
+    share = part / theta if theta > 0 else float("nan")
+    return {"alpha_floppy_fraction": floppy, "alpha_near_floppy_share": share,
+            "alpha_near_floppy_modes": int(len(lam)),
+            "alpha_near_floppy_omegas": [float(np.sqrt(max(x_, 0.0))) for x_ in lam],
+            "alpha_without_near_floppy": (1.0 / (4 * (theta - part) * bb.area)) if theta > part else float("nan"),
+            "alpha_ill_posed": bool(floppy > ILL_POSED_FLOPPY or not (share <= ILL_POSED_NEAR_FLOPPY)),
+            "alpha_ill_posed_rule": (f"floppy fraction > {ILL_POSED_FLOPPY:g} or the {n_modes} softest non-floppy "
+                                     f"modes carry > {ILL_POSED_NEAR_FLOPPY:g} of the mean rotation")}
+
+
 def affine_couple_modulus(net: linear.Network) -> float:
     """α_aff = Σ_c K_t (R_i + R_j)²/(4A) [K_N] (uniform rotation, centres fixed)."""
     s = net.lever_i + net.lever_j
@@ -178,6 +246,7 @@ def compute_moduli(pk, geometric: bool = False, omega0_duration: float = 100.0, 
     out = tensor_summary(C)
     out["strain_unbalanced_fraction"] = unb_strain
     out.update(couple_modulus(bb, solver))
+    out.update(static_alpha_conditioning(bb, K, rep.null_vectors))
     out["alpha_affine"] = affine_couple_modulus(bb)
     A = net.area
     rho = float(net.mass.sum() / A)

@@ -366,14 +366,13 @@ class WaveSetup:
         return out
 
     def default_t_end(self, omega: float, cp: float, cs: float | None = None, polarization: str = "P") -> float:
-        """max(L_free/C, 1.2 × 2π/ω) [t0] with C the static velocity of the driven polarization
-        (C_p for P; C_s for S when given, else C_p): until the front of the driven wave reaches
-        the right wall, and at least 20 % of a drive period after the drive ended (so the energy
-        drift is measured). A transverse run timed by C_p would stop when its front has crossed
-        only C_s/C_p of the sample, before its energy has left the wall region."""
-        lfree = self.Lx - 2 * self.wall_width
-        c = cs if (str(polarization).upper() == "S" and cs) else cp
-        return max(lfree / c, 1.2 * 2 * np.pi / omega)
+        """How long a run lasts [t0]: :func:`powderwaves.drive.run_length` over the free length
+        L_x − 2 wall_width with the static velocity of the driven polarization (C_p for P, C_s
+        for S: an S run needs ``cs``)."""
+        pol = str(polarization).upper()
+        if pol == "S" and not cs:
+            raise InputError("an S run's length needs the transverse velocity cs (or t_end)")
+        return drive.run_length(self.Lx - 2 * self.wall_width, drive.driven_velocity(pol, cp, cs or cp), omega)
 
 
 def run_wave(setup: WaveSetup, polarization: str, omega: float, amplitude: float = 1e-6,
@@ -412,7 +411,7 @@ def _run_wave(setup: WaveSetup, polarization: str, omega: float, amplitude: floa
     tdrive = drive.duration(omega)
     if t_end is None:
         if cp is None:
-            raise InputError("t_end or the longitudinal velocity cp is needed")
+            raise InputError("t_end or the static velocities cp (and cs for S) are needed")
         t_end = setup.default_t_end(omega, cp, cs, pol)
     t_end = float(t_end)
     if not (t_end > 0):

@@ -24,6 +24,38 @@ def duration(omega: float, cycles: float = 1.0) -> float:
     return cycles * (2.0 * math.pi / omega)
 
 
+# How long a wall-driven run lasts after its drive ends, as a fraction of one drive period:
+# long enough that the energy left after the drive (and its drift) is recorded for every ω.
+AFTER_DRIVE = 0.25
+
+
+def run_length(free_length: float, velocity: float, omega: float, cycles: float = 1.0) -> float:
+    """How long a wall-driven run lasts [t0], one rule for the DEM and every continuum:
+    ``max(L_free / C, (cycles + AFTER_DRIVE) · 2π/ω)``.
+
+    ``free_length`` [d_max] is the distance from the driven wall's face to the fixed wall's;
+    ``velocity`` [d_max ω*] is the static velocity of the driven polarization (C_p for a P
+    drive, C_s for an S drive: a transverse run timed by C_p would stop when its front has
+    crossed only C_s/C_p of the sample). The run ends when that front has crossed the free
+    length, and no earlier than :data:`AFTER_DRIVE` of a period after the drive ends."""
+    if not (free_length > 0 and velocity > 0 and omega > 0 and cycles > 0):
+        from .errors import InputError
+
+        raise InputError(f"run length needs a positive free length, velocity, omega and cycles, got "
+                         f"{free_length!r}, {velocity!r}, {omega!r}, {cycles!r}")
+    return max(free_length / velocity, (cycles + AFTER_DRIVE) * (2.0 * math.pi / omega))
+
+
+def driven_velocity(polarization: str, cp: float, cs: float) -> float:
+    """The static velocity that times a ``polarization`` drive: C_p for P, C_s for S [d_max ω*]."""
+    pol = str(polarization).upper()
+    if pol not in ("P", "S"):
+        from .errors import InputError
+
+        raise InputError(f"polarization must be P or S, got {polarization!r}")
+    return float(cp if pol == "P" else cs)
+
+
 def sine_drive(t: float, amplitude: float, omega: float, cycles: float = 1.0) -> float:
     """Wall displacement u(t) [d_max] (module doc)."""
     if 0.0 <= t < cycles * (2.0 * math.pi / omega):

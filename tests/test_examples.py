@@ -159,7 +159,7 @@ def test_fit_contrast_p_waves_ignore_rotations(packing):
     r = _example("fit_contrast").compute(packing, omegas=(0.05,))
     e = r["contrast"]["errors"]
     for q in ("arrival_0.01", "arrival_0.05", "energy_velocity"):
-        a, b = e["classical"]["P"][q]["rms_relative_error"], e["static"]["P"][q]["rms_relative_error"]
+        a, b = e["classical"]["P"][q]["rms_relative_error"], e["cosserat-static"]["P"][q]["rms_relative_error"]
         assert abs(a - b) < 0.01, (q, a, b)
     assert e["classical"]["P"]["arrival_0.05"]["rms_relative_error"] < 0.2
     assert np.isfinite(r["fit"]["chi2_red"])

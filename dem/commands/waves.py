@@ -10,7 +10,7 @@ def add_arguments(p):
     p.add_argument("--out", required=True, help="output waves file (HDF5, powderwaves.wavefile layout)")
     p.add_argument("--amplitude", type=float, default=1e-6, help="drive amplitude A [d_max] (default 1e-6)")
     p.add_argument("--t-end", type=float, default=None,
-                   help="run time [t0] (default: max(L_free/C, 1.2 x 2pi/omega), C = static C_p for P, C_s for S)")
+                   help="run time [t0] (default: max(L_free/C, 1.25 x 2pi/omega), C = static C_p for P, C_s for S: powderwaves.drive.run_length)")
     p.add_argument("--dt", type=float, default=None, help="time step [t0] (default: safety x 2/omega_max)")
     p.add_argument("--safety", type=float, default=None, help="time step as a fraction of the stable limit 2/omega_max [1] (default 0.5)")
     p.add_argument("--force-dt", action="store_true",

@@ -87,9 +87,9 @@ def test_cli_contrast_and_bad_input(tmp_path):
                         str(fpath), "--out", str(out), "--json"], capture_output=True, text=True, env=env, cwd=ROOT)
     assert p.returncode == 0, p.stderr
     res = json.loads(p.stdout.strip().splitlines()[-1])
-    assert set(res["errors"]) == {"classical", "static", "fitted"}
+    assert set(res["errors"]) == {"classical", "cosserat-static", "cosserat-fit"}  # no omega0 in the moduli
     # the reference is the static medium itself, run with the same code on the same sample
-    st = res["errors"]["static"]["all"]
+    st = res["errors"]["cosserat-static"]["all"]
     assert st["arrival_0.3"]["rms_relative_error"] < 1e-9
     assert st["energy_fraction"]["rms_l2"] < 1e-9
     for f in res["figures"]:

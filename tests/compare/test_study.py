@@ -49,6 +49,12 @@ def _numbers(results: dict) -> dict:
     r["packing"] = json.loads(json.dumps(r["packing"]))
     for s in r["packing"]["samples"].values():
         s.pop("seconds")
+    # the costs are wall times of this run
+    r["cost_accuracy"] = [{k: v for k, v in x.items() if k != "cost_s"} for x in r["cost_accuracy"]]
+    mc = json.loads(json.dumps(r["model_choice"]))
+    for q in mc["questions"]:
+        q.pop("cost_s")
+    r["model_choice"] = mc
     return r
 
 
@@ -87,17 +93,42 @@ def test_end_to_end_writes_report_and_results(study):
     cp = r["moduli"]["Cp"]["mean"]
     v = r["waves"]["summary"]["classical"]["P|0.2"]["tof_velocity"]["mean"]
     assert v is not None and abs(v / cp - 1) < 0.1, (v, cp)
-    # the model choice names a model for every observable asked for, with its reason
-    ch = r["model_choice"]["S|0.2"]
-    assert set(ch) == set(study["scene"].observables.which)
-    assert all(c["choice"] in ("classical", "cosserat-static", "dem") and c["why"] for c in ch.values())
-    # chosen before the runs by compare.select: far below the band gap a P arrival needs no more
-    # than classical elasticity, and every choice is checked by the study's run of its level
-    sel = {(x["polarization"], x["observable"]): x for x in r["model_selection"]}
-    assert {o for _, o in sel} == set(study["scene"].observables.which)
-    assert all(x["level"] in ("classical", "cosserat", "fem1d", "fem2d", "dem") and x["reason"] for x in sel.values())
-    assert all(x["measured_error"] is None or x["within_tolerance"] == (x["measured_error"] <= 0.1)
-               for x in sel.values())
+    # the study's own chart: one row per question and level, the DEM's error 0, every continuum
+    # row's error its measured distance to the DEM
+    rows = r["cost_accuracy"]
+    assert {"polarization", "omega", "observable", "level", "cost_s", "error"} <= set(rows[0])
+    assert {x["level"] for x in rows} >= {"analytic", "fem1d", "dem"}
+    for x in rows:
+        if x["level"] == "dem":
+            assert x["error"] == 0.0 and x["cost_s"] > 0
+        elif x["branch"] is None and x["value"] is not None and x["dem"]:
+            e = abs(x["value"] - x["dem"]) if x["observable"] == "energy_fraction_near_wall" else abs(x["value"] / x["dem"] - 1)
+            assert x["error"] == pytest.approx(e, rel=1e-9, abs=1e-12)
+    # the fem1d velocity of a medium is its run's, the analytic one its plane wave: far below any
+    # gap the classical P plane wave is C_p itself
+    cl = [x for x in rows if x["level"] == "analytic" and x["medium"] == "classical" and x["polarization"] == "P"
+          and x["observable"] == "tof_velocity"]
+    assert cl and all(abs(x["value"] / cp - 1) < 1e-6 for x in cl)
+    # one model-choice key; every wave question of the scene has the study's choice, and the choices
+    # made before the runs are each checked against the rows
+    assert "model_selection" not in r
+    mc = r["model_choice"]
+    wq = [q for q in mc["questions"] if q["branch"] is None]
+    assert {(q["polarization"], q["observable"]) for q in wq} == {(p, n) for p in ("P", "S")
+                                                                 for n in study["scene"].observables.which}
+    for q in wq:
+        within = [x for x in rows if x["polarization"] == q["polarization"] and x["observable"] == q["observable"]
+                  and x["branch"] is None and x["level"] != "dem" and x["error"] is not None and x["error"] <= 0.1]
+        assert within or q["level"] == "dem"
+        assert q["level"] == "dem" or q["error"] <= 0.1
+    b = mc["before_the_runs"]
+    assert len(b["checked"]) == len(wq) and b["n"] <= len(wq)
+    assert all(x["held"] is None or x["held"] == (x["measured_error"] is not None and x["measured_error"] <= 0.1)
+               for x in b["checked"] if x["level"] != "dem")
+    assert (out / "figures" / "cost_accuracy.png").exists()
+    # the dispersion branches are questions too: L, T, R frequencies and widths at sampled k
+    dq = [q for q in mc["questions"] if q["branch"] is not None]
+    assert {q["observable"] for q in dq} >= {"omega_L", "omega_T", "omega_R", "width_L"}
 
 
 def test_rerun_is_all_cache_hits_and_ten_times_faster(study):
@@ -117,11 +148,15 @@ def test_changed_wave_parameter_recomputes_only_what_depends_on_it(study):
     from compare.study import run_study
 
     sc = study["scene"]
-    changed = replace(sc, experiment=replace(sc.experiment, records=40))  # DEM waves only
+    changed = replace(sc, experiment=replace(sc.experiment, safety=0.4))  # the DEM's time step only
     res = run_study(changed, study["dir"] / "out", progress_disable=True)["stages"]
     recomputed = {s for s, v in res.items() if v["misses"]}
     assert recomputed == {"waves", "contrast", "report"}, res
     assert res["waves"]["misses"] == 2 and res["continuum"]["hits"] == 4
+    # the records are both models': the continuum records as often as the DEM, for the contrast
+    changed = replace(sc, experiment=replace(sc.experiment, records=40))
+    res = run_study(changed, study["dir"] / "out", progress_disable=True)["stages"]
+    assert {s for s, v in res.items() if v["misses"]} == {"waves", "continuum", "contrast", "report"}, res
 
 
 def test_interrupted_study_resumes_with_the_same_results(study, tmp_path, monkeypatch):
@@ -242,3 +277,85 @@ def test_interrupted_packing_resumes_from_its_checkpoint(study, tmp_path, monkey
     entry = json.loads(next((out / "cache").glob("packing-*/entry.json")).read_text())
     assert entry["result"]["summary"]["resumed"] is True
     assert _numbers(json.loads((out / "results.json").read_text())) == _numbers(study["results"])
+
+
+def test_every_run_lasts_until_its_front_crosses_the_sample(study):
+    """Read from the cache entries: every DEM and continuum run lasts at least L_free / C of its
+    polarization (C_s for S, not C_p) and a quarter period after the drive, and the continuum
+    run of a question lasts as long as the DEM run of it."""
+    from powderwaves.drive import AFTER_DRIVE
+
+    cache = study["dir"] / "out" / "cache"
+    dem = {}
+    for f in cache.glob("waves-*/entry.json"):
+        e = json.loads(f.read_text())
+        p, r = e["params"], e["result"]["run"]
+        c = r["Cs"] if p["polarization"] == "S" else r["Cp"]
+        assert r["Cs"] < 0.8 * r["Cp"]
+        assert r["t_end"] >= r["length"] / c * (1 - 1e-12), (p["polarization"], r)
+        assert r["t_end"] >= (1 + AFTER_DRIVE) * 2 * math.pi / p["omega"] * (1 - 1e-12)
+        dem[(p["polarization"], p["omega"])] = r["t_end"]
+    assert {k[0] for k in dem} == {"P", "S"}
+    n = 0
+    for f in cache.glob("continuum-*/entry.json"):
+        e = json.loads(f.read_text())
+        p, r = e["params"], e["result"]
+        t_dem = dem[(p["polarization"], p["omega"])]
+        assert r["solver"]["t_end"] >= t_dem and r["solver"]["t_end"] < t_dem * 1.01, (p, r["solver"], t_dem)
+        n += 1
+    assert n >= 2 * len(study["scene"].models)  # (earlier tests of the module add entries)
+
+
+def test_the_contrast_reads_the_continuum_runs_and_solves_none(study, monkeypatch):
+    """The contrast's key hangs on the continuum entries of its sample, and recomputing it calls
+    no continuum solver."""
+    from compare import contrast, study as st
+
+    pl = st.plan(study["scene"], study["dir"] / "out")
+    for s, e in pl.contrast.items():
+        assert {c.key for (m, s_, p, w), c in pl.continuum.items() if s_ == s} <= set(e.deps)
+        shutil.rmtree(e.dir)
+
+    def no(*a, **k):
+        raise AssertionError("the contrast solved a continuum")
+
+    monkeypatch.setattr(contrast.Contrast, "_simulate", no)
+    res = st.run_study(study["scene"], study["dir"] / "out", progress_disable=True)["stages"]
+    assert res["contrast"]["misses"] == 1 and res["continuum"]["misses"] == 0
+
+
+def test_a_changed_compare_module_changes_the_key_of_the_stage_it_runs(tmp_path, monkeypatch):
+    """Each stage's code version hashes the compare module that computes it: an edit of that
+    module changes its stage's key (and the report's), and no other stage's."""
+    import inspect
+    import os
+
+    from compare import cache, study as st
+
+    root = Path(cache.__file__).resolve().parents[1]
+    for part in ("dem", "cosserat", "powderwaves", "compare"):
+        shutil.copytree(root / part, tmp_path / part, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(cache, "_ROOT", str(tmp_path))
+    stages = [s for s in cache.STAGE_CODE]
+
+    def versions():
+        cache._code_cache.clear()
+        return {s: cache.code_version(s) for s in stages}
+
+    fns = {"packing": st.compute_packing, "moduli": st.compute_moduli, "dispersion": st.compute_dispersion,
+           "fit": st.compute_fit, "contrast": st.compute_contrast}
+    from compare.stages import continuum, waves
+
+    fns.update(waves=waves.compute_wave, continuum=continuum.compute_continuum)
+    base = versions()
+    for stage, fn in fns.items():
+        rel = os.path.relpath(inspect.getsourcefile(fn), root).replace(os.sep, "/")
+        assert rel in cache.STAGE_CODE[stage], (stage, rel)
+        f = tmp_path / rel
+        text = f.read_text()
+        f.write_text(text + "\n# an edit\n")
+        changed = {s for s, v in versions().items() if v != base[s]}
+        f.write_text(text)
+        assert stage in changed and "report" in changed, (stage, changed)
+        assert changed <= {stage, "report"} | ({"continuum", "contrast"} if rel == "compare/media.py" else set())
+    cache._code_cache.clear()

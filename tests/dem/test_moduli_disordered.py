@@ -83,3 +83,21 @@ def test_free_rotation_matches_modal_solution(pk):
     # and the physical solution within the accumulated phase error ω³ dt² t / 24 of the top mode
     err = np.max(np.abs(series - exact)) / scale
     assert 1e-6 < err < sysm.omega_max**3 * dt**2 * t[-1] / 24
+
+
+def test_static_alpha_modal_sum_equals_the_static_solve(pk):
+    """The modal decomposition of the body-moment response (every mode) gives back the static
+    solve's mean rotation, each mode adding a non-negative share; dropping the softest modes
+    stiffens α by 1/(1 − their share)."""
+    net = linear.network_from_packing(pk)
+    rep, bb, K = linear.analyse_floppy(net)
+    full = moduli.static_alpha_conditioning(bb, K, rep.null_vectors, n_modes=3 * bb.n)
+    assert full["alpha_near_floppy_modes"] == 3 * bb.n - rep.null_vectors.shape[1]
+    assert full["alpha_near_floppy_share"] == pytest.approx(1.0, rel=1e-9)
+    m = moduli.compute_moduli(pk, with_omega0=False)
+    assert m["alpha_floppy_fraction"] == pytest.approx(m["moment_unbalanced_fraction"], abs=1e-12)
+    share = m["alpha_near_floppy_share"]
+    assert 0 < share < 1 and m["alpha_near_floppy_modes"] == moduli.NEAR_FLOPPY_MODES
+    assert m["alpha_without_near_floppy"] == pytest.approx(m["alpha"] / (1 - share), rel=1e-9)
+    assert m["alpha_ill_posed"] == (m["alpha_floppy_fraction"] > moduli.ILL_POSED_FLOPPY
+                                    or share > moduli.ILL_POSED_NEAR_FLOPPY)

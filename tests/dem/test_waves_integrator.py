@@ -82,7 +82,7 @@ def test_tof_matches_static_velocity_on_lattice():
     m = moduli.compute_moduli(pk, with_omega0=False)
     s = waves.WaveSetup(pk)
     for pol, c in (("P", m["Cp"]), ("S", m["Cs"])):
-        r = waves.run_wave(s, pol, 0.1, cp=m["Cp"], n_records=300)
+        r = waves.run_wave(s, pol, 0.1, cp=m["Cp"], cs=m["Cs"], n_records=300)
         assert obs.tof_velocity(r, skip=10) == pytest.approx(c, rel=0.03)
         if pol == "P":  # curl u = 0: no rotation
             assert np.abs(r.theta).max() < 1e-9 * r.amplitude

@@ -86,3 +86,32 @@ def test_continuum_drive_envelope_builds_on_the_shared_sine():
     fd2 = (ramped.velocity(t + h) - ramped.velocity(t - h)) / (2 * h)
     np.testing.assert_allclose(fd2[inside], ramped.acceleration(t)[inside], atol=1e-6)
     assert float(ramped.value(3.0)) == pytest.approx(float(ramped.value(np.array([3.0]))[0]), abs=0)
+
+
+def test_one_run_length_rule_for_the_dem_and_the_continuum():
+    """The DEM and the continuum last the same time on the same sample: the front of the driven
+    polarization (C_p for P, C_s for S) crosses the free length, and the run goes on at least
+    AFTER_DRIVE of a period after the drive ends."""
+    from cosserat.material import make_material
+    from cosserat.waves import default_t_end
+    from dem import linear, moduli, waves
+    from powderwaves.errors import InputError
+
+    pk = linear.triangular_lattice(40, 4)
+    m = moduli.compute_moduli(pk, with_omega0=False)
+    setup = waves.WaveSetup(pk)
+    lfree = setup.Lx - 2 * setup.wall_width
+    mat = make_material(C11=m["C11"], G=m["G"], alpha=1.0, rho=m["rho"], J=m["J"])
+    assert mat.Cs < 0.9 * mat.Cp
+    for omega in (0.05, 1.0, 8.0):
+        tail = (1 + drive.AFTER_DRIVE) * 2 * math.pi / omega
+        for pol, c in (("P", mat.Cp), ("S", mat.Cs)):
+            t_dem = setup.default_t_end(omega, mat.Cp, mat.Cs, pol)
+            assert t_dem == pytest.approx(default_t_end(mat, lfree, omega, pol), rel=1e-12)
+            assert t_dem == pytest.approx(max(lfree / c, tail), rel=1e-12)
+            assert t_dem >= lfree / c and t_dem >= tail
+    # an S run is never timed by C_p: without C_s its length is refused, not guessed
+    with pytest.raises(InputError):
+        setup.default_t_end(1.0, mat.Cp, None, "S")
+    with pytest.raises(InputError):
+        drive.run_length(10.0, 0.0, 1.0)

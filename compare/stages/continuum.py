@@ -1,0 +1,41 @@
+"""Stage ``continuum``: one continuum run (medium, sample, polarization, ω) on the packing's
+sample, as long as the DEM run of the same question (powderwaves.drive.run_length with the
+packing's static C_p or C_s) and recorded as often, so that the contrast reads these runs."""
+from __future__ import annotations
+
+import math
+
+
+def compute_continuum(e, moduli_file: str, fit_file: str | None) -> dict:
+    from cosserat.cli import sample_size
+    from cosserat.waves import default_resolution, run_waves
+    from powderwaves.drive import driven_velocity, run_length
+    from powderwaves.moduli import ModuliRecord
+    from powderwaves.wavefile import write_waves
+
+    from ..media import material
+
+    p = e.params
+    rec = ModuliRecord.read(moduli_file)
+    mat = material(p["model"], rec, fit_file)
+    L, H, _ = sample_size(rec, p["length"] or None, None, p["wall_width"])
+    nps = default_resolution(mat, p["omega"], p["order"])
+    if p["dim"] == 1:
+        from cosserat.fem1d import Model1D
+
+        model = Model1D(mat, L, order=p["order"], n_per_slice=nps, height=H)
+    else:
+        from cosserat.fem2d import Model2D
+
+        model = Model2D(mat, L, H, order=p["order"], n_per_slice=nps, ny=max(1, int(math.ceil(H * nps))))
+    # the DEM's duration and records: the packing's static velocity, not the medium's
+    t_end = p["t_end"] or run_length(L, driven_velocity(p["polarization"], rec.Cp, rec.Cs), p["omega"])
+    dt_out = t_end / max(p["records"] - 1, 1)
+    # a quarter interval past the end, so that rounding cannot drop the last frame
+    run, info = run_waves(model, p["polarization"], p["omega"], amplitude=p["amplitude"],
+                          t_end=t_end + 0.25 * dt_out, dt_out=dt_out)
+    write_waves(e.path("waves.h5"), [run], model=f"{p['model']}-{p['dim']}d",
+                config={"study": p, "material": mat.to_dict(), "length": L, "height": H},
+                source=moduli_file)
+    return {"file": "waves.h5", "material": mat.to_dict(), "length": L, "height": H,
+            "solver": {k: info[k] for k in ("dt", "steps", "blew_up", "t_end", "integrate_s") if k in info}}
