@@ -91,6 +91,8 @@ class SliceRecorder:
                  m_lumped=None, T=None):
         self.n_slices = int(n_slices)
         n_qp = dx.size
+        self.dx = np.asarray(dx, float)
+        self.qp_slice = np.asarray(elem_slice, np.int64)
         self.S = sp.csr_matrix((dx, (elem_slice, np.arange(n_qp))), shape=(self.n_slices, n_qp))
         rho_q = np.broadcast_to(np.asarray(rho, float), (n_qp,))
         J_q = np.broadcast_to(np.asarray(J, float), (n_qp,))
@@ -120,6 +122,49 @@ class SliceRecorder:
             self.Qt = self.Qv[2 * n_qp:].tocsr()
             self.m_lumped = np.nan_to_num(m, nan=0.0)
 
+    def compiled_ops(self):
+        """The recorder as CSR arrays for :func:`cosserat.kernels.explicit_steps` (lumped
+        mass only): F (3 n_slices × N) with F u = the slice means (u_x; u_y; θ), and the
+        slice-split quadratic forms of the kinetic and elastic energies, each as
+        (indptr, indices, data, row_dof, slice_ptr) of a matrix B with one row per
+        (slice s, dof i) pair, sorted by slice, such that E_s = ½ Σ_{rows of s} x_i (B x)_row.
+        The elastic B is Σ_{points of s} Qsᵀ D dx Qs split by slice, i.e. the stiffness
+        of the slice's elements; the kinetic one holds the lumped masses shared between
+        slices as in :meth:`kinetic` (plus the consistent θ blocks of a DG θ). Both equal
+        :meth:`kinetic` and :meth:`elastic` up to round-off (tested)."""
+        if self.share is None:
+            raise ValueError("the compiled recorder needs the lumped-mass recorder")
+        n_qp, N, ns = self.n_qp, self.Qv.shape[1], self.n_slices
+        rho_q = self.dens[:n_qp]
+        w = (self.S @ sp.diags(rho_q)).tocsr()
+        F = sp.vstack([sp.diags(1.0 / self.mass_s) @ w @ self.Qv[i * n_qp:(i + 1) * n_qp] for i in range(3)]).tocsr()
+        F.sort_indices()
+        # elastic: Dbig (n_a n_qp square) holds D_ab(q) dx_q at (a n_qp + q, b n_qp + q)
+        na = self.n_a
+        q = np.arange(n_qp)
+        R, C, V = [], [], []
+        for a in range(na):
+            for b in range(na):
+                dab = self.D[a, b] if self.D.ndim == 3 else np.full(n_qp, self.D[a, b])
+                dab = np.broadcast_to(dab, (n_qp,)) * self.dx
+                nz = dab != 0
+                R.append(a * n_qp + q[nz])
+                C.append(b * n_qp + q[nz])
+                V.append(dab[nz])
+        Dbig = sp.csr_matrix((np.concatenate(V), (np.concatenate(R), np.concatenate(C))), shape=(na * n_qp,) * 2)
+        row_slice = np.tile(self.qp_slice, na)
+        Ee = _slice_split([(self.Qs, row_slice, (Dbig @ self.Qs).tocsr())], N, ns)
+        parts = []
+        m = self.m_lumped
+        sh = self.share.tocoo()
+        keep = m[sh.col] > 0
+        parts.append(("diag", sh.row[keep], sh.col[keep], sh.data[keep] * m[sh.col[keep]]))
+        if self.theta_consistent:
+            Jdx = self.dens[2 * n_qp:] * self.dx
+            parts.append((self.Qt, self.qp_slice, (sp.diags(Jdx) @ self.Qt).tocsr()))
+        Ek = _slice_split(parts, N, ns)
+        return ((F.indptr.astype(np.int64), F.indices.astype(np.int64), F.data), Ek, Ee)
+
     def fields(self, u) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Mass-averaged slice means of u_x, u_y [d_max] and θ [rad]."""
         q = (self.Qv @ u).reshape(3, self.n_qp)
@@ -147,6 +192,39 @@ class SliceRecorder:
         else:
             W = 0.5 * np.einsum("abq,aq,bq->q", self.D, q, q)
         return self.S @ W
+
+
+def _slice_split(parts, N: int, n_slices: int):
+    """Rows keyed by (slice s, dof i), sorted, of Σ over parts. A part is either
+    (Q, slice of each row of Q, C): B[(s, i), :] += Σ_{rows p of Q in slice s} Q[p, i] C[p, :],
+    or ("diag", s, i, value): B[(s, i), i] += value."""
+    pieces = []
+    for part in parts:
+        if isinstance(part[0], str):
+            _, s, i, val = part
+            keys = s.astype(np.int64) * N + i
+            pieces.append((keys, sp.coo_matrix((val, (np.arange(keys.size), i)), shape=(keys.size, N)).tocsr()))
+        else:
+            Q, qsl, Cm = part
+            Qc = Q.tocoo()
+            keys = qsl[Qc.row].astype(np.int64) * N + Qc.col
+            uk, inv = np.unique(keys, return_inverse=True)
+            Z = sp.csr_matrix((Qc.data, (inv, Qc.row)), shape=(uk.size, Q.shape[0]))
+            pieces.append((uk, (Z @ Cm).tocsr()))
+    allk = np.unique(np.concatenate([k for k, _ in pieces]))
+    B = None
+    for k, Bp in pieces:
+        pos = np.searchsorted(allk, k)
+        P = sp.csr_matrix((np.ones(k.size), (pos, np.arange(k.size))), shape=(allk.size, k.size))
+        term = (P @ Bp).tocsr()
+        B = term if B is None else B + term
+    B = B.tocsr()
+    B.sum_duplicates()
+    B.sort_indices()
+    row_dof = (allk % N).astype(np.int64)
+    row_s = allk // N
+    slice_ptr = np.searchsorted(row_s, np.arange(n_slices + 1)).astype(np.int64)
+    return (B.indptr.astype(np.int64), B.indices.astype(np.int64), B.data, row_dof, slice_ptr)
 
 
 class FrameBuffer:

@@ -206,11 +206,12 @@ def aligned_step(dt: float, drive: Drive) -> float:
     return drive.duration / n
 
 
-def central_difference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float, t_end: float,
+def central_difference_reference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float, t_end: float,
                        record, record_every: int = 1, dt_crit: float | None = None, force: bool = False,
                        progress=None) -> RunResult:
-    """Explicit central differences. ``Minv``: inverse lumped mass (sparse). ``record(t, u, v)``
-    is called every ``record_every`` steps (v centred). Refuses Δt > Δt_c unless ``force``;
+    """Explicit central differences, one Python iteration per step: the reference that
+    :func:`central_difference` (compiled) is tested against. ``Minv``: inverse lumped mass
+    (sparse). ``record(t, u, v)`` is called every ``record_every`` steps (v centred). Refuses Δt > Δt_c unless ``force``;
     a forced unstable run stops at the blow-up (|u| > 10⁴ A or non-finite) and is reported."""
     import time as _time
 
@@ -253,6 +254,107 @@ def central_difference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float,
             progress.update(1)
     res.wall_s = _time.perf_counter() - t0
     return res
+
+
+#: below this many free dofs one thread steps faster than a parallel region per step
+PARALLEL_MIN_DOFS = 20000
+
+
+@dataclass
+class Recorded:
+    """Frames of a compiled run: time [t0] (n_frames,), slice means ux, uy [d_max], theta [rad]
+    and slice energies kinetic, elastic [K_N d_max²], each (n_frames, n_slices)."""
+
+    time: np.ndarray
+    ux: np.ndarray
+    uy: np.ndarray
+    theta: np.ndarray
+    kinetic: np.ndarray
+    elastic: np.ndarray
+
+    def arrays(self) -> dict:
+        return {"time": self.time, "ux": self.ux, "uy": self.uy, "theta": self.theta, "kinetic": self.kinetic,
+                "elastic": self.elastic, "total": self.kinetic.sum(axis=1) + self.elastic.sum(axis=1)}
+
+
+def step_matrix(K, Minv, free, dt: float) -> sp.csr_matrix:
+    """G = Δt² M_l⁻¹ K on the free rows (all columns) [dimensionless]: one explicit step is
+    u^{n+1}_I = 2u^n_I − u^{n−1}_I − (G u^n)_I."""
+    K = K.tocsr()
+    G = (dt * dt) * (Minv[free][:, free].tocsr() @ K[free]).tocsr()
+    G.sum_duplicates()
+    G.sort_indices()
+    return G
+
+
+def central_difference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float, t_end: float, recorder,
+                       record_every: int = 1, dt_crit: float | None = None, force: bool = False, progress=None,
+                       frames=None, parallel: bool | None = None) -> tuple[RunResult, Recorded]:
+    """Explicit central differences, compiled (:func:`cosserat.kernels.explicit_steps`): the
+    same steps, records, CFL refusal and blow-up report as :func:`central_difference_reference`
+    (equal to round-off, tested). ``recorder``: the lumped-mass
+    :class:`cosserat.slices.SliceRecorder` of the model, evaluated inside the kernel;
+    ``frames(t, u)`` (optional) receives each recorded state; ``parallel``: row-parallel
+    update (default: from PARALLEL_MIN_DOFS free dofs on). ``wall_s`` is the stepping
+    alone (the step matrix and the recorder's arrays are set up before)."""
+    import time as _time
+
+    import numba
+
+    from . import kernels
+
+    N = K.shape[0]
+    dd = np.atleast_1d(drive_dofs).astype(np.int64)
+    pres = np.concatenate([dd, np.atleast_1d(fixed_dofs)]).astype(np.int64)
+    free = np.setdiff1d(np.arange(N), pres).astype(np.int64)
+    if dt_crit is None:
+        dt_crit = cfl_limit(K, Minv, free)
+    if dt > dt_crit and not force:
+        raise InputError(f"explicit step dt = {dt:.6g} t0 exceeds the CFL limit dt_crit = {dt_crit:.6g} t0 "
+                         "(use the newmark scheme, a smaller step, or --force)")
+    G = step_matrix(K, Minv, free, dt)
+    ity = np.int32 if G.nnz < 2**31 - 1 else np.int64  # 4-byte indices: less memory traffic per step
+    Gt = (G.indptr.astype(ity), G.indices.astype(ity), G.data)
+    n_steps = int(math.ceil(t_end / dt - 1e-9))
+    times = (np.arange(n_steps) + 1) * dt
+    dvals = kernels.drive_values(times, float(drive.amplitude), float(drive.omega), float(drive.cycles))
+    if drive.ramp_cycles > 0:
+        dvals = drive._env(times)[0] * dvals
+    F, Ek, Ee = recorder.compiled_ops()
+    ns = recorder.n_slices
+    every = int(record_every)
+    n_frames = (n_steps + every - 1) // every
+    fields = np.zeros((n_frames, 3 * ns))
+    kin = np.zeros((n_frames, ns))
+    ela = np.zeros((n_frames, ns))
+    u_prev, u, u_next, v = (np.zeros(N) for _ in range(4))
+    if parallel is None:
+        parallel = free.size >= PARALLEL_MIN_DOFS and numba.get_num_threads() > 1
+    limit = 1e4 * max(abs(drive.amplitude), 1e-300)
+    res = RunResult(steps=0, dt=dt)
+    chunk = every if frames is not None else every * max(1, -(-n_steps // (50 * every)))
+    t0 = _time.perf_counter()
+    n = 0
+    while n < n_steps:
+        if frames is not None:
+            frames(n * dt, u.copy())
+        n1 = min(n + chunk, n_steps)
+        done, blew, u_prev, u, u_next = kernels.explicit_steps(n, n1, every, dt, Gt, free, dd, dvals, u_prev, u,
+                                                               u_next, v, F, Ek, Ee, fields, kin, ela, limit,
+                                                               bool(parallel))
+        if progress is not None:
+            progress.update(done - n)
+        n = done
+        if blew:
+            res.blew_up, res.blowup_time = True, n * dt
+            break
+    res.steps = n
+    res.wall_s = _time.perf_counter() - t0
+    nf = (n // every + 1) if res.blew_up else n_frames
+    t = np.arange(nf) * every * dt
+    rec = Recorded(time=t, ux=fields[:nf, :ns], uy=fields[:nf, ns:2 * ns], theta=fields[:nf, 2 * ns:],
+                   kinetic=kin[:nf], elastic=ela[:nf])
+    return res, rec
 
 
 def newmark(K, M, drive_dofs, fixed_dofs, drive: Drive, dt: float, t_end: float, record,

@@ -129,13 +129,6 @@ def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, s
         raise InputError("the explicit scheme needs the lumped mass")
     info["mass"] = mass
     rec = model.recorder(lumped=(mass == "lumped"))
-    buf = FrameBuffer(rec)
-
-    def record(t, u, v):
-        buf(t, u, v)
-        if frames is not None:
-            frames(t, u)
-
     info["setup_s"] = time.perf_counter() - t_setup
     from powderwaves.cli import progress
     from powderwaves.errors import InputError
@@ -144,15 +137,24 @@ def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, s
         raise InputError(f"scheme must be explicit or newmark, got {scheme!r}")
     with progress(total=int(math.ceil(t_end / dt - 1e-9)), desc=f"{scheme} {pol} omega={omega:g}") as bar:
         if scheme == "explicit":
-            res = central_difference(model.K, model.M_lumped_inv, dd, fixed, drive, dt, t_end, record,
-                                     record_every=every, dt_crit=dt_crit if dt_crit is not None else dt_bound,
-                                     force=force, progress=bar)
+            res, recd = central_difference(model.K, model.M_lumped_inv, dd, fixed, drive, dt, t_end, rec,
+                                           record_every=every, dt_crit=dt_crit if dt_crit is not None else dt_bound,
+                                           force=force, progress=bar, frames=frames)
+            a = recd.arrays()
         else:
+            buf = FrameBuffer(rec)
+
+            def record(t, u, v):
+                buf(t, u, v)
+                if frames is not None:
+                    frames(t, u)
+
             res = newmark(model.K, model.M_lumped if mass == "lumped" else model.M, dd, fixed, drive, dt, t_end,
                           record, record_every=every, progress=bar)
+            a = buf.arrays()
     info.update(steps=res.steps, integrate_s=res.wall_s, blew_up=res.blew_up, blowup_time=res.blowup_time,
-                t_end=t_end, dt_out=every * dt)
-    a = buf.arrays()
+                t_end=t_end, dt_out=every * dt, dofs=int(model.N),
+                ns_per_dof_step=1e9 * res.wall_s / max(1, res.steps * model.N))
     run = WaveRun(polarization=pol, omega=float(omega), amplitude=float(amplitude), x=model.slice_x,
                   time=a["time"], ux=a["ux"], uy=a["uy"], theta=a["theta"], kinetic=a["kinetic"],
                   elastic=a["elastic"], wall_x=0.0, length=model.length, slice_width=1.0, total=a["total"],

@@ -136,3 +136,46 @@ def test_2d_cfl_bound_is_safe_and_exact_limit_enforced():
         run_waves(m2, "P", 0.5, dt=1.02 * exact, t_end=10.0)
     run, info = run_waves(m2, "P", 0.5, dt=0.98 * exact, t_end=100.0)
     assert info["dt_crit"] == pytest.approx(exact) and not info["blew_up"]
+
+
+def _compare_compiled(model, pol, every=3, t_end=30.0):
+    from cosserat.slices import FrameBuffer
+    from cosserat.timestep import central_difference, central_difference_reference
+
+    dd = model.drive_dofs[pol]
+    fixed = np.concatenate([model.drive_dofs["S" if pol == "P" else "P"], model.fixed_dofs])
+    free = np.setdiff1d(np.arange(model.N), np.concatenate([dd, fixed]))
+    dtc = cfl_limit(model.K, model.M_lumped_inv, free)
+    drive = Drive(0.5, 1e-3)
+    rec = model.recorder(lumped=True)
+    buf = FrameBuffer(rec)
+    r0 = central_difference_reference(model.K, model.M_lumped_inv, dd, fixed, drive, 0.9 * dtc, t_end, buf,
+                                      record_every=every, dt_crit=dtc)
+    out = {}
+    for par in (False, True):
+        r1, rc = central_difference(model.K, model.M_lumped_inv, dd, fixed, drive, 0.9 * dtc, t_end, rec,
+                                    record_every=every, dt_crit=dtc, parallel=par)
+        out[par] = rc.arrays()
+        assert r1.steps == r0.steps and not r1.blew_up
+    a = buf.arrays()
+    disp = max(np.max(np.abs(a["ux"])), np.max(np.abs(a["uy"])))
+    for k in a:
+        # a P drive leaves u_y and theta at round-off: those are compared on the displacement scale
+        scale = disp if k in ("ux", "uy", "theta") else np.max(np.abs(a[k]))
+        assert np.max(np.abs(a[k] - out[False][k])) <= 1e-12 * scale, k
+        assert np.array_equal(out[False][k], out[True][k]), k  # row-parallel: the same arithmetic per row
+
+
+@pytest.mark.parametrize("order", [1, 2])
+@pytest.mark.parametrize("pol", ["P", "S"])
+def test_compiled_stepping_equals_python_loop_1d(order, pol):
+    _compare_compiled(Model1D(seed_material(), 15.0, order=order, n_per_slice=4 // order, height=2.0), pol)
+
+
+@pytest.mark.parametrize("order, shape", [(1, "tri"), (1, "quad"), (2, "tri")])
+def test_compiled_stepping_equals_python_loop_2d(order, shape):
+    from cosserat.fem2d import Model2D
+
+    m2 = Model2D(seed_material(), 6.0, 2.0, order=order, n_per_slice=2, ny=3, shape=shape)
+    _compare_compiled(m2, "S", every=2, t_end=20.0)
+    _compare_compiled(m2, "P", every=1, t_end=10.0)
