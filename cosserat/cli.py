@@ -184,9 +184,23 @@ def add_waves(p):
                         "(default 2, as 'dem waves --wall-width'); only sizes the sample from a record")
     p.add_argument("--dim", type=int, choices=[1, 2], default=1,
                    help="1: fields uniform across the height (default); 2: a 2D sample of the given height")
-    p.add_argument("--order", type=int, choices=[1, 2], default=1, help="Lagrange order of u (default 1)")
+    p.add_argument("--order", type=int, choices=[1, 2], default=1,
+                   help="Lagrange order of u (default 1: P2 meets the dispersion accuracy with a quarter of the "
+                        "elements per wavelength, but the drive's front (its velocity jump) sets the arrival "
+                        "error, and there P1 is cheaper; docs/cosserat.md)")
     p.add_argument("--elements-per-slice", type=int, default=None,
-                   help="elements per d_max along x (default: from the shortest wavelength at 2 omega)")
+                   help="elements per d_max along x (default: from the shortest wavelength the drive carries, "
+                        "cosserat.waves.default_resolution, with --accuracy and --energy-fraction)")
+    p.add_argument("--accuracy", type=float, default=0.01,
+                   help="largest relative error of the FE dispersion (lumped mass) against the analytic one at "
+                        "the shortest wavelength of the drive's band; sets the elements per wavelength (default 0.01)")
+    p.add_argument("--energy-fraction", type=float, default=0.9,
+                   help="the drive's band holds this fraction of the energy it radiates (default 0.9: up to "
+                        "2.42 omega for the one-period drive)")
+    p.add_argument("--scale", type=float, default=1.0,
+                   help="multiply the sample's length and height by this factor (10: a sample of 100x the "
+                        "area, beyond the DEM's reach) (default 1)")
+    p.add_argument("--threads", type=int, default=None, help="numba threads of the explicit stepping (default: all)")
     p.add_argument("--ny", type=int, default=None, help="2D: elements along y (default: same size as along x)")
     p.add_argument("--mesh", choices=["tri", "quad"], default="tri", help="2D element shape")
     p.add_argument("--moduli-grid", default=None,
@@ -258,6 +272,19 @@ def run_waves(args) -> int:
     omegas = [positive("--omega", w) for w in float_list(args.omega, "--omega")]
     wall_width = positive("--wall-width", args.wall_width)
     length, height, sized_by = sample_size(record, args.length, args.height, wall_width)
+    scale = positive("--scale", args.scale)
+    if scale != 1:
+        length, height, sized_by = length * scale, height * scale, f"{sized_by} x {scale:g}"
+    if not 0 < args.accuracy < 1:
+        raise InputError("--accuracy must lie in (0, 1)")
+    if not 0 < args.energy_fraction < 1:
+        raise InputError("--energy-fraction must lie in (0, 1)")
+    if args.threads is not None:
+        import numba
+
+        if not 1 <= args.threads <= numba.config.NUMBA_NUM_THREADS:
+            raise InputError(f"--threads must lie in [1, {numba.config.NUMBA_NUM_THREADS}]")
+        numba.set_num_threads(args.threads)
     if args.from_moduli and record is None and args.length is None:
         import sys
 
@@ -286,7 +313,8 @@ def run_waves(args) -> int:
     from powderwaves.cli import progress_iter
 
     for w in progress_iter(omegas, desc=f"cosserat waves {pol} omega"):
-        nps = args.elements_per_slice or default_resolution(mat, w, args.order)
+        nps = args.elements_per_slice or default_resolution(mat, w, args.order, accuracy=args.accuracy,
+                                                            fraction=args.energy_fraction)
         if args.dim == 1:
             from .fem1d import Model1D
 
@@ -319,25 +347,36 @@ def run_waves(args) -> int:
         res = summarize(run, width=args.near_wall)
         res["solver"] = {k: v for k, v in info.items() if k != "mesh"}
         res["mesh"] = info["mesh"]
+        res["max_rss_mb"] = _max_rss_mb()
         results.append(res)
     config = {"command": "cosserat waves", "material": mat.to_dict(), "polarization": pol, "omega": omegas,
               "length": length, "height": height, "dim": args.dim, "order": args.order, "scheme": args.scheme,
               "dt": args.dt, "t_end": args.t_end, "amplitude": amp, "mesh": [i["mesh"] for i in infos],
               "moduli_grid": args.moduli_grid, "from_moduli": args.from_moduli, "sample_size_from": sized_by,
-              "wall_width": wall_width if record is not None and args.length is None else None}
+              "wall_width": wall_width if record is not None and args.length is None else None,
+              "scale": scale, "accuracy": args.accuracy, "energy_fraction": args.energy_fraction}
     model_name = f"cosserat-{args.dim}d"
     write_waves(args.out, runs, model=model_name, config=config, source=args.from_moduli or "")
     wall = time.perf_counter() - t0
     if args.json:
         emit_json({"model": model_name, "out": args.out, "material": mat.to_dict(), "results": results,
-                   "wall_s": wall})
+                   "wall_s": wall, "max_rss_mb": _max_rss_mb()})
     else:
         for r in results:
             print(f"{r['polarization']} omega={r['omega']:.4g}  tof={r['tof_velocity']:.4g}  "
                   f"energy_velocity={r['energy_velocity']:.4g}  drift={r['energy_drift']:.2e}  "
                   f"(Cp={mat.Cp:.4g}, Cs={mat.Cs:.4g})")
-        print(f"wrote {args.out} in {wall:.2f} s")
+        print(f"wrote {args.out} in {wall:.2f} s (peak memory {_max_rss_mb():.0f} MB)")
     return 0
+
+
+def _max_rss_mb() -> float:
+    """Peak resident memory of this process so far [MB] (``ru_maxrss``, KiB on Linux)."""
+    import resource
+    import sys
+
+    r = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return r / 1024**2 if sys.platform == "darwin" else r / 1024
 
 
 # ---------------------------------------------------------------------------------------

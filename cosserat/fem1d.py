@@ -265,7 +265,7 @@ def bloch_dispersion(mat: Material, k, order: int = 1, elements_per_wavelength: 
                      n_modes: int = 3) -> dict:
     """FE dispersion ω(k) [ω*] of the infinite uniform mesh, from one Bloch cell.
 
-    The element size is ``h`` [d_max] if given, else λ/``elements_per_wavelength`` with
+    The element size is ``h`` [d_max] if given (a scalar, or one per k), else λ/``elements_per_wavelength`` with
     λ = 2π/k (so the relative error depends on the resolution, not on k). Returns
     {"k", "L", "T_acoustic", "T_optical", "sorted", "h"}: the lowest ``n_modes`` sorted
     frequencies and the labels as in :func:`cosserat.dispersion.branches` (L = largest
@@ -274,8 +274,9 @@ def bloch_dispersion(mat: Material, k, order: int = 1, elements_per_wavelength: 
     out = {"k": k, "L": np.empty_like(k), "T_acoustic": np.empty_like(k), "T_optical": np.empty_like(k),
            "sorted": np.empty((k.size, 3)), "h": np.empty_like(k)}
     cache = {}
+    hs = None if h is None else np.broadcast_to(np.asarray(h, float), k.shape)
     for n, kk in enumerate(k):
-        hh = float(h) if h is not None else 2 * math.pi / (abs(kk) * elements_per_wavelength)
+        hh = float(hs[n]) if hs is not None else 2 * math.pi / (abs(kk) * elements_per_wavelength)
         if not cache:
             from .slices import qp_operator
 

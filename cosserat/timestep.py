@@ -193,6 +193,7 @@ class RunResult:
     blew_up: bool = False
     blowup_time: float | None = None
     wall_s: float = 0.0
+    cpu_s: float = 0.0  # process CPU time of the stepping, all threads (compiled path)
 
 
 def _blowup(u, amplitude, factor=1e4) -> bool:
@@ -333,7 +334,7 @@ def central_difference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float,
     limit = 1e4 * max(abs(drive.amplitude), 1e-300)
     res = RunResult(steps=0, dt=dt)
     chunk = every if frames is not None else every * max(1, -(-n_steps // (50 * every)))
-    t0 = _time.perf_counter()
+    t0, c0 = _time.perf_counter(), _time.process_time()
     n = 0
     while n < n_steps:
         if frames is not None:
@@ -349,7 +350,7 @@ def central_difference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float,
             res.blew_up, res.blowup_time = True, n * dt
             break
     res.steps = n
-    res.wall_s = _time.perf_counter() - t0
+    res.wall_s, res.cpu_s = _time.perf_counter() - t0, _time.process_time() - c0
     nf = (n // every + 1) if res.blew_up else n_frames
     t = np.arange(nf) * every * dt
     rec = Recorded(time=t, ux=fields[:nf, :ns], uy=fields[:nf, ns:2 * ns], theta=fields[:nf, 2 * ns:],

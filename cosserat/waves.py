@@ -13,15 +13,18 @@ Defaults (documented choices, each overridable):
   medium reaches the fixed wall at t_end, so nothing reflected is recorded (the seed
   "restricts attention to times for which the wave front has not reached the fixed
   right wall"); at least 1.25 drive periods so that the energy after the drive exists;
-* mesh: ``n_per_slice`` elements per d_max chosen so that the shortest propagating
-  wavelength at 2ω (the one-period pulse's spectrum extends to ~2ω) has at least
-  ``per_wavelength`` elements (16 for P1, 8 for P2), between 4 and 32 per slice;
+* mesh (:func:`default_resolution`): the element size from the shortest wavelength the
+  drive carries, at the upper edge of the band that holds 90 % of its energy (2.42 ω for
+  the one-period drive), with the fewest elements per wavelength that keep the FE
+  dispersion (lumped mass) within 1 % of the analytic one there; at least four elements
+  per slice (d_max: the arrival thresholds see the drive's front), at most 32;
 * explicit step 0.9 Δt_c (exact in 1D; in 2D 0.9 × the safe Gershgorin bound (cfl_bound) unless a
   larger step is requested, which is then checked against the exact limit); Newmark step = min(explicit default, T/40);
 * output every dt_out = min(0.5, T/40) t0 (at most 4000 frames).
 """
 from __future__ import annotations
 
+import functools
 import math
 import time
 
@@ -43,16 +46,94 @@ def shortest_wavelength(mat: Material, omega: float, propagating: bool = True) -
     return 2 * math.pi / kmax if kmax > 0 else math.inf
 
 
+#: declared resolution knobs: the drive's band holds this fraction of the energy it puts
+#: into the medium, and the FE dispersion (lumped mass) is within ACCURACY of the analytic
+#: one at the shortest wavelength of that band
+ENERGY_FRACTION = 0.9
+ACCURACY = 0.01
+
+
+def drive_band(omega: float, fraction: float = ENERGY_FRACTION, cycles: float = 1.0) -> float:
+    """Upper edge Ω [ω*] of the band holding ``fraction`` of the energy that the wall drive
+    A sin(ωt), 0 ≤ t < cycles·2π/ω, radiates: the energy flux into a medium of impedance Z is
+    Z ∫ |V(Ω)|² dΩ/π with V the spectrum of the wall velocity Aω cos(ωt) on the drive. The
+    velocity jumps at both ends (±Aω) give |V|² ~ 1/Ω² and a long tail: for one cycle 80 %
+    lies below 1.53 ω, 90 % below 2.42 ω, 95 % below 4.35 ω, 99 % below 20.4 ω. Ω/ω depends
+    on ``cycles`` and ``fraction`` only."""
+    if not 0 < fraction < 1:
+        raise ValueError("the energy fraction must lie in (0, 1)")
+    return float(omega) * _band_ratio(float(fraction), float(cycles))
+
+
+@functools.lru_cache(maxsize=64)
+def _band_ratio(fraction: float, cycles: float) -> float:
+    T = 2 * math.pi * cycles
+    W = np.linspace(1e-6, 400.0, 800001) + 0.5e-3 / 3  # never exactly 1 (removable singularity)
+    # ∫_0^T cos t e^{-iWt} dt = ½[(e^{i(1−W)T} − 1)/(i(1−W)) + (e^{−i(1+W)T} − 1)/(−i(1+W))]
+    a, b = 1 - W, 1 + W
+    V = 0.5 * ((np.exp(1j * a * T) - 1) / (1j * a) - (np.exp(-1j * b * T) - 1) / (1j * b))
+    P = np.abs(V) ** 2
+    c = np.concatenate([[0.0], np.cumsum(0.5 * (P[1:] + P[:-1]) * np.diff(W))])
+    tot = math.pi * T / 2  # Parseval: ∫_0^∞ |V|² dΩ = π ∫_0^T cos² t dt
+    return float(W[np.searchsorted(c / tot, fraction)])
+
+
+def dispersion_error(mat: Material, k: float, h, order: int) -> np.ndarray:
+    """Largest relative error |ω_h/ω − 1| of the acoustic branches (L, T acoustic) of the FE
+    Bloch dispersion (lumped mass, :func:`cosserat.fem1d.bloch_dispersion`) at wavenumber
+    ``k`` [1/d_max] on meshes of size ``h`` [d_max] (scalar or array), against
+    :func:`cosserat.dispersion.branches`."""
+    from .dispersion import branches
+    from .fem1d import bloch_dispersion
+
+    h = np.atleast_1d(np.asarray(h, float))
+    ks = np.full(h.shape, float(k))
+    fe = bloch_dispersion(mat, ks, order=order, h=h, mass="lumped")
+    an = branches(mat, ks)
+    return np.max([np.abs(fe[b] / an[b] - 1) for b in ("L", "T_acoustic")], axis=0)
+
+
+#: candidate elements per wavelength, 1 to 64 in steps of 2^(1/8)
+_EPW = 2.0 ** (np.arange(49) / 8)
+
+
+@functools.lru_cache(maxsize=256)
+def elements_per_wavelength(mat: Material, order: int, k: float, accuracy: float = ACCURACY) -> float:
+    """Fewest elements per wavelength 2π/k (of 1 to 64, 2^(1/8) apart) for which
+    :func:`dispersion_error` ≤ ``accuracy`` (the error falls as (kh)^{2p}); 64 if none."""
+    err = dispersion_error(mat, k, 2 * math.pi / k / _EPW, order)
+    ok = np.where(err <= accuracy)[0]
+    # the smallest count from which on every finer candidate also meets the accuracy
+    bad = np.where(err > accuracy)[0]
+    first = (bad[-1] + 1) if bad.size else 0
+    return float(_EPW[first]) if first < _EPW.size and ok.size else float(_EPW[-1])
+
+
 def default_resolution(mat: Material, omega: float, order: int, per_wavelength: float | None = None,
-                       lo: int = 4, hi: int = 32) -> int:
-    """Elements per slice (d_max) for a drive at ω: ``per_wavelength`` elements (16 for
-    P1, 8 for P2) on the shortest propagating wavelength at 2ω (the one-period pulse's
-    spectrum extends to ~2ω) and on the evanescent decay length 2π/Im k at ω, clamped
-    to [4, 32] (the continuum at wavelengths below d_max is outside its validity anyway)."""
-    pw = per_wavelength if per_wavelength is not None else (16 if order == 1 else 8)
-    lam = min(shortest_wavelength(mat, 2 * omega), shortest_wavelength(mat, omega),
-              shortest_wavelength(mat, omega, propagating=False))
-    n = int(math.ceil(pw / lam)) if math.isfinite(lam) else lo
+                       lo: int = 4, hi: int = 32, accuracy: float = ACCURACY,
+                       fraction: float = ENERGY_FRACTION) -> int:
+    """Elements per slice (d_max) for a drive at ω, from the physics: the shortest
+    wavelength λ the drive carries (propagating, at the upper edge Ω of the band holding
+    ``fraction`` of its energy, :func:`drive_band`, and at ω itself; and the evanescent decay
+    length 2π/Im k at ω, inside a band gap), and on it ``per_wavelength`` elements, by default
+    the fewest for which the FE dispersion is within ``accuracy`` of the analytic one
+    (:func:`elements_per_wavelength`). Clamped to [``lo``, ``hi``]: at least four elements per
+    slice (d_max), at most 32. The floor is the arrival thresholds', not the dispersion's: the
+    30–50 % arrivals see the drive's front (its velocity jump), which the element size sets
+    whatever the band. Measured (P1, seed material): at one element per d_max the front's
+    overshoot crosses a 10 % threshold ahead of the pulse (the 10 % arrival of a 0.05 ω* P
+    drive on 30 d_max at 0.185 against 0.671); at two the 30 % P arrival is 1.3 % fast and the
+    50 % S arrivals of the reduced and the classical medium at 0.05 ω* (physically equal to
+    < 0.1 %) differ by 1.4 %; at four both are within 1 %."""
+    W = drive_band(omega, fraction)
+    cands = [(shortest_wavelength(mat, W), W), (shortest_wavelength(mat, omega), omega),
+             (shortest_wavelength(mat, omega, propagating=False), None)]
+    lam, _ = min(cands, key=lambda c: c[0])
+    if not math.isfinite(lam):
+        return lo
+    pw = per_wavelength if per_wavelength is not None else elements_per_wavelength(mat, int(order), 2 * math.pi / lam,
+                                                                                   float(accuracy))
+    n = int(math.ceil(pw / lam - 1e-9))
     return int(min(max(n, lo), hi))
 
 
@@ -153,7 +234,7 @@ def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, s
                           record, record_every=every, progress=bar)
             a = buf.arrays()
     info.update(steps=res.steps, integrate_s=res.wall_s, blew_up=res.blew_up, blowup_time=res.blowup_time,
-                t_end=t_end, dt_out=every * dt, dofs=int(model.N),
+                integrate_cpu_s=res.cpu_s, t_end=t_end, dt_out=every * dt, dofs=int(model.N),
                 ns_per_dof_step=1e9 * res.wall_s / max(1, res.steps * model.N))
     run = WaveRun(polarization=pol, omega=float(omega), amplitude=float(amplitude), x=model.slice_x,
                   time=a["time"], ux=a["ux"], uy=a["uy"], theta=a["theta"], kinetic=a["kinetic"],

@@ -183,3 +183,71 @@ def test_longitudinal_wave_carries_rotation_only_with_beta():
         assert (rot > 1e-3 * run.amplitude) == expect, rot
         if not expect:
             assert rot == 0.0 and np.max(np.abs(run.uy)) == 0.0
+
+
+def test_drive_band_against_the_sampled_spectrum():
+    """The band edge of drive_band (closed-form spectrum, Parseval total) equals the one of
+    the FFT of the sampled wall velocity, zero-padded."""
+    from cosserat.waves import drive_band
+
+    w = 0.5
+    dt = 2 * np.pi / w / 4000
+    t = np.arange(0, 2 * np.pi / w, dt)
+    v = np.zeros(2**22)
+    v[:t.size] = w * np.cos(w * t)
+    P = np.abs(np.fft.rfft(v)) ** 2
+    W = 2 * np.pi * np.fft.rfftfreq(v.size, dt)
+    c = np.cumsum(P) / np.sum(P)
+    for f in (0.8, 0.9, 0.95):
+        assert drive_band(w, f) == pytest.approx(W[np.searchsorted(c, f)], rel=0.01), f
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_elements_per_wavelength_meets_the_accuracy(order):
+    from cosserat.waves import _EPW, dispersion_error, elements_per_wavelength
+
+    k = 2 * np.pi / 4.0
+    n = elements_per_wavelength(MAT, order, k, 0.01)
+    lam = 2 * np.pi / k
+    assert dispersion_error(MAT, k, lam / n, order)[0] <= 0.01
+    coarser = _EPW[np.searchsorted(_EPW, n) - 1]
+    assert dispersion_error(MAT, k, lam / coarser, order)[0] > 0.01
+    if order == 2:  # P2 needs well under half the elements of P1 for the same error
+        assert n < 0.4 * elements_per_wavelength(MAT, 1, k, 0.01)
+
+
+def test_default_resolution_follows_the_wavelength():
+    from cosserat.waves import default_resolution
+
+    # coarser as the drive slows, down to the floor (four elements per d_max: the arrival
+    # thresholds' limit); without the floor one element per d_max at 0.05 omega*
+    n = [default_resolution(MAT, w, 1) for w in (0.05, 0.1, 0.25, 0.5)]
+    assert n == sorted(n) and n[0] == 4 and n[-1] > n[0]
+    assert [default_resolution(MAT, w, 1, lo=1) for w in (0.05, 0.1)] == [1, 2]
+    assert default_resolution(MAT, 0.25, 2, lo=1) < default_resolution(MAT, 0.25, 1, lo=1)
+    assert default_resolution(MAT, 0.25, 1, accuracy=0.001) > default_resolution(MAT, 0.25, 1)
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_default_resolution_arrivals(order):
+    """At the default resolution the P arrival is C_p within 1 % (P1) and the S arrival equals
+    that of a 4x finer P2 mesh within 1 %; P2 on the coarser mesh that its dispersion alone would
+    allow (one element per d_max) is 2-5 % fast: the 30 % arrival sees the drive's front (its
+    velocity jump), which needs the element size, not the order (docs/cosserat.md)."""
+    from cosserat.waves import default_resolution
+
+    w = 0.25
+    nps = default_resolution(MAT, w, order)
+    mod = Model1D(MAT, 60.0, order=order, n_per_slice=nps, height=1.0)
+    run, _ = run_waves(mod, "P", w)
+    err = tof_velocity(run) / MAT.Cp - 1
+    # P1 within 1 %; P2 at the same floor 1.4 % fast (its lumped mass rings more at the front)
+    assert abs(err) < 0.01 if order == 1 else 0.005 < err < 0.02, err
+    fine = Model1D(MAT, 60.0, order=2, n_per_slice=4 * nps, height=1.0)
+    ref, _ = run_waves(fine, "S", w)
+    run, _ = run_waves(mod, "S", w)
+    assert tof_velocity(run) == pytest.approx(tof_velocity(ref), rel=0.01)
+    if order == 2:
+        coarse = Model1D(MAT, 60.0, order=2, n_per_slice=default_resolution(MAT, w, 2, lo=1), height=1.0)
+        run, _ = run_waves(coarse, "P", w)
+        assert 0.02 < tof_velocity(run) / MAT.Cp - 1 < 0.05
