@@ -17,8 +17,9 @@ as it is)
   engine of ``dem waves``), P and S, at the 1 % and 30 % thresholds of the drive amplitude
   (powderwaves.observables.tof_velocity).
 
-It resumes: entries already in the output JSON (key point/n/seed) are skipped, and the JSON
-is rewritten after every entry. It prints the table (mean ± spread over seeds) and draws z
+It resumes: entries already in the output JSON (key point/n/seed) are skipped, the JSON is
+rewritten after every entry, and a packing interrupted in ``--workdir`` continues from its
+checkpoint. It prints the table (mean ± spread over seeds) and draws z
 against Φ coloured by the knob each point turns (PNG and PDF, the shared style).
 
     NUMBA_NUM_THREADS=1 python bench/protocol_map.py --n 400 --seeds 1,2,3 \
@@ -101,8 +102,46 @@ POINTS = {
                      {"assembly": dict(PRESET_ASSEMBLY, inertial_number=0.01), "contact": PRESET_CONTACT}),
 }
 
+# the seed preset's protocol with the isotropic final cell: the aspect held at 2 while the
+# ladder compresses, then (cell_shape = "release") both normal stresses driven to P and the
+# tilt freed at the final equilibrium; the base of the points iso_* (the friction of the
+# loading rungs mu_compress, the preconsolidation P*_max, with and without D0)
+ISO_ASSEMBLY = dict(PRESET_ASSEMBLY, v0=0.05, cell_shape="release", cell_shear="release")
+
+
+def _iso(mu_c=None, pc=0.0, D0=1e-3, unloading=()):
+    a = dict(ISO_ASSEMBLY)
+    if mu_c is not None:
+        a["mu_compress"] = mu_c
+    if pc:
+        a["preconsolidation"] = pc
+        a["unloading"] = list(unloading)
+    parts = ([f"mu_compress = {mu_c:g}"] if mu_c is not None else []) + ([f"P*_max = {pc:g}"] if pc else [])
+    label = ", ".join(parts + [f"D0 = {D0:g}"])
+    knob = ("mu_compress+preconsolidation" if mu_c is not None and pc else
+            "mu_compress" if mu_c is not None else "preconsolidation" if pc else "iso")
+    return (knob, "isotropic preset, " + label, {"assembly": a, "contact": {"D0": D0}})
+
+
+POINTS.update({
+    "iso": _iso(),
+    "iso_pc10": _iso(pc=10.0),
+    "iso_mu0.15": _iso(mu_c=0.15),
+    "iso_mu0.2": _iso(mu_c=0.2),
+    "iso_pc3": _iso(pc=3.0),
+    "iso_mu0.2_pc3": _iso(mu_c=0.2, pc=3.0),
+    "iso_mu0.15_pc3": _iso(mu_c=0.15, pc=3.0),
+    "iso_mu0.2_pc10": _iso(mu_c=0.2, pc=10.0),
+    "iso_D0_0": _iso(D0=0.0),
+    "iso_D0_0_pc10": _iso(pc=10.0, D0=0.0),
+    "iso_D0_0_mu0.15": _iso(mu_c=0.15, D0=0.0),
+    "iso_D0_0_mu0.15_pc10": _iso(mu_c=0.15, pc=10.0, D0=0.0),
+    "iso_D0_0_mu0.1_pc10": _iso(mu_c=0.1, pc=10.0, D0=0.0),
+})
+
 COLOURS = {"reference": "k", "drag": "C0", "D0": "C3", "agg_internal_damping": "C1", "v0": "C2",
-           "damping_agg": "C4", "damping": "C5", "inertial_number": "C6", "ladder": "C7"}
+           "damping_agg": "C4", "damping": "C5", "inertial_number": "C6", "ladder": "C7",
+           "iso": "C8", "mu_compress": "C9", "preconsolidation": "m", "mu_compress+preconsolidation": "y"}
 
 SEED_TARGET = {"phi": 0.80, "z": 3.5, "C11": 0.46, "G": 0.16, "alpha": 0.158, "omega0": 4.7,
                "Cp": 0.640, "Cs": 0.385}
@@ -139,7 +178,10 @@ def measure_point(point: str, n: int, seed: int, workdir: str, omega: float = 0.
         t_pack = float("nan")
     else:
         t0 = time.perf_counter()
-        final, ladder, info = assemble(ap, cp, sp, out=path)
+        from dem.io import checkpoint_path
+
+        # an interrupted map resumes the packing from its checkpoint (bitwise the uninterrupted one)
+        final, ladder, info = assemble(ap, cp, sp, out=path, resume=os.path.exists(checkpoint_path(path)))
         t_pack = time.perf_counter() - t0
         final.config = dict(final.config, history=info["history"], rebuilds=info["rebuilds"])
         write_packing(path, final, ladder)
@@ -157,6 +199,7 @@ def measure_point(point: str, n: int, seed: int, workdir: str, omega: float = 0.
                 z_nonrattler=s["z_nonrattler"], contactless_fraction=float(np.mean(deg == 0)),
                 single_contact_fraction=float(np.mean(deg == 1)), rattler_fraction=s["rattler_fraction"],
                 aspect=s["aspect"], stress_xy_over_P=s["stress_xy"] / s["pressure"], pressure=s["pressure"],
+                deviator=0.5 * (s["stress_xx"] - s["stress_yy"]) / s["pressure"],
                 C11=mod["C11"], G=mod["G"], alpha=mod["alpha"], omega0=mod.get("omega0", float("nan")),
                 Cp=mod["Cp"], Cs=mod["Cs"], omega=omega, **vel, steps=int(info["steps"]), seconds=t_pack,
                 converged=hist["converged"], rung_steps=hist["rung_steps"],

@@ -6,8 +6,9 @@ The protocol, its parameters in dem.params.AssemblyParams, in three stages:
    random velocities of rms ``v0``.
 2. Ballistic aggregation in the fixed cell (dem.clusters), dissipative sticky collisions,
    until all grains form one static cluster; time step ``dt_safety`` × sqrt(m_min/K_n).
-3. Quasistatic isotropic compression through the ladder of P* = ``pressures``
-   (dem.ladder), each rung's equilibrium kept; time step ``dt_safety_compress`` ×
+3. Quasistatic isotropic compression through the ladder of P* = ``pressures`` (with
+   ``preconsolidation``: on to P*_max and back through ``unloading`` to the last P*;
+   ``AssemblyParams.ladder``), each rung's equilibrium kept (dem.ladder); time step ``dt_safety_compress`` ×
    sqrt(m_min/K_n).
 
 Why these choices: docs/dem-packing.md, "Assembly".
@@ -34,7 +35,7 @@ import numpy as np
 from powderwaves.errors import InputError
 from dem import clusters
 from dem import ladder as ladder_stage
-from dem.contact import CN, CT
+from dem.contact import CN, CT, MU
 from dem.gas import make_gas
 from dem.integrate import FIRE_LOCAL, FIRE_NETWORK_DRAG
 from dem.io import checkpoint_path, read_checkpoint, write_checkpoint
@@ -60,7 +61,8 @@ class Assembly:
     mass_factor: float = 1.0  # ladder: barostat cell mass factor of the rung (x4 per Nyquist flip)
     relaxing: bool = False  # ladder: relaxation damping on
     relax_at: int | None = None  # ladder: step of the rung at the last switch to relaxation
-    shear_at: int | None = None  # ladder (cell_shear = "release"): step of the last rung at which the tilt was freed
+    shear_at: int | None = None  # ladder (cell_shear or cell_shape = "release"): step of the last rung at which the cell was released
+    mu_at: int | None = None  # ladder (mu_compress): step of the top rung at which the contact law's mu was restored
     creep: dict = field(default_factory=ladder_stage.creep_state)
     history: list = field(default_factory=list)  # one entry per finished stage / rung
     agg: dict = field(default_factory=dict)  # aggregation bookkeeping (ke0, flights, ...)
@@ -80,19 +82,21 @@ class Assembly:
             sim.drag = ap.drag_settle if self.settling else ap.drag_agg
             sim.set_barostat(None)
             sim.set_fire(False)
+            sim.par[MU] = self.cp.mu
             sim.fire[FIRE_LOCAL] = 0.0
             sim.fire[FIRE_NETWORK_DRAG] = 0.0
         else:
             sim.par[CN] = ap.damping_relax if self.relaxing else ap.damping
             sim.par[CT] = ap.damping_t
+            sim.par[MU] = ladder_stage.friction_now(self)
             sim.drag = ap.drag_relax if self.relaxing else ap.drag
             sim.fire[FIRE_NETWORK_DRAG] = 0.0
             if ap.drag_spares_free:
                 sim.drag, sim.fire[FIRE_NETWORK_DRAG] = 0.0, sim.drag
             e = sim.edot.copy()
-            sim.set_barostat(ap.pressures[self.rung], cell_mass=ap.cell_mass * self.mass_factor,
+            sim.set_barostat(ap.ladder[self.rung], cell_mass=ap.cell_mass * self.mass_factor,
                              damping_rate=ap.cell_damping, inertial_number=ap.inertial_number,
-                             keep_aspect=ap.cell_shape == "aspect", shear=ladder_stage.shear_on(self),
+                             keep_aspect=ladder_stage.aspect_held(self), shear=ladder_stage.shear_on(self),
                              tilt_max=ap.shear_max * float(sim.L[1]))
             sim.edot[:] = e
             sim.set_fire(ap.fire, ap.fire_alpha0, ap.fire_f_alpha, ap.fire_n_min)
@@ -108,11 +112,11 @@ class Assembly:
         if self.ckpt is None:
             return
         pk = self.sim.to_packing(seed=self.ap.seed, config=self.config)
-        pk.pressure_target = self.ap.pressures[self.rung] if self.stage == "ladder" else float("nan")
+        pk.pressure_target = self.ap.ladder[self.rung] if self.stage == "ladder" else float("nan")
         info = {"stage": self.stage, "rung": self.rung, "stage_steps": self.stage_steps, "gain_state": self.gs,
                 "config": self.config, "seconds": self.seconds(), "settling": self.settling,
                 "history": self.history, "agg": self.agg, "mass_factor": self.mass_factor,
-                "relaxing": self.relaxing, "relax_at": self.relax_at, "creep": self.creep, "shear_at": self.shear_at,
+                "relaxing": self.relaxing, "relax_at": self.relax_at, "creep": self.creep, "shear_at": self.shear_at, "mu_at": self.mu_at,
                 "fire": self.sim.fire.tolist()}
         write_checkpoint(self.ckpt, pk, self.ladder, info)
 
@@ -168,7 +172,7 @@ def from_checkpoint(ap: AssemblyParams, cp: ContactParams | None = None, sp: Siz
     a = Assembly(ap, cp, sp, Sim.from_packing(pk), config, ckpt, stage=info["stage"], rung=info["rung"],
                  stage_steps=info["stage_steps"], settling=bool(info.get("settling", False)),
                  mass_factor=float(info.get("mass_factor", 1.0)), relaxing=bool(info.get("relaxing", False)),
-                 relax_at=info.get("relax_at"), shear_at=info.get("shear_at"), creep=dict(info.get("creep", ladder_stage.creep_state())),
+                 relax_at=info.get("relax_at"), shear_at=info.get("shear_at"), mu_at=info.get("mu_at"), creep=dict(info.get("creep", ladder_stage.creep_state())),
                  history=list(info.get("history", [])), agg=dict(info.get("agg", {})), ladder=rungs,
                  gs=info.get("gain_state"), seconds_before=info.get("seconds", 0.0))
     _begin(a)

@@ -36,12 +36,41 @@ from dem.measure import live_metrics
 NYQUIST_STEPS = 6  # steps watched one by one at the end of each check interval
 
 
+def released(a) -> bool:
+    """Whether the cell's release at the last rung's equilibrium (``cell_shear`` or
+    ``cell_shape`` = "release") has happened (``a.shear_at`` set by :func:`rung_check`)."""
+    return a.stage == "ladder" and a.shear_at is not None
+
+
+def wants_release(ap) -> bool:
+    """Whether the last rung frees a degree of freedom of the cell at its equilibrium."""
+    return ap.cell_shear == "release" or ap.cell_shape == "release"
+
+
+def aspect_held(a) -> bool:
+    """Whether the cell holds L_x/L_y now (driving the mean stress only): always with
+    ``cell_shape = "aspect"``, before the release with "release"."""
+    c = a.ap.cell_shape
+    return c == "aspect" or (c == "release" and not released(a))
+
+
+def friction_now(a) -> float:
+    """The Coulomb coefficient of the contacts now: ``mu_compress`` on the ladder's rungs up to
+    the equilibrium of the top rung (``a.mu_at`` set by :func:`rung_check`), the contact law's
+    μ otherwise (aggregation included)."""
+    mc = a.ap.mu_compress
+    if mc is not None and a.stage == "ladder" and a.mu_at is None:
+        return float(mc)
+    return float(a.cp.mu)
+
+
 def shear_on(a) -> bool:
     """Whether the cell's shear degree of freedom is on now: on every rung with
     ``cell_shear = "all"``; with "release", once the last rung has reached its equilibrium
     in the rectangular cell (``a.shear_at`` set by :func:`rung_check`)."""
     c = a.ap.cell_shear
     return a.stage == "ladder" and (c == "all" or (c == "release" and a.shear_at is not None))
+
 
 
 def creep_state() -> dict:
@@ -97,7 +126,7 @@ def advance(a) -> None:
         sim.step(1)
         ss.append(sim.stress[:2].copy())
     d = np.diff(np.array(ss), axis=0)
-    tol = ap.stress_tol * ap.pressures[a.rung] / a.cp.Kn
+    tol = ap.stress_tol * ap.ladder[a.rung] / a.cp.Kn
     flip = np.all(d[1:] * d[:-1] < 0, axis=0) & np.all(np.abs(d) > tol, axis=0)
     if np.any(flip):
         a.mass_factor *= 4.0
@@ -149,9 +178,10 @@ def rung_check(a, progress=None, log=None) -> bool:
     equilibrium is kept and ``a`` moves to the next rung (:func:`next_rung`). Returns True
     when the rung ended."""
     ap, sim = a.ap, a.sim
-    P = ap.pressures[a.rung]
+    lad = ap.ladder
+    P = lad[a.rung]
     update_gain(a)
-    m = live_metrics(sim, P, mean_only=ap.cell_shape == "aspect", shear=shear_on(a))
+    m = live_metrics(sim, P, mean_only=aspect_held(a), shear=shear_on(a))
     cons = _relaxation(a, m)
     if progress is not None:
         progress.set_postfix_str(f"P*={P:g} phi={m['phi']:.4f} z={m['z']:.2f} "
@@ -162,9 +192,16 @@ def rung_check(a, progress=None, log=None) -> bool:
     if ok:
         m["max_force"], m["max_torque_R"] = _static_imbalance(sim, cons)
         ok = m["max_force"] < ap.force_tol and m["max_torque_R"] < ap.force_tol
-    last = a.rung == len(ap.pressures) - 1
-    if ok and last and ap.cell_shear == "release" and a.shear_at is None:
-        # the equilibrium in the rectangular cell: free the tilt and go on to σ_xy = 0
+    last = a.rung == len(lad) - 1
+    if ok and a.rung == ap.top_rung and ap.mu_compress is not None and a.mu_at is None:
+        # the equilibrium at the reduced friction: restore the contact law's μ (every spring
+        # already within μ_c N_e <= μ N_e) and go on to an equilibrium certified with it
+        a.mu_at = a.stage_steps
+        a.install()
+        return False
+    if ok and last and wants_release(ap) and a.shear_at is None:
+        # the equilibrium in the rectangular cell (aspect held): free the tilt (σ_xy -> 0)
+        # and/or the aspect (σ_xx, σ_yy -> P each) and go on to that equilibrium
         a.shear_at = a.stage_steps
         a.install()
         return False
@@ -172,7 +209,9 @@ def rung_check(a, progress=None, log=None) -> bool:
         return False
     m.update(stage="ladder", rung=a.rung, pressure_target=P, steps=a.stage_steps, converged=bool(ok),
              cell_mass_factor=a.mass_factor, relax_at=a.relax_at, creep_switches=a.creep["switches"],
-             shear_at=a.shear_at)
+             shear_at=a.shear_at, mu_at=a.mu_at if a.rung == ap.top_rung else None, mu=friction_now(a),
+             aspect=float(sim.L[0] / sim.L[1]),
+             kind="unload" if a.rung > ap.top_rung else ("top" if a.rung == ap.top_rung else "load"))
     a.history.append(m)
     if log:
         log(m)
@@ -186,11 +225,11 @@ def next_rung(a) -> None:
     ap, sim = a.ap, a.sim
     sim.rebuild()
     st = sim.to_packing(seed=ap.seed, config=a.config)
-    st.pressure_target = ap.pressures[a.rung]
+    st.pressure_target = ap.ladder[a.rung]
     a.ladder.append(st)
     a.rung += 1
     a.stage_steps = 0
-    if a.rung == len(ap.pressures):
+    if a.rung == len(ap.ladder):
         a.stage = "done"
         return
     a.mass_factor = 1.0

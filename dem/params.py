@@ -46,6 +46,10 @@ _CHECKS = {
     "seed": (_integer, lambda v: 0 <= v < 2**63, "a non-negative integer"),
     "grains": (_integer, lambda v: 2 <= v <= MAX_GRAINS, f"an integer from 2 to {MAX_GRAINS}"),
     "bool": (bool, lambda v: True, "true or false"),
+    "opt_number": (lambda v: None if v is None else float(v), lambda v: v is None or (math.isfinite(v) and v >= 0),
+                   "a non-negative number"),
+    "pressure_list": (lambda v: [float(x) for x in v],
+                      lambda v: all(math.isfinite(x) and x > 0 for x in v), "a list of positive pressures"),
     "any": (lambda v: v, lambda v: True, ""),
 }
 
@@ -189,12 +193,25 @@ class AssemblyParams:
     barostat: str = param("pr", "pr: Parrinello-Rahman-like (Sim.set_barostat); adaptive: first order",
                           choices=("pr", "adaptive"))
     cell_shape: str = param("free", "free: each normal stress driven to P, the aspect drifts; aspect: L_x/L_y "
-                                    "held, the mean stress driven to P", cli="--cell-shape",
-                            choices=("free", "aspect"))
+                                    "held, the mean stress driven to P; release: held until the last rung is in "
+                                    "equilibrium, then each normal stress driven to P (isotropic final stress, "
+                                    "the aspect moves by the elastic strain)", cli="--cell-shape",
+                            choices=("free", "aspect", "release"))
     cell_shear: str = param("off", "the cell's tilt as a degree of freedom, driven by the shear stress to "
                                    "sigma_xy = 0 (Sim.set_barostat): freed once the last rung is in equilibrium "
                                    "(release) or on every rung (all); |sigma_xy| < stress_tol P then joins the "
                                    "rung's equilibrium", cli="--cell-shear", choices=("off", "release", "all"))
+    mu_compress: float | None = param(None, "Coulomb friction of the contacts on the loading rungs (up to the "
+                                            "highest P*): at that rung's equilibrium the contact law's mu is "
+                                            "restored and the rung goes on to equilibrium with it; not given: mu "
+                                            "throughout", "1", "opt_number", cli="--mu-compress", default_text="mu")
+    preconsolidation: float = param(0.0, "preconsolidation P*_max: after the ladder reaches its last P*, "
+                                         "compression to P*_max and unloading through `unloading` back to the "
+                                         "last P* of `pressures` (0: none)", "F0/d_max", "number",
+                                    cli="--preconsolidation")
+    unloading: list = param([], "intermediate P* of the unloading from preconsolidation to the final P*, "
+                                "falling, comma separated (empty: straight back)", "F0/d_max", "pressure_list",
+                            cli="--unloading")
     shear_max: float = param(0.01, "bound on the cell's shear strain |xy|/L_y with cell_shear", "1", "positive")
     cell_mass: float = param(0.5, "barostat cell mass factor (Sim.set_barostat); x4 on a detected Nyquist "
                                   "oscillation", "1", "positive")
@@ -227,6 +244,16 @@ class AssemblyParams:
         if not self.pressures or any(not (math.isfinite(p) and p > 0) for p in self.pressures):
             raise InputError(f"pressures must be positive, got {self.pressures}")
         _validate(self)
+        if self.preconsolidation > 0:
+            if self.preconsolidation <= max(self.pressures):
+                raise InputError(f"preconsolidation ({self.preconsolidation:g}) must exceed every P* of the ladder "
+                                 f"({max(self.pressures):g})")
+            path = [self.preconsolidation] + self.unloading + [self.pressures[-1]]
+            if any(b >= a for a, b in zip(path, path[1:])):
+                raise InputError(f"unloading must fall from preconsolidation ({self.preconsolidation:g}) to the final "
+                                 f"P* ({self.pressures[-1]:g}), got {self.unloading}")
+        elif self.unloading:
+            raise InputError("unloading needs preconsolidation > 0")
         if self.local_damping >= 1.0:
             raise InputError(f"local_damping must be below 1, got {self.local_damping}")
         if self.n < 2:
@@ -237,6 +264,22 @@ class AssemblyParams:
             self.checkpoint_steps = (self.checkpoint_steps // self.check_every + 1) * self.check_every
         if self.agg_check_every % self.check_every:
             self.agg_check_every = (self.agg_check_every // self.check_every + 1) * self.check_every
+
+
+    @property
+    def ladder(self) -> list:
+        """The rungs run [P*]: ``pressures``, then with ``preconsolidation`` the rung at P*_max,
+        the ``unloading`` rungs and the final P* (the last of ``pressures``) again."""
+        if self.preconsolidation > 0:
+            return self.pressures + [self.preconsolidation] + self.unloading + [self.pressures[-1]]
+        return list(self.pressures)
+
+    @property
+    def top_rung(self) -> int:
+        """Index in :attr:`ladder` of the last loading rung (the highest P*, the first time it
+        is reached): ``mu_compress`` acts up to its equilibrium."""
+        lad = self.ladder
+        return lad.index(max(lad))
 
 
 SECTIONS = {"contact": ContactParams, "sizes": SizeParams, "assembly": AssemblyParams}
@@ -284,7 +327,7 @@ def given_options(args, sections=tuple(SECTIONS)) -> dict:
     for section, f in cli_fields():
         v = getattr(args, f.name, None) if section in sections else None
         if v is not None:
-            is_list = f.default is MISSING  # the only list field, the ladder, has a default factory
+            is_list = f.default is MISSING  # the list fields (ladder, unloading) have a default factory
             out[section][f.name] = float_list(v, f.metadata["cli"]) if is_list else v
     return out
 

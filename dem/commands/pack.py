@@ -60,7 +60,7 @@ def run(args):
     from dem.assemble import assemble
     from dem.io import write_packing
 
-    with StageProgress(["aggregation"] + [f"P*={p:g}" for p in ap.pressures], desc="pack") as bar:
+    with StageProgress(["aggregation"] + [f"P*={p:g}" for p in ap.ladder], desc="pack") as bar:
         final, ladder, info = assemble(ap, cp, sp, out=args.out, resume=args.resume, progress=bar,
                                        log=lambda h: bar.stage_done(h.get("rung", -1) + 2), keep_checkpoint=True)
     summary = measure.summary(final)
@@ -82,7 +82,7 @@ def run(args):
               f"steps={summary['steps']} {summary['seconds']:.1f}s converged={summary['converged']}", file=sys.stdout)
     agg_ok = summary["aggregation_one_cluster"] and summary["aggregation_static"]
     check_converged((["aggregation (not one static cluster)"] if not agg_ok else [])
-                    + [f"rung {k} (P*={p:g})" for k, (p, c) in enumerate(zip(ap.pressures, summary["rungs_converged"]))
+                    + [f"rung {k} (P*={p:g})" for k, (p, c) in enumerate(zip(ap.ladder, summary["rungs_converged"]))
                        if not c], args.accept_unconverged, f"dem pack {args.out}")
     return 0
 
