@@ -139,6 +139,9 @@ POINTS.update({
     "iso_D0_0_mu0.1_pc10": _iso(mu_c=0.1, pc=10.0, D0=0.0),
 })
 
+# the map point that scenes/seed.toml is (tests/dem/test_scenes.py checks it)
+SEED_PRESET = "iso_mu0.2"
+
 COLOURS = {"reference": "k", "drag": "C0", "D0": "C3", "agg_internal_damping": "C1", "v0": "C2",
            "damping_agg": "C4", "damping": "C5", "inertial_number": "C6", "ladder": "C7",
            "iso": "C8", "mu_compress": "C9", "preconsolidation": "m", "mu_compress+preconsolidation": "y"}

@@ -211,7 +211,7 @@ class AssemblyParams:
                                     cli="--preconsolidation")
     unloading: list = param([], "intermediate P* of the unloading from preconsolidation to the final P*, "
                                 "falling, comma separated (empty: straight back)", "F0/d_max", "pressure_list",
-                            cli="--unloading")
+                            cli="--unloading", default_text="none")
     shear_max: float = param(0.01, "bound on the cell's shear strain |xy|/L_y with cell_shear", "1", "positive")
     cell_mass: float = param(0.5, "barostat cell mass factor (Sim.set_barostat); x4 on a detected Nyquist "
                                   "oscillation", "1", "positive")

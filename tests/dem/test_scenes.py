@@ -37,11 +37,11 @@ def test_scenes_exist():
 
 
 def test_seed_preset_is_the_map_point_and_options_override_it():
-    """scenes/seed.toml is the protocol map's point preset_v0.05 (bench/protocol_map.py): the
-    ladder of dem.params (drag only on grains that touch something, cell damping 0.5) with
-    D0 = 1e-3, the aspect held, the ladder P* = 0.1, 0.3, 1 and v0 = 0.05, plus the release
-    of the shear stress at the final equilibrium (cell_shear = "release", after the map's
-    state: it tilts the cell by the elastic strain σ_xy/G), nothing else changed; ``--n`` and
+    """scenes/seed.toml is the protocol map's point named by ``SEED_PRESET`` in
+    bench/protocol_map.py, nothing else changed: the ladder of dem.params (drag only on grains
+    that touch something, cell damping 0.5) with D0 = 1e-3, the ladder P* = 0.1, 0.3, 1,
+    v0 = 0.05, the aspect held while compressing and released with the tilt at the final
+    equilibrium (cell_shape = cell_shear = "release"), and the knobs of that point; ``--n`` and
     ``--seed`` on the command line override the scene."""
     import importlib.util
     from dataclasses import asdict
@@ -58,25 +58,24 @@ def test_seed_preset_is_the_map_point_and_options_override_it():
                          "--seed", "2"])
     got = pack.build_params(args)
     assert got[2].n == 1600 and got[2].seed == 2
-    want = pm.params_of("preset_v0.05", 1600, 2)
-    assert want[2].cell_shear == "off" and got[2].cell_shear == "release"
-    want[2].cell_shear = "release"
+    want = pm.params_of(pm.SEED_PRESET, 1600, 2)
     for g, w in zip(got, want):
         assert asdict(g) == asdict(w)
     d = AssemblyParams()
-    assert got[0].D0 == 1e-3 and got[2].cell_shape == "aspect"
+    assert got[0].D0 == 1e-3 and got[2].cell_shape == "release" and got[2].cell_shear == "release"
     assert (got[2].drag, got[2].drag_relax, got[2].drag_spares_free, got[2].cell_damping) == (
         d.drag, d.drag_relax, d.drag_spares_free, d.cell_damping)
 
 
-def test_seed_preset_packing_touches_everything_and_holds_its_aspect():
+def test_seed_preset_packing_is_isotropic_at_aspect_two_and_touches_everything():
     """A cohesive packing of the seed preset at P* = 1 (N = 300): every rung converged, no
     grain without a contact (the ladder's drag spares free grains, which fly on to a wall),
-    L_x/L_y = 2 held by the cell, the mean stress at P* = 1 within the ladder's tolerance,
-    the shear stress released (|σ_xy| < 1e-2 P, by a tilt of the cell of the elastic size
-    |γ| < 1e-4; the same ladder without the release leaves 0.10 P at this N and seed), and
-    the stress it reports equal to the contact virial recomputed here from the packing's
-    contact table, σ_ab = (1/A) Σ_c ℓ_a f_b (ℓ = (R_i + R_j − h) n, f = N n + T t, t = (n_y, −n_x))."""
+    the stress isotropic — |σ_xx − σ_yy|/2P and |σ_xy|/P below 2 % (the release cell drives
+    each to the ladder's tolerance; the aspect-holding cell left 0.133 P at N = 1600, seed 2) — at L_x/L_y within 10 % of 2 (the held aspect moved by an elastic strain,
+    |γ| < 1e-4 for the tilt), the mean stress at P* = 1 within the ladder's tolerance, μ the
+    contact law's in the file, and the stress it reports equal to the contact virial
+    recomputed here from the packing's contact table, σ_ab = (1/A) Σ_c ℓ_a f_b
+    (ℓ = (R_i + R_j − h) n, f = N n + T t, t = (n_y, −n_x))."""
     import numpy as np
 
     from dem import measure
@@ -93,7 +92,10 @@ def test_seed_preset_packing_touches_everything_and_holds_its_aspect():
     s = measure.summary(final)
     assert _history_summary(info["history"])["converged"]
     assert s["contactless_fraction"] == 0.0
-    assert s["aspect"] == pytest.approx(2.0, rel=1e-9)
+    assert s["aspect"] == pytest.approx(2.0, rel=0.1)
+    assert abs(s["stress_xx"] - s["stress_yy"]) / (2 * s["pressure"]) < 0.02
+    assert abs(s["stress_xy"]) / s["pressure"] < 0.02
+    assert final.params["mu"] == cp.mu
     assert s["pressure"] == pytest.approx(ap.pressures[-1], rel=2 * ap.stress_tol)
     n = final.normal
     t = np.stack([n[:, 1], -n[:, 0]], 1)
