@@ -140,7 +140,7 @@ POINTS.update({
 })
 
 # the map point that scenes/seed.toml is (tests/dem/test_scenes.py checks it)
-SEED_PRESET = "iso_mu0.2"
+SEED_PRESET = "iso_mu0.2_pc3"
 
 COLOURS = {"reference": "k", "drag": "C0", "D0": "C3", "agg_internal_damping": "C1", "v0": "C2",
            "damping_agg": "C4", "damping": "C5", "inertial_number": "C6", "ladder": "C7",
