@@ -22,6 +22,12 @@ the tilt is free on every rung. (Free while the packing densifies, the tilt cree
 plastic flow, by 1e-2 in a 300-grain sample; freed in an equilibrium state it moves by the
 elastic strain σ_xy/G, ~1e-5.)
 
+With ``preconsolidation`` the rungs are ``AssemblyParams.ladder``: ``pressures``, P*_max,
+``unloading`` and the final P* again, each certified by the same criteria at its own P*.
+``mu_compress``: the contacts' friction on the rungs up to the top rung's equilibrium, where
+the law's μ is restored (:func:`friction_now`); ``cell_shape`` = "release": the aspect held
+until the last rung's equilibrium, then each normal stress driven to P (:func:`aspect_held`).
+
 The functions take the assembly ``a`` (dem.assemble.Assembly): its parameters ``ap``, live
 state ``sim`` and the rung's bookkeeping.
 """
@@ -223,6 +229,10 @@ def next_rung(a) -> None:
     """Keep the rung's equilibrium (list rebuilt, positions wrapped) and start the next rung
     (checkpointed), or end the stage after the last."""
     ap, sim = a.ap, a.sim
+    if a.rung == ap.top_rung and ap.mu_compress is not None and a.mu_at is None:
+        # the top rung ended at its step cap before its equilibrium at mu_compress: the rungs
+        # after it still run at the law's μ (its history entry says it ended at μ_c)
+        a.mu_at = a.stage_steps
     sim.rebuild()
     st = sim.to_packing(seed=ap.seed, config=a.config)
     st.pressure_target = ap.ladder[a.rung]

@@ -123,3 +123,14 @@ def test_resume_through_the_friction_restoration_is_bitwise(run_knobs, tmp_path)
 def test_bad_protocol_knobs_are_refused(kw, msg):
     with pytest.raises(InputError, match=msg):
         AssemblyParams(pressures=[0.1, 1.0], **kw)
+
+
+def test_friction_is_restored_after_a_capped_top_rung():
+    """A top rung that ends at its step cap before its equilibrium at mu_compress: its history
+    says it ended at μ_c, and the unloading rungs after it run at the law's μ."""
+    ap = knobs(rung_max_steps=1000, final_rung_max_steps=1000, unloading=[])
+    _, _, info = assemble(ap, ContactParams(**CP), SizeParams(d_min=0.5))
+    rungs = [h for h in info["history"] if h.get("stage") == "ladder"]
+    assert [h["kind"] for h in rungs] == ["load", "load", "load", "top", "unload"]
+    assert not rungs[3]["converged"] and rungs[3]["mu"] == 0.1 and rungs[3]["mu_at"] is None
+    assert rungs[4]["mu"] == 0.3
