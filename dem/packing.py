@@ -29,7 +29,7 @@ def pack(ap, cp=None, sp=None, out=None, resume: bool = False, desc: str = "pack
 
         raise InputError("pack: an output packing file is needed (out)")
     out = os.fspath(out)
-    with StageProgress(["aggregation"] + [f"P*={p:g}" for p in ap.pressures], desc=desc) as bar:
+    with StageProgress(["aggregation"] + [f"P*={p:g}" for p in ap.ladder], desc=desc) as bar:
         final, ladder, info = assemble(ap, cp, sp, out=out, resume=resume, progress=bar,
                                        log=lambda h: bar.stage_done(h.get("rung", -1) + 2), keep_checkpoint=True)
     summary = measure.summary(final)

@@ -71,7 +71,7 @@ def run(args):
               f"steps={summary['steps']} {summary['seconds']:.1f}s converged={summary['converged']}", file=sys.stdout)
     agg_ok = summary["aggregation_one_cluster"] and summary["aggregation_static"]
     check_converged((["aggregation (not one static cluster)"] if not agg_ok else [])
-                    + [f"rung {k} (P*={p:g})" for k, (p, c) in enumerate(zip(ap.pressures, summary["rungs_converged"]))
+                    + [f"rung {k} (P*={p:g})" for k, (p, c) in enumerate(zip(ap.ladder, summary["rungs_converged"]))
                        if not c], args.accept_unconverged, f"dem pack {args.out}")
     return 0
 
