@@ -1,0 +1,211 @@
+"""powderwaves.observables on synthetic fields whose answers are known in closed form.
+
+The fields are built on an integer time grid so that the arrival at a slice is an exact grid
+index: a pulse g((t − d/v)/w(d)) of the triangle shape g(s) = s on [0, 1], 2 − s on [1, 2]
+(peak 1 at s = 1), delayed by d/v and widened by w(d) = w0 (1 + d/D) with the distance d from
+the wall, crosses the level r of its own peak at t = d/v + r w(d): the arrival time is affine
+in d, and the timed velocity is exactly 1/(1/v + r w0/D). A threshold changed by any factor
+changes that slope, so the tests also pin the threshold convention.
+"""
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from powderwaves import observables as obs
+from powderwaves.wavefile import WaveRun
+
+
+def triangle(s):
+    s = np.asarray(s, float)
+    return np.clip(np.minimum(s, 2.0 - s), 0.0, None)
+
+
+def make_run(v=0.5, w0=4.0, D=np.inf, amp=1e-3, atten=np.inf, n_slices=40, wall_x=1.5, dt=1e-3,
+             t_end=None, pol="P", energy=None, omega=0.3):
+    """A synthetic run (module doc): slices at distance d = k + 0.5 from the wall; u along the
+    drive = amp · exp(−d/atten) · g((t − d/v)/w(d)); the energy per slice = the square of the
+    same pulse unless ``energy`` (n_t, n_slices) is given."""
+    d = np.arange(n_slices) + 0.5
+    w = w0 * (1 + d / D)
+    if t_end is None:
+        t_end = d[-1] / v + 2 * w[-1] + 1.0
+    time = np.arange(int(round(t_end / dt)) + 1) * dt
+    u = amp * np.exp(-d / atten)[None, :] * triangle((time[:, None] - d[None, :] / v) / w[None, :])
+    zero = np.zeros_like(u)
+    e = u**2 if energy is None else energy
+    ux, uy = (u, zero) if pol == "P" else (zero, u)
+    return WaveRun(polarization=pol, omega=omega, amplitude=amp, x=d + wall_x, time=time, ux=ux, uy=uy,
+                   theta=zero.copy(), kinetic=0.5 * e, elastic=0.5 * e, wall_x=wall_x, length=float(n_slices))
+
+
+def timed(v, r, w0=0.0, D=np.inf):
+    """The exact velocity timed at level r of the pulse's peak (module doc)."""
+    return 1.0 / (1.0 / v + r * w0 / D)
+
+
+# ---- the time of flight -------------------------------------------------------------------
+
+def test_tof_of_a_rigid_pulse_is_its_speed():
+    run = make_run(v=0.5)
+    assert obs.tof_velocity(run, rel=0.01) == pytest.approx(0.5, rel=1e-4)
+    assert obs.tof_velocity(run, rel=0.5) == pytest.approx(0.5, rel=1e-4)
+
+
+@pytest.mark.parametrize("rel", [0.01, 0.1, 0.3, 0.5])
+def test_tof_of_a_spreading_pulse_depends_on_the_threshold_exactly(rel):
+    # the drive amplitude is the pulse's peak: level rel of the amplitude is level rel of g
+    run = make_run(v=0.5, w0=4.0, D=20.0)
+    assert obs.tof_velocity(run, rel=rel) == pytest.approx(timed(0.5, rel, 4.0, 20.0), rel=2e-4)
+
+
+def test_tof_window_skip_and_x_max_select_the_slices_by_distance_from_the_wall():
+    # a pulse that is rigid beyond 10 d_max from the wall and has arrived everywhere nearer at
+    # t = 0: the fit over d >= 10 is v, the fit including the near slices is not
+    run = make_run(v=0.5)
+    near = (run.x - run.wall_x) < 10
+    run.ux[:, near] = run.amplitude
+    assert obs.tof_velocity(run, skip=10.0) == pytest.approx(0.5, rel=1e-4)
+    assert abs(obs.tof_velocity(run, skip=0.0) / 0.5 - 1) > 0.1
+    # x_max: slices beyond 30 d_max get a later (slower) arrival; excluding them restores v
+    far = (run.x - run.wall_x) > 30
+    run.ux[:, far] = np.roll(run.ux[:, far], 3000, axis=0) * (np.arange(len(run.time)) >= 3000)[:, None]
+    assert obs.tof_velocity(run, skip=10.0, x_max=30.0) == pytest.approx(0.5, rel=1e-4)
+    assert abs(obs.tof_velocity(run, skip=10.0) / 0.5 - 1) > 0.01
+
+
+def test_shear_polarization_times_uy_and_a_signal_below_threshold_is_not_reached():
+    run = make_run(v=0.5, pol="S")
+    assert obs.tof_velocity(run) == pytest.approx(0.5, rel=1e-4)
+    # only the slices within 20 d_max exceed 1 % of the amplitude: the far ones are NaN
+    run = make_run(v=0.5, atten=20 / math.log(100))
+    ta = obs.arrival_times(run.time, run.ux, 0.01 * run.amplitude)
+    d = run.x - run.wall_x
+    assert np.all(np.isfinite(ta[d < 19.5])) and np.all(np.isnan(ta[d > 20.5]))
+    # fewer than 3 reached slices: NaN
+    assert math.isnan(obs.tof_velocity(run, skip=18.0))
+
+
+@settings(max_examples=40, deadline=None)
+@given(v=st.floats(0.05, 3.0), w0=st.floats(0.5, 10.0), D=st.floats(5.0, 200.0), rel=st.floats(0.01, 0.9),
+       wall=st.floats(-5.0, 5.0))
+def test_tof_recovers_the_exact_slope_for_any_pulse(v, w0, D, rel, wall):
+    dt = 1e-2
+    run = make_run(v=v, w0=w0, D=D, wall_x=wall, n_slices=30, dt=dt)
+    got = obs.tof_velocity(run, rel=rel)
+    exact = timed(v, rel, w0, D)
+    # arrivals are late by less than one step dt: |δ(1/v)| ≲ dt/std(d) (std(d) ≈ 7.2 for
+    # the 25 slices beyond skip = 5), with margin for the cross term
+    sd = np.std(np.arange(30)[5:] + 0.5)
+    assert abs(got / exact - 1) <= 4 * exact * dt / sd + 1e-9
+
+
+# ---- the first signal ---------------------------------------------------------------------
+
+@pytest.mark.parametrize("rel", [0.01, 0.2])
+def test_first_signal_times_each_slice_at_its_own_maximum(rel):
+    # attenuated and spreading: each slice's own peak is amp·exp(−d/ℓ), so the first signal at
+    # level rel of it arrives at d/v + rel w(d) whatever the attenuation
+    run = make_run(v=0.4, w0=6.0, D=15.0, atten=8.0)
+    assert obs.first_signal_velocity(run, rel=rel) == pytest.approx(timed(0.4, rel, 6.0, 15.0), rel=2e-4)
+    # the time of flight at the same level of the drive amplitude arrives ever later as the
+    # pulse decays: a clearly lower velocity (or none)
+    tof = obs.tof_velocity(run, rel=rel)
+    assert not (tof > 0.9 * timed(0.4, rel, 6.0, 15.0))
+
+
+def test_first_signal_floor_leaves_unreached_slices_out():
+    run = make_run(v=0.5, w0=4.0, D=20.0)
+    d = run.x - run.wall_x
+    run.ux[:, d > 25] *= 1e-12  # below floor × amplitude: not reached
+    # the slices within 25 d_max still give the exact slope
+    assert obs.first_signal_velocity(run, rel=0.1) == pytest.approx(timed(0.5, 0.1, 4.0, 20.0), rel=3e-4)
+    run.ux[:, d > 25] = 0.0
+    assert obs.first_signal_velocity(run, rel=0.1) == pytest.approx(timed(0.5, 0.1, 4.0, 20.0), rel=3e-4)
+
+
+# ---- the energy front ---------------------------------------------------------------------
+
+def test_energy_front_velocity_is_exact_for_a_known_energy_pulse():
+    # energy = the square of a non-decaying spreading pulse: the global maximum is 1 (times
+    # amp²), the slice energy exceeds rel_e at g > sqrt(rel_e)
+    run = make_run(v=0.6, w0=5.0, D=25.0)
+    for rel_e in (0.01, 0.25):
+        assert obs.energy_velocity(run, rel_energy=rel_e) == pytest.approx(
+            timed(0.6, math.sqrt(rel_e), 5.0, 25.0), rel=2e-4)
+
+
+def test_energy_that_stays_at_the_wall_has_no_front():
+    run = make_run(v=0.6)
+    e = np.zeros_like(run.kinetic)
+    e[:, :3] = 1.0  # all the energy in the first three slices (d < 3)
+    run.kinetic, run.elastic = e, np.zeros_like(e)
+    assert math.isnan(obs.energy_velocity(run))
+    ta = obs.energy_arrival_times(run)
+    assert np.all(ta[:3] == 0) and np.all(np.isnan(ta[3:]))
+
+
+# ---- the energy fraction near the wall ------------------------------------------------------
+
+@pytest.mark.parametrize("lam", [3.0, 12.0])
+def test_near_wall_fraction_of_an_exponential_profile(lam):
+    # slice k (centre at d = k + 1/2) holds e^{−d/λ}: the 10 slices with d < 10 hold
+    # (1 − q^10)/(1 − q^n) of the total, q = e^{−1/λ}
+    n = 40
+    q = math.exp(-1 / lam)
+    e = np.exp(-(np.arange(n) + 0.5) / lam)[None, :].repeat(5, axis=0) * np.array([1, 2, 3, 4, 5.0])[:, None]
+    run = make_run(n_slices=n, energy=e, t_end=0.004)
+    frac = obs.energy_fraction_near_wall(run, width=10.0)
+    assert frac.shape == (5,)
+    np.testing.assert_allclose(frac, (1 - q**10) / (1 - q**n), rtol=1e-12)
+    np.testing.assert_allclose(obs.energy_fraction_near_wall(run, width=5.0), (1 - q**5) / (1 - q**n), rtol=1e-12)
+
+
+@settings(max_examples=50, deadline=None)
+@given(width=st.floats(0.1, 45.0), wall=st.floats(-10.0, 10.0), n=st.integers(3, 40))
+def test_near_wall_fraction_of_uniform_energy_counts_the_slices_within_width(width, wall, n):
+    e = np.ones((3, n))
+    run = make_run(n_slices=n, energy=e, wall_x=wall, t_end=0.002)
+    frac = obs.energy_fraction_near_wall(run, width=width)
+    d = np.arange(n) + 0.5
+    np.testing.assert_allclose(frac, np.count_nonzero(d < width) / n, rtol=1e-12)
+
+
+def test_near_wall_fraction_is_nan_without_energy():
+    run = make_run(n_slices=10, energy=np.zeros((2, 10)), t_end=0.001)
+    assert np.all(np.isnan(obs.energy_fraction_near_wall(run)))
+
+
+# ---- drift and rotations ------------------------------------------------------------------
+
+def test_energy_drift_after_the_drive():
+    run = make_run(n_slices=4, energy=np.zeros((2, 4)), t_end=0.001, omega=1.0)
+    T = 2 * math.pi
+    run.time = np.linspace(0, 3 * T, 301)
+    # during the drive the total may do anything; after it, it oscillates 10 ± 0.5
+    E = np.where(run.time <= T, 100 * run.time, 10 + 0.5 * np.sin(7 * run.time))
+    run.total = E
+    after = E[run.time > T * (1 + 1e-9)]
+    assert obs.energy_drift(run) == pytest.approx((after.max() - after.min()) / after.mean(), rel=1e-12)
+    assert obs.energy_drift(run) == pytest.approx(1.0 / 10.0, rel=0.01)  # (10.5 − 9.5)/10
+    run.total = np.where(run.time <= T, 100 * run.time, 10.0)
+    assert obs.energy_drift(run) == 0.0
+
+
+def test_rotation_parts_are_rms_over_slices():
+    run = make_run(n_slices=4, energy=np.zeros((2, 4)), t_end=0.001)
+    run.theta = np.array([[1.0, -1, 1, -1], [0, 0, 0, 2]])
+    run.theta_rms = np.array([[3.0, 3, 3, 3], [0, 4, 0, 0]])
+    coh, inc = obs.rotation_parts(run)
+    np.testing.assert_allclose(coh, [1.0, 1.0])
+    np.testing.assert_allclose(inc, [3.0, 2.0])
+
+
+def test_summarize_carries_the_same_numbers():
+    run = make_run(v=0.5, w0=4.0, D=20.0)
+    s = obs.summarize(run, rel=0.3, rel_energy=0.25)
+    assert s["tof_velocity"] == pytest.approx(timed(0.5, 0.3, 4.0, 20.0), rel=2e-4)
+    assert s["energy_velocity"] == pytest.approx(timed(0.5, 0.5, 4.0, 20.0), rel=2e-4)
+    assert s["polarization"] == "P" and s["omega"] == 0.3
