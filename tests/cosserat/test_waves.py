@@ -139,8 +139,20 @@ def test_waves_file_layout_and_summary(tmp_path):
     assert attrs["model"] == "cosserat-1d" and runs[0].polarization == "S"
     s = summarize(runs[0])
     assert set(s) >= {"omega", "tof_velocity", "energy_velocity", "energy_fraction_near_wall", "energy_drift"}
-    # transverse wave carries coherent rotation with the displacement (phase shift pi/2)
-    assert np.max(np.abs(run.theta)) > 0
+    # a transverse wave carries a coherent rotation in quadrature with the displacement: for a
+    # harmonic at ω below ω0, J θ̈ = −4α(θ − ½ ∂x u_y) gives θ = ∂x u_y/(2(1 − ω²/ω0²)) =
+    # −∂t u_y/(2 C_s (1 − ω²/ω0²)), a phase of π/2 to u_y. On slices the one-period pulse has
+    # fully crossed: θ uncorrelated with u_y (measured |corr| ≤ 3e-3), locked to ∂t u_y
+    # (corr ≤ −0.989), with the harmonic's factor within 6 % (the pulse's spectrum, FE dispersion)
+    pred = -1 / (2 * MAT.Cs * (1 - (0.5 / MAT.omega0) ** 2))
+    for s in (2, 3, 4):
+        u, th = run.uy[:, s], run.theta[:, s]
+        ut = np.gradient(u, run.time)
+        corr = lambda a, b: float(a @ b / np.linalg.norm(a) / np.linalg.norm(b))  # noqa: E731
+        assert abs(corr(th, u)) < 0.02, (s, corr(th, u))
+        assert corr(th, ut) < -0.98, (s, corr(th, ut))
+        a = np.linalg.lstsq(np.stack([ut, u], 1), th, rcond=None)[0][0]
+        assert a == pytest.approx(pred, rel=0.1), (s, a, pred)
 
 
 def test_xdmf_export(tmp_path):
