@@ -76,3 +76,28 @@ def one_thread():
     numba.set_num_threads(1)
     yield
     numba.set_num_threads(n)
+
+
+TWO_THREADS_CHILD = "POWDERWAVES_TEST_TWO_THREADS"
+
+
+@pytest.fixture
+def two_threads(request):
+    """For tests that compare one Numba thread with two: the test is run again in a
+    subprocess with ``NUMBA_NUM_THREADS=2`` whatever this machine's core count (the thread pool
+    is fixed at import, so it cannot be widened here), and its outcome is this test's.
+
+    Returns True inside that subprocess (run the body; two threads are guaranteed) and False
+    in the parent once the subprocess passed (the body has run there: return)."""
+    import numba
+
+    if os.environ.get(TWO_THREADS_CHILD) == "1":
+        assert numba.config.NUMBA_NUM_THREADS == 2, numba.config.NUMBA_NUM_THREADS
+        return True
+    env = dict(os.environ, NUMBA_NUM_THREADS="2", **{TWO_THREADS_CHILD: "1"})
+    r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", "-m", "",
+                        request.node.nodeid], cwd=str(request.config.rootpath), env=env, capture_output=True,
+                       text=True, timeout=CLI_TIMEOUT)
+    assert r.returncode == 0, f"two-thread run of {request.node.nodeid} failed:\n{r.stdout[-4000:]}\n{r.stderr[-2000:]}"
+    assert " passed" in r.stdout and " skipped" not in r.stdout, r.stdout[-2000:]
+    return False

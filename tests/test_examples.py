@@ -81,9 +81,15 @@ def test_fig09_13_energy_fraction(packing):
 def test_fig14_15_velocities(packing):
     r = _example("fig14_15_velocities").compute(packing, omegas=(0.05, 8.0))
     cp, cs = r["static"]["Cp"], r["static"]["Cs"]
-    # low frequency: the first signal and the energy travel at about the static C_p
-    assert r["P"]["tof"][0] == pytest.approx(cp, rel=0.25)
-    assert r["P"]["energy"][0] == pytest.approx(cp, rel=0.25)
+    # low frequency: the first signal and the energy travel at about the static C_p. Measured
+    # on the examples' 200-grain sample: 1 % arrival +20 % (it rides the network's precursor,
+    # as on the N = 1600 packings, tests/dem/test_waves_physics.py), energy front +17 %; the
+    # continuum's own 1 % front leads C_p by ~1 %. Asserted: not slower than C_p, at most 30 %
+    # faster (a modulus off by 1.5× moves them by 0.82 or 1.22).
+    assert 0.97 * cp < r["P"]["tof"][0] < 1.3 * cp, (r["P"]["tof"][0], cp)
+    assert 0.97 * cp < r["P"]["energy"][0] < 1.3 * cp, (r["P"]["energy"][0], cp)
+    # the transverse energy front at about C_s (measured +2 %)
+    assert r["S"]["energy"][0] == pytest.approx(cs, rel=0.06)
     # transverse slower than longitudinal
     assert r["S"]["energy"][0] < r["P"]["energy"][0] and cs < cp
     # at 8 ω* no energy front reaches the far slices (NaN) or it crawls
@@ -94,8 +100,12 @@ def test_fig14_15_velocities(packing):
 
 def test_dispersion_long_wave_slope(packing):
     r = _example("dispersion_map").compute(packing, kmax=1.0)
-    # the longitudinal peak at the lowest k the cell allows is on the static C_p k line
-    assert r["phase_velocity_L"] == pytest.approx(r["Cp"], rel=0.1)
+    # the longitudinal peak at the lowest k the cell allows (2π/L_x) lies just below the static
+    # C_p k line: measured −8.2 % on the 200-grain sample (the branch bends down with k, a
+    # wrong C11 by 1.5× would move it by ±22 %); asserted within (0.85, 1.0] of C_p. The
+    # transverse one lies below C_s k (measured −15 %).
+    assert 0.85 * r["Cp"] < r["phase_velocity_L"] <= r["Cp"], (r["phase_velocity_L"], r["Cp"])
+    assert 0.7 * r["Cs"] < r["phase_velocity_T"] < r["Cs"], (r["phase_velocity_T"], r["Cs"])
     assert r["phase_velocity_T"] < r["phase_velocity_L"]
 
 

@@ -7,7 +7,6 @@ unconverged: accepted), one frequency, both polarizations, both continuum models
 import json
 import math
 import shutil
-import time
 from pathlib import Path
 
 import pytest
@@ -60,11 +59,9 @@ def study(tmp_path_factory, one_thread):
     d = tmp_path_factory.mktemp("study")
     (d / "tiny.toml").write_text(TINY)
     scene = load_scene(d / "tiny.toml")
-    t0 = time.perf_counter()
     res = run_study(scene, d / "out", progress_disable=True)
-    first = time.perf_counter() - t0
     results = json.loads((d / "out" / "results.json").read_text())
-    return {"dir": d, "scene": scene, "res": res, "first": first, "results": results}
+    return {"dir": d, "scene": scene, "res": res, "results": results}
 
 
 def test_end_to_end_writes_report_and_results(study):
@@ -86,7 +83,8 @@ def test_end_to_end_writes_report_and_results(study):
     # the classical continuum far below the band gap: its P front travels at the packing's C_p
     cp = r["moduli"]["Cp"]["mean"]
     v = r["waves"]["summary"]["classical"]["P|0.2"]["tof_velocity"]["mean"]
-    assert v is not None and abs(v / cp - 1) < 0.1, (v, cp)
+    # (measured +0.7 % at the 1 % threshold on the tiny scene's 100-grain packing; asserted 3 %)
+    assert v is not None and abs(v / cp - 1) < 0.03, (v, cp)
     # the model choice names a model for every observable asked for, with its reason
     ch = r["model_choice"]["S|0.2"]
     assert set(ch) == set(study["scene"].observables.which)
@@ -100,14 +98,13 @@ def test_end_to_end_writes_report_and_results(study):
                for x in sel.values())
 
 
-def test_rerun_is_all_cache_hits_and_ten_times_faster(study):
+def test_rerun_is_all_cache_hits(study):
+    # the speed-up of a rerun (about tenfold) is a benchmark, bench/bench_wallclock.py: a
+    # wall-clock ratio flakes on a loaded machine
     from compare.study import run_study
 
-    t0 = time.perf_counter()
     res = run_study(study["scene"], study["dir"] / "out", progress_disable=True)
-    again = time.perf_counter() - t0
     assert all(v["hits"] == v["entries"] and v["misses"] == 0 for v in res["stages"].values())
-    assert again * 10 <= study["first"], (again, study["first"])
     assert _numbers(json.loads((study["dir"] / "out" / "results.json").read_text())) == _numbers(study["results"])
 
 

@@ -10,7 +10,7 @@ import pytest
 from compare import sweep
 from powderwaves.errors import InputError
 
-pytest.importorskip("dask.distributed")
+import dask.distributed  # noqa: E402,F401  (a hard dependency: imported, never skipped)
 
 
 def wave_run(item):

@@ -2,7 +2,6 @@
 import json
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -13,11 +12,17 @@ def cli(*args, timeout=120):
     return subprocess.run([sys.executable, "-m", "cosserat", *args], capture_output=True, text=True, timeout=timeout)
 
 
-def test_help_is_instant():
-    t = time.perf_counter()
+def test_help_imports_no_numerics():
+    # --help is instant because the subcommands import their numerics lazily: asserted on the
+    # modules loaded, not on the wall clock (bench/bench_wallclock.py times it)
     r = cli("--help")
     assert r.returncode == 0 and "dispersion" in r.stdout
-    assert time.perf_counter() - t < 5.0
+    probe = ("import runpy, sys\nsys.argv = ['cosserat', '--help']\ntry:\n"
+             "    runpy.run_module('cosserat', run_name='__main__')\nexcept SystemExit:\n    pass\n"
+             "print('LOADED', sorted(m for m in ('skfem', 'numba', 'scipy', 'h5py', 'matplotlib') if m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip().splitlines()[-1] == "LOADED []", r.stdout[-500:]
     r = cli("waves", "--help")
     assert r.returncode == 0 and "--polarization" in r.stdout
 

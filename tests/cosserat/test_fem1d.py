@@ -74,11 +74,8 @@ def test_discontinuous_theta_does_not_lock():
     assert err[(158.0, "cg")] > err[(15.8, "cg")] > err[(0.158, "cg")]
 
 
-def test_200_point_curve_is_fast():
-    import time
-
+def test_200_point_curve_is_finite():
+    # its speed (under 2 s) is a benchmark: bench/bench_wallclock.py
     mat = seed_material()
-    t = time.perf_counter()
     f = bloch_dispersion(mat, np.linspace(0.05, 20, 200), order=2, elements_per_wavelength=20)
-    assert time.perf_counter() - t < 2.0
     assert np.all(np.isfinite(f["T_optical"]))

@@ -68,7 +68,7 @@ def test_save_load_continues_bitwise(tmp_path):
     assert np.abs(c1.tangential_force).max() > 1e-3  # the springs carry load: history matters
 
 
-def test_thread_count_does_not_change_compression():
+def test_thread_count_does_not_change_compression(two_threads):
     """The stripe-coloured scatter adds each grain's pairs in an order fixed by the geometry,
     not by the threads: plain loops, the parallel kernel on 1 thread and on 2 threads compared
     bitwise through a barostat compression of a damped gas with rolling springs, an
@@ -80,8 +80,8 @@ def test_thread_count_does_not_change_compression():
     from dem.params import AssemblyParams, ContactParams, SizeParams
     from dem.state import Sim
 
-    if numba.config.NUMBA_NUM_THREADS < 2:
-        pytest.skip("one thread only")
+    if not two_threads:
+        return  # run, and passed, in a subprocess with two Numba threads
     cp = ContactParams(Kr=2e3, mu_r=0.05, D0=0.02)
     gas = make_gas(AssemblyParams(n=150, phi_gas=0.45, v0=0.02, seed=3), SizeParams(), cp,
                    np.random.default_rng(3))
@@ -98,7 +98,7 @@ def test_thread_count_does_not_change_compression():
             sim.step(3000)
             out.append(sim)
     finally:
-        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+        numba.set_num_threads(1)
     a = out[0]
     assert a.nstripes >= 6 and a.rebuilds > 3 and np.count_nonzero(a.act) > 100 and np.abs(a.psi).max() > 0
     for b in out[1:]:

@@ -62,10 +62,10 @@ def test_sigint_keeps_checkpoint_and_resume_is_bitwise(tmp_path):
     time.sleep(0.2)  # inside the ladder, between checkpoints
     p.send_signal(signal.SIGINT)
     stdout, stderr = p.communicate(timeout=60)
-    if p.returncode == 0:  # finished before the signal landed: nothing to test on this machine
-        import pytest
-
-        pytest.skip("the pack ended before SIGINT arrived")
+    # a pack that finished before the signal landed never reached the state under test: fail
+    # (a skip would hide it); the ladder is long enough for that not to happen on a 2-core machine
+    assert p.returncode != 0, ("the pack ended before SIGINT arrived: lengthen the ladder in SCENE so the "
+                               "signal lands inside it")
     assert p.returncode == 130, stderr
     lines = stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in stderr, stderr
