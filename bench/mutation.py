@@ -41,19 +41,27 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
-# module → (test subset, whether it holds Numba kernels that must run interpreted)
+# module → (test subset, whether it holds Numba kernels that must run interpreted, the
+# functions mutated: None for all; otherwise the physics functions the subset is meant to
+# guard — plotting, file and table output are left to other tests)
 SUBSETS = {
-    "powderwaves/observables.py": (["tests/powderwaves/test_observables.py", "tests/compare/test_contrast_signed.py"], False),
-    "compare/contrast.py": (["tests/compare/test_contrast_signed.py"], False),
-    "dem/contact.py": (["tests/dem/test_contact_rolling.py", "tests/dem/test_contact.py"], True),
-    "dem/linear.py": (["tests/dem/test_static_solver.py", "tests/dem/test_linear_network.py",
-                       "tests/dem/test_moduli_lattice.py"], False),
-    "dem/moduli.py": (["tests/dem/test_static_solver.py", "tests/dem/test_moduli_lattice.py",
-                       "tests/dem/test_moduli_disordered.py"], False),
-    "cosserat/dispersion.py": (["tests/cosserat/test_dispersion.py"], False),
-    "compare/fit.py": (["tests/compare/test_fit.py"], False),
-    "cosserat/timestep.py": (["tests/cosserat/test_timestep.py"], True),
-    "dem/waves.py": (["tests/dem/test_waves_integrator.py"], True),
+    "powderwaves/observables.py": (["tests/powderwaves/test_observables.py", "tests/compare/test_contrast_signed.py"],
+                                   False, None),
+    "compare/contrast.py": (["tests/compare/test_contrast_signed.py"], False,
+                            ("measure", "_rel", "_l2", "compute", "_summarize")),
+    "dem/contact.py": (["tests/dem/test_contact_reference.py", "tests/dem/test_contact_rolling.py",
+                        "tests/dem/test_contact.py"], True,
+                       ("normal_force", "contact_energy", "pair_law", "pair_mass_factor", "contact_table")),
+    "dem/moduli.py": (["tests/dem/test_static_solver.py", "tests/dem/test_bloch_long_wave.py",
+                       "tests/dem/test_moduli_lattice.py"], False,
+                      ("stiffness_tensor", "tensor_summary", "couple_modulus", "affine_couple_modulus")),
+    "dem/linear.py": (["tests/dem/test_static_solver.py", "tests/dem/test_bloch_long_wave.py",
+                       "tests/dem/test_linear_network.py"], False,
+                      ("StaticSolver", "deformation_operator", "contact_matrices", "stiffness", "strain_operator")),
+    "cosserat/dispersion.py": (["tests/cosserat/test_dispersion.py"], False, None),
+    "compare/fit.py": (["tests/compare/test_fit.py"], False, None),
+    "cosserat/timestep.py": (["tests/cosserat/test_timestep.py"], True, None),
+    "dem/waves.py": (["tests/dem/test_waves_integrator.py"], True, None),
 }
 
 SWAP_BIN = {ast.Add: ast.Sub, ast.Sub: ast.Add, ast.Mult: ast.Div, ast.Div: ast.Mult, ast.Pow: ast.Mult}
@@ -75,14 +83,27 @@ def _skip_lines(tree) -> set[int]:
     return skip
 
 
-def mutants(source: str):
-    """Yield (index, line, description, mutated source) for every mutant of the module."""
+def _function_lines(tree, names) -> set[int] | None:
+    """Lines of the functions, methods or classes called ``names`` (None: every line)."""
+    if names is None:
+        return None
+    keep = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.FunctionDef, ast.ClassDef)) and node.name in names:
+            keep.update(range(node.lineno, node.end_lineno + 1))
+    return keep
+
+
+def mutants(source: str, functions=None):
+    """Yield (index, line, description, mutated source) for every mutant of the module (within
+    ``functions`` when given)."""
     tree = ast.parse(source)
     skip = _skip_lines(tree)
+    only = _function_lines(tree, functions)
     sites = []
     for node in ast.walk(tree):
         line = getattr(node, "lineno", None)
-        if line is None or line in skip:
+        if line is None or line in skip or (only is not None and line not in only):
             continue
         if isinstance(node, ast.BinOp) and type(node.op) in SWAP_BIN:
             sites.append((node, "op", SWAP_BIN[type(node.op)]))
@@ -184,7 +205,7 @@ def _run_tests(tree_dir, tests, jit_off, timeout):
 
 
 def run_module(module, out_dir, budget_end, timeout):
-    tests, jit_off = SUBSETS[module]
+    tests, jit_off, functions = SUBSETS[module]
     scratch = os.path.join(out_dir, "scratch")
     if os.path.exists(scratch):
         shutil.rmtree(scratch)
@@ -204,7 +225,7 @@ def run_module(module, out_dir, budget_end, timeout):
         return
     per = min(timeout, max(60.0, 3 * secs))
     print(f"{module}: baseline {secs:.0f} s, per-mutant timeout {per:.0f} s", flush=True)
-    allm = list(mutants(src))
+    allm = list(mutants(src, functions))
     with open(os.path.join(out_dir, module.replace("/", "__") + ".count"), "w") as f:
         f.write(str(len(allm)))
     for idx, line, desc, text in allm:
@@ -269,7 +290,7 @@ def main():
     if a.list:
         for m in mods:
             with open(os.path.join(ROOT, m)) as f:
-                for idx, line, desc, _ in mutants(f.read()):
+                for idx, line, desc, _ in mutants(f.read(), SUBSETS[m][2]):
                     print(f"{m}:{line} {desc}")
         return
     os.makedirs(a.out, exist_ok=True)

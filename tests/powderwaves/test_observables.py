@@ -209,3 +209,20 @@ def test_summarize_carries_the_same_numbers():
     assert s["tof_velocity"] == pytest.approx(timed(0.5, 0.3, 4.0, 20.0), rel=2e-4)
     assert s["energy_velocity"] == pytest.approx(timed(0.5, 0.5, 4.0, 20.0), rel=2e-4)
     assert s["polarization"] == "P" and s["omega"] == 0.3
+
+
+def test_a_silent_run_arrives_nowhere():
+    # no signal and no energy: no slice is reached (NaN), also where the threshold is 0
+    # (rel × the largest energy of a run without energy): "exceeds" is strict
+    run = make_run(n_slices=6, energy=np.zeros((4, 6)), t_end=0.003)
+    run.ux[:] = 0.0
+    assert np.all(np.isnan(obs.energy_arrival_times(run)))
+    assert np.all(np.isnan(obs.arrival_times(run.time, run.ux, 0.0)))
+    assert math.isnan(obs.energy_velocity(run)) and math.isnan(obs.tof_velocity(run))
+
+
+def test_slope_fit_needs_three_finite_points_spread_in_time():
+    assert obs.slope_fit([1.0, 2.0, 4.0], [0.5, 1.0, 2.0]) == pytest.approx(0.5)
+    assert math.isnan(obs.slope_fit([1.0, 2.0, np.nan], [0.5, 1.0, 2.0]))
+    assert math.isnan(obs.slope_fit([2.0, 2.0, 2.0], [0.5, 1.0, 2.0]))
+    assert obs.slope_fit([1.0, 2.0], [0.5, 1.0], min_points=2) == pytest.approx(0.5)
