@@ -3,6 +3,7 @@
     python bench/mutation.py MODULE [MODULE ...] [--budget-min 60] [--timeout 300] [--out DIR]
     python bench/mutation.py --all --budget-min 240 --out bench/mutation_results
     python bench/mutation.py --summary DIR          # the score table of finished runs
+    python bench/mutation.py MODULE --recheck DIR --out DIR2   # DIR's survivors against today's tests
 
 Each mutant is one small change of the module's syntax tree (below), written into a scratch
 copy of the repository; the module's test subset (``SUBSETS``) runs there with ``pytest -x``;
@@ -204,7 +205,15 @@ def _run_tests(tree_dir, tests, jit_off, timeout):
     return rc, tail, time.monotonic() - t
 
 
-def run_module(module, out_dir, budget_end, timeout):
+def _records(out_dir, module):
+    log = os.path.join(out_dir, module.replace("/", "__") + ".jsonl")
+    if not os.path.exists(log):
+        return []
+    with open(log) as f:
+        return [json.loads(x) for x in f if x.strip()]
+
+
+def run_module(module, out_dir, budget_end, timeout, recheck=None):
     tests, jit_off, functions = SUBSETS[module]
     scratch = os.path.join(out_dir, "scratch")
     if os.path.exists(scratch):
@@ -226,8 +235,13 @@ def run_module(module, out_dir, budget_end, timeout):
     per = min(timeout, max(60.0, 3 * secs))
     print(f"{module}: baseline {secs:.0f} s, per-mutant timeout {per:.0f} s", flush=True)
     allm = list(mutants(src, functions))
-    with open(os.path.join(out_dir, module.replace("/", "__") + ".count"), "w") as f:
-        f.write(str(len(allm)))
+    if recheck:
+        # only the survivors of an earlier run, against today's tests
+        ids = {r["id"] for r in _records(recheck, module) if r["outcome"] == "survived"}
+        allm = [m for m in allm if f"{m[0]}:{m[1]}:{m[2]}" in ids]
+    if not recheck:
+        with open(os.path.join(out_dir, module.replace("/", "__") + ".count"), "w") as f:
+            f.write(str(len(allm)))
     for idx, line, desc, text in allm:
         mid = f"{idx}:{line}:{desc}"
         if mid in done:
@@ -278,6 +292,7 @@ def main():
     ap.add_argument("--out", default=os.path.join(ROOT, "bench", "mutation_results"))
     ap.add_argument("--summary", metavar="DIR")
     ap.add_argument("--list", action="store_true", help="print the mutants of the modules and exit")
+    ap.add_argument("--recheck", metavar="DIR", help="run only the mutants that survived in DIR (after new tests)")
     a = ap.parse_args()
     if a.summary:
         summary(a.summary)
@@ -296,7 +311,7 @@ def main():
     os.makedirs(a.out, exist_ok=True)
     end = time.time() + 60 * a.budget_min
     for m in mods:
-        run_module(m, a.out, end, a.timeout)
+        run_module(m, a.out, end, a.timeout, a.recheck)
     summary(a.out)
 
 

@@ -41,4 +41,6 @@ def test_energy_is_the_integral_of_the_force(D0):
     else:
         # touching: U = 0; the well's bottom at h = F0/K_n is −F0²/(2 K_n)
         assert contact.contact_energy(np.array([0.0]), 0, 0, KN, Kt, Kr, F0, D0)[0] == 0.0
+        # without an attraction range a gap holds no energy
+        assert contact.contact_energy(np.array([-0.01]), 0, 0, KN, Kt, Kr, F0, D0)[0] == 0.0
         assert contact.contact_energy(np.array([F0 / KN]), 0, 0, KN, Kt, Kr, F0, D0)[0] == pytest.approx(-F0**2 / (2 * KN))

@@ -226,3 +226,16 @@ def test_slope_fit_needs_three_finite_points_spread_in_time():
     assert math.isnan(obs.slope_fit([1.0, 2.0, np.nan], [0.5, 1.0, 2.0]))
     assert math.isnan(obs.slope_fit([2.0, 2.0, 2.0], [0.5, 1.0, 2.0]))
     assert obs.slope_fit([1.0, 2.0], [0.5, 1.0], min_points=2) == pytest.approx(0.5)
+
+
+def test_the_window_includes_a_slice_exactly_skip_from_the_wall():
+    # slices at d = 0.5 … 7.5: with skip = 5.5 three slices are at least skip from the wall
+    # (5.5, 6.5, 7.5): enough for a slope; with 5.6 only two: NaN
+    run = make_run(v=0.5, n_slices=8)
+    assert obs.tof_velocity(run, skip=5.5) == pytest.approx(0.5, rel=1e-3)
+    assert math.isnan(obs.tof_velocity(run, skip=5.6))
+    assert obs.first_signal_velocity(run, skip=5.5) == pytest.approx(0.5, rel=1e-3)
+    assert obs.energy_velocity(run, skip=5.5) == pytest.approx(0.5, rel=1e-3)
+    # and x_max bounds it inclusively too
+    assert obs.tof_velocity(run, skip=0.0, x_max=2.5) == pytest.approx(0.5, rel=1e-3)
+    assert math.isnan(obs.tof_velocity(run, skip=0.0, x_max=2.4))
