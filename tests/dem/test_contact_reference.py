@@ -44,3 +44,22 @@ def test_energy_is_the_integral_of_the_force(D0):
         # without an attraction range a gap holds no energy
         assert contact.contact_energy(np.array([-0.01]), 0, 0, KN, Kt, Kr, F0, D0)[0] == 0.0
         assert contact.contact_energy(np.array([F0 / KN]), 0, 0, KN, Kt, Kr, F0, D0)[0] == pytest.approx(-F0**2 / (2 * KN))
+
+
+@pytest.mark.parametrize("D0", [0.0, 0.02])
+def test_exact_touching_pulls_with_F0(D0):
+    # disks at exactly R_i + R_j (binary-exact numbers: h = 0.0), in contact: N = −F0, the
+    # tensile strength, from either branch of the law, and no division by D0 = 0
+    from dem.io import Packing
+    from dem.simulate import evaluate
+
+    pk = Packing(lengths=[20, 20], position=[[5.0, 5.0], [5.75, 5.0]], radius=[0.5, 0.25],
+                 params=dict(Kn=KN, Kt=KN, mu=0.3, F0=F0, D0=D0))
+    pk.ci, pk.cj = np.array([0]), np.array([1])
+    pk.normal = np.array([[1.0, 0.0]])
+    pk.overlap = np.array([0.0])
+    pk.normal_force = np.array([-F0])
+    pk.tangential_force = np.zeros(1)
+    pk.tangential_spring = np.zeros(1)
+    f = evaluate(pk).force
+    assert f[0, 0] == pytest.approx(F0, rel=1e-12) and f[1, 0] == pytest.approx(-F0, rel=1e-12)

@@ -198,3 +198,29 @@ def test_force_and_torque_are_minus_gradient_with_rolling_springs(seed):
             g = (_energy_after(sim, i, dof, eps) - _energy_after(sim, i, dof, -eps)) / (2 * eps)
             ref = F[i, dof] if dof < 2 else T[i]
             assert -g == pytest.approx(ref, rel=2e-4, abs=2e-4 * (1 + np.abs(F).max())), (i, dof)
+
+
+def test_tangential_spring_follows_the_affine_motion_of_a_deforming_cell():
+    # at rest in a cell deforming at strain rates (ε̇_x, ε̇_y) and shear rate γ̇, the contact
+    # sees the affine relative velocity (ε̇_x b_x + γ̇ b_y, ε̇_y b_y) of its branch b: the spring
+    # grows by its tangential part t·v_aff dt (each rate enters with its own sign and lever)
+    from dem.integrate import TILT_RATE
+
+    ang = 0.5
+    r = (0.5, 0.4)
+    d = r[0] + r[1] - 1.0 / KN
+    pk = pair(r=r)
+    pk.position = np.array([[5.0, 5.0], [5.0 + d * np.cos(ang), 5.0 + d * np.sin(ang)]])
+    pk.normal = np.array([[np.cos(ang), np.sin(ang)]])
+    sim = Sim.from_packing(pk, damping=0.0)
+    for ex, ey, g in ((1e-6, 0.0, 0.0), (0.0, -2e-6, 0.0), (0.0, 0.0, 3e-6), (1e-6, -2e-6, 3e-6)):
+        sim.xi[:] = 0.0
+        sim.edot[:] = [ex, ey]
+        sim.tilt[TILT_RATE] = g
+        sim.compute_forces(update=True)
+        bx, by = d * np.cos(ang), d * np.sin(ang)
+        tx, ty = -np.sin(ang), np.cos(ang)
+        expected = ((ex * bx + g * by) * tx + ey * by * ty) * sim.dt
+        got = sim.contact_arrays()["tangential_spring"][0]
+        assert got == pytest.approx(expected, rel=1e-9, abs=1e-30), (ex, ey, g)
+        assert abs(got) > 0
