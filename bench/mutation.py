@@ -8,8 +8,8 @@
 Each mutant is one small change of the module's syntax tree (below), written into a scratch
 copy of the repository; the module's test subset (``SUBSETS``) runs there with ``pytest -x``;
 the mutant is *killed* when the tests fail (or exceed ``--timeout``: an infinite loop is
-caught too, counted apart as ``timeout``), *survived* when they pass. Score = killed/(killed +
-survived). One JSON line per mutant goes to ``DIR/<module>.jsonl`` as it finishes, so an
+caught, counted apart as ``timeout``: on a loaded machine a slow run looks the same), *survived*
+when they pass. Score = killed/(killed + survived), timeouts reported beside it. One JSON line per mutant goes to ``DIR/<module>.jsonl`` as it finishes, so an
 interrupted or budget-limited run keeps its partial score; a rerun skips the mutants already
 recorded. Survivors are either killed by a new test or listed in bench/mutation_equivalent.md
 with why they are equivalent (or out of the subset's scope).
@@ -271,16 +271,17 @@ def summary(out_dir):
         with open(stem + ".jsonl") as f:
             recs = [json.loads(x) for x in f if x.strip()]
         total = int(open(stem + ".count").read()) if os.path.exists(stem + ".count") else len(recs)
-        k = sum(r["outcome"] in ("killed", "timeout") for r in recs)
+        k = sum(r["outcome"] == "killed" for r in recs)
+        to = sum(r["outcome"] == "timeout" for r in recs)
         s = sum(r["outcome"] == "survived" for r in recs)
-        rows.append((module, len(recs), total, k, s, k / max(k + s, 1)))
+        rows.append((module, len(recs), total, k, to, s, k / max(k + s, 1)))
         for r in recs:
             if r["outcome"] == "survived":
                 print(f"  survived {module}:{r['line']} {r['mutation']}")
-    print("| module | mutants run / generated | killed | survived | score |")
-    print("|---|---|---|---|---|")
-    for m, n, tot, k, s, sc in rows:
-        print(f"| {m} | {n} / {tot} | {k} | {s} | {100 * sc:.0f} % |")
+    print("| module | mutants run / generated | killed | timeout | survived | score killed/(killed + survived) |")
+    print("|---|---|---|---|---|---|")
+    for m, n, tot, k, to, s, sc in rows:
+        print(f"| {m} | {n} / {tot} | {k} | {to} | {s} | {100 * sc:.0f} % |")
 
 
 def main():

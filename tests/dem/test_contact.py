@@ -197,3 +197,20 @@ def test_contact_table_force_is_the_numpy_reference(h, D0):
     # force on grain 0 from grain 1: −N n with n = +x
     assert evaluate(two_disks(h, params=dict(D0=D0))).force[0, 0] == pytest.approx(-float(ref[0]), rel=1e-9,
                                                                                    abs=1e-9)
+
+
+@pytest.mark.parametrize("ang", [math.pi / 2, 2.3])
+def test_normal_damping_restitution_along_any_direction(ang):
+    # the dashpot acts on the normal relative velocity n·(v_j − v_i) whatever the contact's
+    # direction: the restitution of a head-on collision along ang is the same e(ζ)
+    zeta, v = 0.3, 1e-3
+    n = np.array([math.cos(ang), math.sin(ang)])
+    r = (0.5, 0.4)
+    p = dict(Kn=KN, Kt=KN, mu=0.3, F0=0.0, D0=0.0)
+    x0 = np.array([5.0, 5.0])
+    pk = Packing(lengths=[20, 20], position=[x0, x0 + (r[0] + r[1] + 1e-3) * n], radius=list(r), params=p,
+                 velocity=[[0, 0], list(-v * n)])
+    out = run(pk, 3000, damping=zeta, dt=0.01).packing
+    e = float((out.velocity[1] - out.velocity[0]) @ n) / v
+    assert out.n_contacts == 0
+    assert e == pytest.approx(math.exp(-math.pi * zeta / math.sqrt(1 - zeta**2)), rel=0.02)
