@@ -7,7 +7,6 @@ unconverged: accepted), one frequency, both polarizations, both continuum models
 import json
 import math
 import shutil
-import time
 from pathlib import Path
 
 import pytest
@@ -66,11 +65,9 @@ def study(tmp_path_factory, one_thread):
     d = tmp_path_factory.mktemp("study")
     (d / "tiny.toml").write_text(TINY)
     scene = load_scene(d / "tiny.toml")
-    t0 = time.perf_counter()
     res = run_study(scene, d / "out", progress_disable=True)
-    first = time.perf_counter() - t0
     results = json.loads((d / "out" / "results.json").read_text())
-    return {"dir": d, "scene": scene, "res": res, "first": first, "results": results}
+    return {"dir": d, "scene": scene, "res": res, "results": results}
 
 
 def test_end_to_end_writes_report_and_results(study):
@@ -131,14 +128,13 @@ def test_end_to_end_writes_report_and_results(study):
     assert {q["observable"] for q in dq} >= {"omega_L", "omega_T", "omega_R", "width_L"}
 
 
-def test_rerun_is_all_cache_hits_and_ten_times_faster(study):
+def test_rerun_is_all_cache_hits(study):
+    # the speed-up of a rerun (about tenfold) is a benchmark, bench/bench_wallclock.py: a
+    # wall-clock ratio flakes on a loaded machine
     from compare.study import run_study
 
-    t0 = time.perf_counter()
     res = run_study(study["scene"], study["dir"] / "out", progress_disable=True)
-    again = time.perf_counter() - t0
     assert all(v["hits"] == v["entries"] and v["misses"] == 0 for v in res["stages"].values())
-    assert again * 10 <= study["first"], (again, study["first"])
     assert _numbers(json.loads((study["dir"] / "out" / "results.json").read_text())) == _numbers(study["results"])
 
 
