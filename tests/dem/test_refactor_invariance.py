@@ -5,7 +5,9 @@ The fingerprint below was made by the code as it stood before dem/ was split by 
 It pins the engine's arithmetic: any change to it (an operation reordered, a kernel fused
 differently, a default changed) moves the fingerprint, and must update it deliberately,
 with the reason in the commit message. The moduli of that packing are pinned the same way
-(to 1e-12 relative: the linear algebra may round differently with another BLAS).
+(to 1e-10 relative: the sparse solves round differently with another BLAS or CPU; measured
+6.4e-12 on α between two x86-64 machines of the same kind, while any change of the physics
+moves the moduli by far more).
 
 The protocol is pinned by explicit parameters (OLD_PROTOCOL: the drag-held ladder with the
 cell damping of that code), so that a change of the default protocol does not move the
@@ -59,4 +61,4 @@ def test_moduli_of_the_fixed_pack(pack160):
 
     r = compute_moduli(pack160)
     for k, v in MODULI.items():
-        assert abs(r[k] - v) <= 1e-12 * abs(v), k
+        assert abs(r[k] - v) <= 1e-10 * abs(v), k
