@@ -1,8 +1,8 @@
 """The report's helpers that need no study: the energy-velocity drop, the note on the
-packings' distance from the seed's state, and the after-the-run model selection."""
+packings' distance from the seed's state, and the study's own model choice checked against the one made before the runs."""
 import math
 
-from compare.report import SEED, energy_drop, model_selection, seed_note
+from compare.report import SEED, energy_drop, seed_note
 
 
 def test_energy_drop_is_the_first_frequency_below_half():
@@ -23,32 +23,36 @@ def test_seed_note_says_when_the_state_is_not_the_seeds():
     assert seed_note({}) == "no packing measured"
 
 
-def test_model_selection_answers_each_question_and_checks_the_run():
-    from compare.scene import from_dict
-    from cosserat.material import make_material
+def _row(level, medium, err, cost, value=1.0, pol="P", omega=0.05, obs="tof_velocity"):
+    return {"polarization": pol, "branch": None, "omega": omega, "k": None, "observable": obs,
+            "level": level, "medium": medium, "cost_s": cost, "error": err, "value": value, "dem": 1.0}
 
-    mat = make_material(C11=0.46, G=0.16, alpha=0.158, rho=1.17, J=0.0287)
-    sc = from_dict({"experiment": {"polarizations": ["P", "S"], "omegas": [0.05, 1.0]},
-                    "observables": {"which": ["tof_velocity", "first_signal_velocity"], "tolerance": 0.1}})
-    assert model_selection(sc, None, {}) == []
-    unchecked = model_selection(sc, mat, {})
-    # first_signal_velocity has no model level: 2 polarizations x 2 omegas x 1 observable
-    assert [(r["polarization"], r["omega"]) for r in unchecked] == [("P", 0.05), ("P", 1.0), ("S", 0.05), ("S", 1.0)]
-    runs = [r for r in unchecked if r["run"] != "dem"]
-    assert runs  # at 0.05 omega* a continuum answers
-    for r in unchecked:
-        assert r["observable"] == "tof_velocity" and r["reason"]
-        if r["run"] == "dem":
-            assert r["measured_error"] == 0.0 and r["within_tolerance"]
-        else:  # chosen within the tolerance, not measured yet: no verdict
-            assert r["estimated_error"] <= 0.1 and r["measured_error"] is None and r["within_tolerance"] is None
-    # the measured error of the run that stands for the level decides the verdict
-    errs = [0.02, 0.4]
-    checked = {f"{r['polarization']}|{r['omega']:g}": {"tof_velocity": {"relative_error": {r["run"]: e}}}
-               for r, e in zip(runs, errs * len(runs))}
-    for r in model_selection(sc, mat, checked):
-        if r["run"] != "dem":
-            want = checked[f"{r['polarization']}|{r['omega']:g}"]["tof_velocity"]["relative_error"][r["run"]]
-            assert r["measured_error"] == want and r["within_tolerance"] == (want <= 0.1)
-    forced = model_selection(from_dict({"study": {"force_model": "classical"}}), mat, {})
-    assert forced and all(r["level"] == "classical" and r["run"] == "classical" for r in forced)
+
+def test_own_choice_is_the_cheapest_level_within_the_tolerance_and_the_check_says_what_held():
+    from compare.choice import check, own_choice
+
+    rows = [_row("dem", "dem", 0.0, 5.0),
+            _row("analytic", "classical", 0.20, 1e-3), _row("analytic", "cosserat-fit", 0.05, 1e-3),
+            _row("fem1d", "classical", 0.02, 0.5),
+            # a second question: no continuum within 10 %: the DEM
+            _row("dem", "dem", 0.0, 5.0, omega=2.0), _row("analytic", "classical", 0.5, 1e-3, omega=2.0),
+            _row("fem1d", "classical", 0.3, 0.5, omega=2.0),
+            # a third: the DEM measured nothing (no arrival): not a question
+            _row("dem", "dem", None, 5.0, value=None, omega=8.0), _row("analytic", "classical", 0.01, 1e-3, omega=8.0)]
+    own = own_choice(rows, 0.1)
+    assert len(own) == 2
+    a, b = (own[k] for k in sorted(own, key=lambda k: k[2]))
+    # analytic is the cheapest level; within it only the fitted medium is within 10 %
+    assert (a["level"], a["medium"]) == ("analytic", "cosserat-fit")
+    assert (b["level"], b["medium"]) == ("dem", "dem")
+    q = {"polarization": "P", "branch": None, "k": None, "observable": "tof_velocity"}
+    before = [dict(q, omega=0.05, level="analytic", medium="classical"),  # 20 % off: did not hold
+              dict(q, omega=2.0, level="dem", medium="dem"),  # no continuum within: held
+              dict(q, omega=8.0, level="analytic", medium="classical")]  # unchecked
+    c = check(before, rows, 0.1)
+    assert [x["held"] for x in c["checked"]] == [False, True, None]
+    assert c["checked"][0]["measured_error"] == 0.20
+    assert (c["held"], c["n"], c["share_held"]) == (1, 2, 0.5)
+    # with a tolerance of 25 % the classical choice holds, and the cheapest medium within it is classical
+    assert check(before, rows, 0.25)["share_held"] == 1.0
+    assert own_choice(rows, 0.25)[("P", None, 0.05, "tof_velocity", None)]["medium"] == "classical"
