@@ -61,6 +61,7 @@ PARALLEL_MIN_DOFS = 150_000  # below this the serial twins run (module doc: the 
 #                              barrier of every step does not pay off for a small system)
 LANCZOS_MAX = 400_000  # dofs; above this the Gershgorin bound gives ω_max
 BLOWUP = 1e8
+SNAPSHOT_BYTES = 64 << 20  # memory for the q, v snapshots of one batch of records in run_wave
 
 # The wall displacement u(t) of seed §2.3, compiled from its one definition for the kernels.
 _sine_drive = njit(cache=True)(drive.sine_drive)
@@ -114,6 +115,87 @@ def _leapfrog_serial(indptr, indices, data, minv, q, qn, v, bidx, bval, amp, ome
         q = qn
         qn = tmp
     return nsteps % 2
+
+
+@njit(parallel=True, cache=True)
+def _leapfrog_snapshots(indptr, indices, data, minv, q, qn, v, bidx, bval, amp, omega, dt, start, targets,
+                        qs, vs, limit):
+    """Driven leapfrog steps from step ``start`` through the record steps ``targets`` (increasing,
+    ≥ start) in one call, copying q and v (v_{n−½}) into ``qs[k]``, ``vs[k]`` at step
+    ``targets[k]``. The steps are those of :func:`_leapfrog` called once per record interval
+    (the drive time is ``start_k·dt + s·dt`` within each interval, as there), so the bits are
+    the same. Stops after the first record with a |q| not below ``limit`` (non-finite
+    included). Returns (records written, 1 if the current state ended in ``qn``)."""
+    n = q.size
+    cur = start
+    swaps = 0
+    for k in range(targets.size):
+        t0 = cur * dt
+        for s in range(targets[k] - cur):
+            if amp != 0.0:
+                u = _sine_drive(t0 + s * dt, amp, omega)
+                for b in range(bidx.size):
+                    r = bidx[b]
+                    v[r] -= dt * minv[r] * bval[b] * u
+            for r in prange(n):
+                acc = 0.0
+                for p in range(indptr[r], indptr[r + 1]):
+                    acc += data[p] * q[indices[p]]
+                vr = v[r] - dt * minv[r] * acc
+                v[r] = vr
+                qn[r] = q[r] + dt * vr
+            tmp = q
+            q = qn
+            qn = tmp
+            swaps += 1
+        cur = targets[k]
+        bad = 0
+        for r in prange(n):
+            qs[k, r] = q[r]
+            vs[k, r] = v[r]
+            if not (abs(q[r]) < limit):
+                bad += 1
+        if bad > 0:
+            return k + 1, swaps % 2
+    return targets.size, swaps % 2
+
+
+@njit(cache=True)
+def _leapfrog_snapshots_serial(indptr, indices, data, minv, q, qn, v, bidx, bval, amp, omega, dt, start, targets,
+                               qs, vs, limit):
+    """Serial twin of :func:`_leapfrog_snapshots` (the same bits)."""
+    n = q.size
+    cur = start
+    swaps = 0
+    for k in range(targets.size):
+        t0 = cur * dt
+        for s in range(targets[k] - cur):
+            if amp != 0.0:
+                u = _sine_drive(t0 + s * dt, amp, omega)
+                for b in range(bidx.size):
+                    r = bidx[b]
+                    v[r] -= dt * minv[r] * bval[b] * u
+            for r in range(n):
+                acc = 0.0
+                for p in range(indptr[r], indptr[r + 1]):
+                    acc += data[p] * q[indices[p]]
+                vr = v[r] - dt * minv[r] * acc
+                v[r] = vr
+                qn[r] = q[r] + dt * vr
+            tmp = q
+            q = qn
+            qn = tmp
+            swaps += 1
+        cur = targets[k]
+        bad = 0
+        for r in range(n):
+            qs[k, r] = q[r]
+            vs[k, r] = v[r]
+            if not (abs(q[r]) < limit):
+                bad += 1
+        if bad > 0:
+            return k + 1, swaps % 2
+    return targets.size, swaps % 2
 
 
 @njit(parallel=True, cache=True)
@@ -270,6 +352,16 @@ class LinearSystem:
                         float(amp), float(omega), float(t0), float(dt), int(nsteps))
         return (qn, q) if odd else (q, qn)
 
+    def step_records(self, q, qn, v, dt, start, targets, qs, vs, amp=0.0, omega=0.0, limit=np.inf):
+        """Advance from step ``start`` through the record steps ``targets`` in one kernel call,
+        snapshots of q and v at each into ``qs``, ``vs`` (rows); stops after the first record
+        with |q| ≥ ``limit``. Returns (records written, q, qn) with q the current positions."""
+        kern = _leapfrog_snapshots if self.parallel else _leapfrog_snapshots_serial
+        done, odd = kern(self.indptr, self.indices, self.data, self.minv, q, qn, v, self.bidx, self.bval,
+                         float(amp), float(omega), float(dt), int(start), np.asarray(targets, np.int64),
+                         qs, vs, float(limit))
+        return int(done), *((qn, q) if odd else (q, qn))
+
     def accel(self, q, u=0.0):
         return -self.minv * (self.K @ q + self.b * u)
 
@@ -393,6 +485,33 @@ def run_wave(setup: WaveSetup, polarization: str, omega: float, amplitude: float
                          safety=safety, force=force, n_records=n_records, cs=cs)
 
 
+def _record_one(setup, sysm, q, v, step, dt, amplitude, omega, tdrive, left_dofs, fields, times, shadow, t_shadow):
+    """Append the record of the state (q_n, v_{n−½}) at step ``step``; True (nothing recorded)
+    if it has blown up (non-finite or |q| ≥ BLOWUP × the drive amplitude)."""
+    t = step * dt
+    u = drive.sine_drive(t, amplitude, omega)
+    du = drive.sine_drive_velocity(t, amplitude, omega)
+    a = sysm.accel(q, u)
+    vhalf_next = v + dt * a
+    vn = v + 0.5 * dt * a
+    if not (np.all(np.isfinite(q)) and np.max(np.abs(q), initial=0.0) < BLOWUP * abs(amplitude)):
+        return True
+    qf = np.zeros(3 * setup.net.n)
+    vf = np.zeros(3 * setup.net.n)
+    qf[setup.fd] = q
+    vf[setup.fd] = vn
+    qf[left_dofs] = u
+    vf[left_dofs] = du
+    r = setup.record(qf, vf)
+    for k in fields:
+        fields[k].append(r[k])
+    times.append(t)
+    if t > tdrive:
+        shadow.append(0.5 * float(v @ (sysm.mdiag * vhalf_next)) + 0.5 * float(q @ (sysm.K @ q)))
+        t_shadow.append(t)
+    return False
+
+
 def _run_wave(setup: WaveSetup, polarization: str, omega: float, amplitude: float = 1e-6,
               t_end: float | None = None, cp: float | None = None, dt: float | None = None,
               safety: float = SAFETY, force: bool = False, n_records: int = 200, cs: float | None = None):
@@ -431,34 +550,28 @@ def _run_wave(setup: WaveSetup, polarization: str, omega: float, amplitude: floa
     blew = False
     step_now = 0
     t_wall = 0.0
-    for rs in rec_steps:
-        if rs > step_now:
-            c0 = _time.perf_counter()
-            q, qn = sysm.step(q, qn, v, dt, rs - step_now, t0=step_now * dt, amp=amplitude, omega=omega)
-            t_wall += _time.perf_counter() - c0
-            step_now = rs
-        t = step_now * dt
-        u = drive.sine_drive(t, amplitude, omega)
-        du = drive.sine_drive_velocity(t, amplitude, omega)
-        a = sysm.accel(q, u)
-        vhalf_next = v + dt * a
-        vn = v + 0.5 * dt * a
-        if not (np.all(np.isfinite(q)) and np.max(np.abs(q), initial=0.0) < BLOWUP * abs(amplitude)):
-            blew = True
+    # The steps between records run in one kernel call per batch of records (snapshots of q and
+    # v_{n-1/2} kept in memory, at most SNAPSHOT_BYTES), the recording reads the snapshots
+    # afterwards: a kernel entered every few steps runs on a cold cache and pays its launch
+    # each time (BENCHMARKS.md, "Linear wave step").
+    per = max(1, min(len(rec_steps), SNAPSHOT_BYTES // (16 * max(n, 1))))
+    qs = np.empty((per, n))
+    vs = np.empty((per, n))
+    limit = BLOWUP * abs(amplitude)
+    for b0 in range(0, len(rec_steps), per):
+        if blew:
             break
-        qf = np.zeros(3 * setup.net.n)
-        vf = np.zeros(3 * setup.net.n)
-        qf[setup.fd] = q
-        vf[setup.fd] = vn
-        qf[left_dofs] = u
-        vf[left_dofs] = du
-        r = setup.record(qf, vf)
-        for k in fields:
-            fields[k].append(r[k])
-        times.append(t)
-        if t > tdrive:
-            shadow.append(0.5 * float(v @ (sysm.mdiag * vhalf_next)) + 0.5 * float(q @ (sysm.K @ q)))
-            t_shadow.append(t)
+        targets = rec_steps[b0:b0 + per]
+        c0 = _time.perf_counter()
+        done, q, qn = sysm.step_records(q, qn, v, dt, step_now, targets, qs, vs, amp=amplitude, omega=omega,
+                                        limit=limit)
+        t_wall += _time.perf_counter() - c0
+        for k in range(done):
+            blew = _record_one(setup, sysm, qs[k], vs[k], int(targets[k]), dt, amplitude, omega, tdrive,
+                               left_dofs, fields, times, shadow, t_shadow)
+            step_now = int(targets[k])
+            if blew:
+                break
     arr = {k: (np.array(vv) if vv else np.zeros((0, setup.n_slices))) for k, vv in fields.items()}
     total = arr["kinetic"].sum(axis=1) + arr["elastic"].sum(axis=1) if len(times) else np.zeros(0)
     sh = np.array(shadow)

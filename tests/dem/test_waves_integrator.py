@@ -179,3 +179,50 @@ def test_serial_and_parallel_twins(setup):
         np.testing.assert_array_equal(q, ref[0])
         np.testing.assert_array_equal(v, ref[1])
         np.testing.assert_allclose(series, ref[2], rtol=1e-13, atol=1e-13 * np.abs(ref[2]).max())
+
+
+def _run_wave_per_interval(s, pol, omega, amplitude, t_end, n_records):
+    """The recording loop as it was before the batched kernel: one kernel call per record
+    interval, the recording between calls (the reference the batched run must reproduce)."""
+    sysm = s.system(pol)
+    dt = sysm.resolve_dt(None)
+    nsteps = int(np.ceil(t_end / dt))
+    rec = np.unique(np.round(np.linspace(0, nsteps, n_records)).astype(np.int64))
+    comp = {"P": 0, "S": 1}[pol]
+    left = 3 * np.nonzero(s.left)[0] + comp
+    q, qn, v = np.zeros(sysm.n), np.zeros(sysm.n), np.zeros(sysm.n)
+    now, out = 0, []
+    for rs in rec:
+        if rs > now:
+            q, qn = sysm.step(q, qn, v, dt, rs - now, t0=now * dt, amp=amplitude, omega=omega)
+            now = rs
+        t = now * dt
+        u = waves.drive.sine_drive(t, amplitude, omega)
+        a = sysm.accel(q, u)
+        qf, vf = np.zeros(3 * s.net.n), np.zeros(3 * s.net.n)
+        qf[s.fd], vf[s.fd] = q, v + 0.5 * dt * a
+        qf[left], vf[left] = u, waves.drive.sine_drive_velocity(t, amplitude, omega)
+        out.append(s.record(qf, vf))
+    return {k: np.array([r[k] for r in out]) for k in out[0]}
+
+
+@pytest.mark.parametrize("pol,omega", [("P", 1.3), ("S", 0.4)])
+def test_batched_recording_same_bits_as_per_interval_calls(setup, pol, omega):
+    """run_wave steps through many records per kernel call (snapshots, recorded afterwards);
+    the waves are those of one kernel call per record interval, to the bit, with the serial and
+    the parallel kernel, in one batch and in batches of 7 records."""
+    pk, s = setup
+    ref = _run_wave_per_interval(s, pol, omega, 1e-6, 30.0, 50)
+    assert np.abs(ref["ux" if pol == "P" else "uy"]).max() > 1e-8
+    sysm = s.system(pol)
+    old = waves.SNAPSHOT_BYTES
+    try:
+        for par in (False, True):
+            for budget in (old, 7 * 16 * sysm.n):
+                sysm._parallel, waves.SNAPSHOT_BYTES = par, budget
+                r = waves.run_wave(s, pol, omega, amplitude=1e-6, t_end=30.0, n_records=50)
+                assert len(r.time) == len(ref["ux"]) and not r.extra["blew_up"]
+                for k in ("ux", "uy", "theta", "theta_rms", "kinetic", "elastic"):
+                    np.testing.assert_array_equal(getattr(r, k), ref[k])
+    finally:
+        sysm._parallel, waves.SNAPSHOT_BYTES = None, old
