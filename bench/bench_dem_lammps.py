@@ -57,6 +57,17 @@ run {steps}
 """
 
 
+def mpirun_prefix(nprocs):
+    """``mpirun -np N`` with the flags its flavour needs (Open MPI refuses root and more ranks
+    than slots without them; MPICH's Hydra, e.g. of the ``mpich`` wheel the ``lammps`` wheel
+    uses, knows neither flag)."""
+    mpirun = shutil.which("mpirun")
+    v = subprocess.run([mpirun, "--version"], capture_output=True, text=True)
+    if "Open MPI" in (v.stdout + v.stderr):
+        return [mpirun, "--allow-run-as-root", "--oversubscribe", "-np", str(nprocs)]
+    return [mpirun, "-np", str(nprocs)]
+
+
 def run_lammps(lmp, pk, nprocs, skin, steps, eta, Kn, dt, scale=None):
     """ns per particle-step of the timed run, Ave neighs/atom, neighbour list builds of the timed
     run; ``scale``: (s_x, s_y), the cell scaled by fix deform over the timed run (remap x)."""
@@ -71,7 +82,7 @@ def run_lammps(lmp, pk, nprocs, skin, steps, eta, Kn, dt, scale=None):
                                   deform=deform))
         cmd = [lmp, "-in", "in.bench", "-log", "log.lammps", "-screen", "none"]
         if nprocs > 1:
-            cmd = [shutil.which("mpirun"), "--allow-run-as-root", "--oversubscribe", "-np", str(nprocs)] + cmd
+            cmd = mpirun_prefix(nprocs) + cmd
         p = subprocess.run(cmd, cwd=d, capture_output=True, text=True, env=dict(os.environ, OMP_NUM_THREADS="1"))
         logf = os.path.join(d, "log.lammps")
         log = open(logf).read() if os.path.exists(logf) else ""
@@ -96,6 +107,38 @@ def reorder(pk, order):
     return fill_contacts(out)
 
 
+def time_engine(st, name, nc, sort, skin, dt_t0, a, rep):
+    """ns per particle-step of this engine on state ``st`` (its re-sorting on or off), and the
+    cell's scale over the timed run (compress state)."""
+    from dem.params import ContactParams
+    from dem.state import Sim
+
+    sim = Sim(st.lengths, st.position, st.radius, ContactParams.from_dict(dict(st.params, damping=0.5)),
+              mass=st.mass, inertia=st.inertia, skin=skin)
+    sim.sort = sort  # before the first list build: a decayed order is re-sorted there already
+    sim.set_history(st.ci, st.cj, st.tangential_spring)
+    sim.compute_forces(update=False)
+    sim.dt = dt_t0
+    sim.serial = nc == 1
+    sim.step(50)
+    scale = None
+    if name == "compress":
+        sim.set_barostat(a.compress_pressure * max(sim.pressure(), 1e-3), inertial_number=0.03)
+    L0 = sim.L.copy()
+    r0 = sim.rebuilds
+    t = time.perf_counter()
+    sim.step(a.steps)
+    ours = (time.perf_counter() - t) / a.steps / st.n * 1e9
+    if name == "compress":
+        scale = tuple(float(v) for v in sim.L / L0)
+    print(f"[{rep}] {name:8s} {nc} core(s): powderwaves{'' if sort else ' unsorted'} {ours:.1f} ns/particle-step "
+          f"({nc} thread(s), {a.steps} steps, rebuilds {sim.rebuilds - r0}, re-sorts {sim.sorts}"
+          + (f", strain {1 - scale[0]:.2e} {1 - scale[1]:.2e}" if scale else "")
+          + f"; half list {len(sim.nbr) / st.n:.2f} pairs/grain, "
+          f"{2 * int((sim.act != 0).sum()) / st.n:.2f} contacts/grain)", flush=True)
+    return ours, scale
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--packing", default=None, help="dense packing (default: bench/dem_states.py, N = 6300)")
@@ -104,17 +147,18 @@ def main():
     ap.add_argument("--cores", default="1,2", help="core counts to compare (default 1,2)")
     ap.add_argument("--compress-pressure", type=float, default=10.0,
                     help="compress state: target pressure as a multiple of the state's (default 10)")
+    ap.add_argument("--unsorted-too", action="store_true",
+                    help="also time this engine with its re-sorting off (Sim.sort = False), in the same run")
+    ap.add_argument("--no-lammps", action="store_true", help="time this engine only")
     a = ap.parse_args()
     lmp = shutil.which("lmp") or shutil.which("lmp_serial")
-    if lmp is None:
+    if lmp is None and not a.no_lammps:
         print("SKIP: LAMMPS (lmp) not installed")
         return 0
     import numba
     import numpy as np
 
     from dem.io import read_packing
-    from dem.state import Sim
-
     if a.packing:
         pk = read_packing(a.packing)
     else:
@@ -142,30 +186,13 @@ def main():
         for nc in cores:
             numba.set_num_threads(nc)
             for name, st in states.items():
-                sim = Sim.from_packing(st, damping=0.5, skin=skin)
-                sim.dt = dt_t0
-                sim.serial = nc == 1
-                sim.step(50)
-                scale = None
-                if name == "compress":
-                    sim.set_barostat(a.compress_pressure * max(sim.pressure(), 1e-3), inertial_number=0.03)
-                L0 = sim.L.copy()
-                r0 = sim.rebuilds
-                t = time.perf_counter()
-                sim.step(a.steps)
-                ours = (time.perf_counter() - t) / a.steps / pk.n * 1e9
-                if name == "compress":
-                    scale = tuple(float(v) for v in sim.L / L0)
-                print(f"[{rep}] {name:8s} {nc} core(s): powderwaves {ours:.1f} ns/particle-step ({nc} thread(s), "
-                      f"{a.steps} steps, rebuilds {sim.rebuilds - r0}"
-                      + (f", strain {1 - scale[0]:.2e} {1 - scale[1]:.2e}" if scale else "")
-                      + f"; half list {len(sim.nbr) / pk.n:.2f} pairs/grain, "
-                      f"{2 * int((sim.act != 0).sum()) / pk.n:.2f} contacts/grain)", flush=True)
-                for lskin in (skin, 0.3):
-                    ns, aven, builds = run_lammps(lmp, st, nc, lskin, a.steps, eta, Kn, dt_t0 * t0, scale)
-                    print(f"[{rep}] {name:8s} {nc} core(s): LAMMPS skin {lskin}: {ns:.1f} ns/particle-step "
-                          f"({nc} MPI rank(s), Ave neighs/atom {aven}, list builds {builds}); "
-                          f"LAMMPS / powderwaves = {ns / ours:.2f}", flush=True)
+                for sort in ((True, False) if a.unsorted_too else (True,)):
+                    ours, scale = time_engine(st, name, nc, sort, skin, dt_t0, a, rep)
+                    for lskin in ((skin, 0.3) if sort and not a.no_lammps else ()):
+                        ns, aven, builds = run_lammps(lmp, st, nc, lskin, a.steps, eta, Kn, dt_t0 * t0, scale)
+                        print(f"[{rep}] {name:8s} {nc} core(s): LAMMPS skin {lskin}: {ns:.1f} ns/particle-step "
+                              f"({nc} MPI rank(s), Ave neighs/atom {aven}, list builds {builds}); "
+                              f"LAMMPS / powderwaves = {ns / ours:.2f}", flush=True)
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     return 0
 

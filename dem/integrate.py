@@ -246,6 +246,147 @@ def rebuild(pos, radius, mass, L, extra, cell_size, start, nbr, act, xi, psi, xy
     return nstart, nnbr, shx, shy, nact, nxi, npsi, cm, sstart, srows, ns
 
 
+# Spatial order of the grains: at a list rebuild the engine renumbers its grains in list-cell
+# order (cell columns along x, cells along y within a column, grains of a cell in their old
+# order) when more than SORT_DECAY of the grains stand before a grain of a lower cell (the
+# order has decayed: neighbours far apart in memory, and the threads' stripes sharing cache
+# lines). Sorted once, a packing drifts back above the threshold only by flowing.
+SORT_DECAY = 0.1
+
+
+@njit(cache=True)
+def order_keys(pos, L, cell_size, xy):
+    """List-cell key of each (wrapped) grain, x-major (the grid of dem.neighbors.build)."""
+    n = pos.shape[0]
+    ncx = max(1, int(L[0] / (cell_size + abs(xy))))
+    ncy = max(1, int(L[1] / cell_size))
+    wx = L[0] / ncx
+    wy = L[1] / ncy
+    key = np.empty(n, np.int64)
+    for i in range(n):
+        cx = min(max(int(pos[i, 0] / wx), 0), ncx - 1)
+        cy = min(max(int(pos[i, 1] / wy), 0), ncy - 1)
+        key[i] = cx * ncy + cy
+    return key, ncx * ncy
+
+
+@njit(cache=True)
+def order_decay(key):
+    """Fraction of grains whose cell key is below that of the grain before them (0: sorted)."""
+    n = key.shape[0]
+    d = 0
+    for i in range(1, n):
+        if key[i] < key[i - 1]:
+            d += 1
+    return d / max(n, 1)
+
+
+@njit(cache=True)
+def _permute_rows(a, perm):
+    t = a.copy()
+    for i in range(perm.shape[0]):
+        a[i] = t[perm[i]]
+
+
+@njit(cache=True)
+def _permute_rows2(a, perm):
+    t = a.copy()
+    for i in range(perm.shape[0]):
+        a[i, 0] = t[perm[i], 0]
+        a[i, 1] = t[perm[i], 1]
+
+
+@njit(cache=True)
+def permute_list(inv, start, nbr, act, xi, psi):
+    """The contacts (act != 0) of a half list renumbered by ``inv`` (old index -> new), as a
+    half list again (rows by the smaller new index, sorted by j). A pair whose ends swap keeps
+    its tangential spring (δ_t is symmetric in i, j) and changes the sign of its rolling
+    spring (ω_i − ω_j)."""
+    n = start.shape[0] - 1
+    cnt = np.zeros(n + 1, np.int64)
+    for i in range(n):
+        for k in range(start[i], start[i + 1]):
+            if act[k] != 0:
+                a = inv[i]
+                b = inv[nbr[k]]
+                cnt[min(a, b) + 1] += 1
+    for i in range(n):
+        cnt[i + 1] += cnt[i]
+    m = cnt[n]
+    nstart = cnt.copy()
+    fill = cnt[:-1].copy()
+    nnbr = np.empty(m, np.int64)
+    nact = np.empty(m, np.int8)
+    nxi = np.empty(m)
+    npsi = np.empty(m)
+    for i in range(n):
+        for k in range(start[i], start[i + 1]):
+            if act[k] != 0:
+                a = inv[i]
+                b = inv[nbr[k]]
+                sg = 1.0
+                if a > b:
+                    a, b = b, a
+                    sg = -1.0
+                f = fill[a]
+                nnbr[f] = b
+                nact[f] = act[k]
+                nxi[f] = xi[k]
+                npsi[f] = sg * psi[k]
+                fill[a] = f + 1
+    for i in range(n):  # insertion sort of each row by j (rows are short)
+        for a in range(nstart[i] + 1, nstart[i + 1]):
+            vj = nnbr[a]
+            va = nact[a]
+            vx = nxi[a]
+            vp = npsi[a]
+            b = a - 1
+            while b >= nstart[i] and nnbr[b] > vj:
+                nnbr[b + 1] = nnbr[b]
+                nact[b + 1] = nact[b]
+                nxi[b + 1] = nxi[b]
+                npsi[b + 1] = npsi[b]
+                b -= 1
+            nnbr[b + 1] = vj
+            nact[b + 1] = va
+            nxi[b + 1] = vx
+            npsi[b + 1] = vp
+    return nstart, nnbr, nact, nxi, npsi
+
+
+@njit(cache=True)
+def sort_grains(grains, ids, L, cell_size, xy, start, nbr, act, xi, psi, decay):
+    """Renumber the grains in list-cell order when the order has decayed beyond ``decay``
+    (:func:`order_decay`; positions wrapped first, as a rebuild does). Every per-grain array of
+    ``grains`` (the tuple of :func:`advance`) and ``ids`` (engine slot -> grain id) are
+    permuted in place; returns (sorted?, the contact history renumbered as a half list)."""
+    pos, vel, omega, theta, force, torque, minv, iinv, radius, mass, srow, disp2 = grains
+    neighbors.wrap_positions(pos, L, xy)
+    key, nb = order_keys(pos, L, cell_size, xy)
+    if order_decay(key) <= decay:
+        return False, start, nbr, act, xi, psi
+    _, perm = neighbors._counting_sort(key, nb)
+    n = perm.shape[0]
+    inv = np.empty(n, np.int64)
+    for i in range(n):
+        inv[perm[i]] = i
+    _permute_rows2(pos, perm)
+    _permute_rows2(vel, perm)
+    _permute_rows2(force, perm)
+    _permute_rows(srow, perm)
+    _permute_rows(omega, perm)
+    _permute_rows(theta, perm)
+    _permute_rows(torque, perm)
+    _permute_rows(minv, perm)
+    _permute_rows(iinv, perm)
+    _permute_rows(radius, perm)
+    _permute_rows(mass, perm)
+    _permute_rows(disp2, perm)
+    _permute_rows(ids, perm)
+    nstart, nnbr, nact, nxi, npsi = permute_list(inv, start, nbr, act, xi, psi)
+    return True, nstart, nnbr, nact, nxi, npsi
+
+
 @njit(cache=True)
 def _baro_half(edot, L, stress, baro, dt, area, tilt):
     """Cell strain rates, half a step (slots of ``baro``: the BARO_* constants).
@@ -464,20 +605,23 @@ def advance(nsteps, dt, drag, grains, cell, geometry, nlist, serial, fire):
     """n steps of velocity Verlet (translation, rotation, cell strain rates); rebuilds the
     neighbour list when the largest peculiar displacement since the last build plus the
     affine strain could bring an unlisted pair into contact. Returns the (possibly new)
-    list, history and stripe arrays and the number of rebuilds. ``serial``: plain loops,
+    list, history and stripe arrays, the number of rebuilds and of re-sorts (at a rebuild,
+    :func:`sort_grains`). ``serial``: plain loops,
     no thread launches (for one thread; bitwise the same trajectory).
 
     The state comes in four tuples (dem.state.Sim.step builds them), updated in place:
     ``grains`` = (pos, vel, omega, theta, force, torque, minv, iinv, radius, mass, srow, disp2),
     ``cell`` = (L, edot, stress, baro, par, tilt), the list geometry ``geometry`` = (extra,
-    cell_size, skin, cutmax, pos_ref, L_ref) and the list ``nlist`` = (start, nbr, shx, shy,
+    cell_size, skin, cutmax, pos_ref, L_ref, ids, sort_decay: engine slot -> grain id and the
+    threshold of :func:`sort_grains`, negative: never sort) and the list ``nlist`` = (start, nbr, shx, shy,
     act, xi, psi, cm, sstart, srows, nstripes), as :func:`rebuild` returns it. ``fire``: the FIRE
     state (slots FIRE_*; its slot FIRE_LOCAL > 0: :func:`local_damping` on the forces of each
     step, before its kicks; FIRE_NETWORK_DRAG > 0: :func:`network_drag` there too); when FIRE is on, every step ends with its closing half kick and
     :func:`fire_step` (the closing kick is then not fused into the next step's pass)."""
     pos, vel, omega, theta, force, torque, minv, iinv, radius, mass, srow, disp2 = grains
     L, edot, stress, baro, par, tilt = cell
-    extra, cell_size, skin, cutmax, pos_ref, L_ref = geometry
+    extra, cell_size, skin, cutmax, pos_ref, L_ref, ids, sort_decay = geometry
+    nsort = 0
     start, nbr, shx, shy, act, xi, psi, cm, sstart, srows, nstripes = nlist
     nreb = 0
     fire_on = fire[FIRE_ON] == 1.0
@@ -506,6 +650,10 @@ def advance(nsteps, dt, drag, grains, cell, geometry, nlist, serial, fire):
                 dmax = disp2[i]
         strain = max(abs(rx - 1.0), abs(ry - 1.0)) + abs(cref)
         if 2.0 * math.sqrt(dmax) + strain * cutmax > skin:
+            if sort_decay >= 0.0:
+                done, start, nbr, act, xi, psi = sort_grains(grains, ids, L, cell_size, tilt[TILT_XY], start, nbr,
+                                                             act, xi, psi, sort_decay)
+                nsort += done
             start, nbr, shx, shy, act, xi, psi, cm, sstart, srows, nstripes = rebuild(
                 pos, radius, mass, L, extra, cell_size, start, nbr, act, xi, psi, tilt[TILT_XY])
             pos_ref[:, :] = pos
@@ -524,4 +672,4 @@ def advance(nsteps, dt, drag, grains, cell, geometry, nlist, serial, fire):
         elif s == nsteps - 1:
             kick(force, torque, vel, omega, minv, iinv, dt, drag, serial)
         _baro_half(edot, L, stress, baro, dt, L[0] * L[1], tilt)
-    return start, nbr, shx, shy, act, xi, psi, cm, sstart, srows, nstripes, nreb
+    return start, nbr, shx, shy, act, xi, psi, cm, sstart, srows, nstripes, nreb, nsort

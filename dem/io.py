@@ -115,6 +115,10 @@ class Packing(GrainsInCell):
     engine_stress: np.ndarray | None = None  # (4,) xx, yy, xy, yx [K_n]
     engine_strain_rate: np.ndarray | None = None  # (2,) dln L/dt [1/t0]
     engine_dt: float | None = None  # [t0]
+    # the grains are stored in the engine's order (dem.integrate.sort_grains: list-cell order
+    # at its last re-sort); grain_id[k] is the index grain k had in the state the run started
+    # from (None: that order, 0 .. N-1)
+    grain_id: np.ndarray | None = None  # (N,) int64
 
     def __post_init__(self):
         self.lengths = np.asarray(self.lengths, float).reshape(2)
@@ -192,6 +196,8 @@ def write_group(g, pk: Packing) -> None:
     _ds(g, "grains/rotation", pk.rotation, "rad")
     _ds(g, "grains/velocity", pk.velocity, "d_max/t0")
     _ds(g, "grains/angular_velocity", pk.angular_velocity, "rad/t0")
+    if pk.grain_id is not None:
+        _ds(g, "grains/id", pk.grain_id, "index in the run's initial state", dtype=np.int64)
     _ds(g, "contacts/i", pk.ci, "index", dtype=np.int64)
     _ds(g, "contacts/j", pk.cj, "index", dtype=np.int64)
     _ds(g, "contacts/normal", pk.normal, "1 (unit vector from i to j)")
@@ -273,6 +279,7 @@ def read_group(g, where: str = "") -> Packing:
             time=float(g.attrs.get("time", 0.0)),
             steps=int(g.attrs.get("steps", 0)),
             config=json.loads(g.attrs.get("config", "{}")),
+            grain_id=opt("grains/id"),
         )
     except KeyError as e:
         raise InputError(f"{where}: wrong packing schema (missing {e})")
@@ -287,6 +294,8 @@ def read_group(g, where: str = "") -> Packing:
     n = pk.n
     if pk.position.shape != (n, 2) or pk.mass.shape != (n,) or n < 1:
         raise InputError(f"{where}: inconsistent grain arrays")
+    if pk.grain_id is not None and (pk.grain_id.shape != (n,) or pk.grain_id.dtype.kind != "i"):
+        raise InputError(f"{where}: inconsistent grain ids")
     nc = len(pk.ci)
     if not all(len(a) == nc for a in (pk.cj, pk.normal, pk.overlap, pk.normal_force, pk.tangential_force)):
         raise InputError(f"{where}: inconsistent contact arrays")

@@ -23,6 +23,9 @@ from dem.params import DT_SAFETY, ContactParams
 # are slower than plain loops at N = 400, faster at N = 1600; the crossover lies in between,
 # 1000 is not measured). The serial and parallel loops give bitwise the same trajectory.
 SERIAL_BELOW = 1000
+# Below this many grains the engine keeps the order it was given (dem.integrate.sort_grains):
+# a small state fits the caches in any order.
+SORT_BELOW = 1000
 
 
 def default_dt(mass, safety: float = DT_SAFETY) -> float:
@@ -35,16 +38,24 @@ def default_dt(mass, safety: float = DT_SAFETY) -> float:
 
 
 class Sim:
-    """A live DEM state. Attributes in engine units (see module docstring)."""
+    """A live DEM state. Attributes in engine units (see module docstring).
+
+    From ``SORT_BELOW`` grains the engine renumbers its grains in space at a list rebuild when
+    their order has decayed (dem.integrate.sort_grains): every per-grain array (``pos``,
+    ``vel``, ``radius``, ...) and the contact list are in the engine's order, ``ids[k]`` is
+    the index grain k had in the state the Sim was made from (:meth:`in_grain_order`); a
+    packing written by :meth:`to_packing` keeps the engine's order with those ids
+    (``grain_id``), so that a run continued from it is bitwise the same."""
 
     def __init__(self, lengths, position, radius, params: ContactParams, mass=None, inertia=None,
                  velocity=None, omega=None, rotation=None, skin=None, tilt=0.0):
         self.params = params
         self.par = self._scaled_par(params)
-        self.radius = np.ascontiguousarray(radius, float)
+        # own copies: a re-sort permutes these in place (the caller's arrays stay as given)
+        self.radius = np.array(radius, float).reshape(-1)
         n = len(self.radius)
-        self.mass = np.ascontiguousarray(4.0 * self.radius**2 if mass is None else mass, float)
-        self.inertia = np.ascontiguousarray(0.5 * self.mass * self.radius**2 if inertia is None else inertia, float)
+        self.mass = np.array(4.0 * self.radius**2 if mass is None else mass, float).reshape(n)
+        self.inertia = np.array(0.5 * self.mass * self.radius**2 if inertia is None else inertia, float).reshape(n)
         self.minv = 1.0 / self.mass
         self.iinv = 1.0 / self.inertia
         self.L = np.array(lengths, float).reshape(2).copy()
@@ -72,6 +83,11 @@ class Sim:
         # slots dem.integrate.FIRE_*
         self.fire = np.zeros(FIRE_SLOTS)
         self.serial = None  # None: plain loops on one thread or small N (see _serial)
+        # the grains' spatial order: engine slot -> grain id (the index in the state given), and
+        # the re-sort policy (None: from SORT_BELOW grains up; True/False: always/never)
+        self.ids = np.arange(n, dtype=np.int64)
+        self.sort = None
+        self.sorts = 0
         self._set_cut()
         self.disp2 = np.zeros(n)
         self.srow = np.zeros((n, 4))
@@ -179,9 +195,35 @@ class Sim:
         for name, value in zip(self.LIST_ARRAYS, arrays, strict=True):
             setattr(self, name, value)
 
+    def _sort_decay(self) -> float:
+        sort = len(self.radius) >= SORT_BELOW if self.sort is None else bool(self.sort)
+        return integrate.SORT_DECAY if sort else -1.0
+
+    def _grains(self):
+        return (self.pos, self.vel, self.omega, self.theta, self.force, self.torque, self.minv, self.iinv,
+                self.radius, self.mass, self.srow, self.disp2)
+
+    def _after_sort(self, ids0) -> np.ndarray:
+        """The arrays the kernels do not permute, after a re-sort from the order ``ids0``;
+        returns the permutation (new slot -> old slot)."""
+        perm = np.argsort(ids0)[self.ids]
+        self.inertia = np.ascontiguousarray(self.inertia[perm])
+        return perm
+
     def rebuild(self):
-        """Wrap positions into the cell, rebuild the list, carry the history (a no-op physically)."""
+        """Wrap positions into the cell, re-sort the grains if their order has decayed
+        (dem.integrate.sort_grains), rebuild the list, carry the history (a no-op physically)."""
         self._set_cut()
+        decay = self._sort_decay()
+        if decay >= 0.0:
+            ids0 = self.ids.copy()
+            done, start, nbr, act, xi, psi = integrate.sort_grains(
+                self._grains(), self.ids, self.L, self.cell_size, self.tilt[TILT_XY], self.start, self.nbr,
+                self.act, self.xi, self.psi, decay)
+            if done:
+                self.start, self.nbr, self.act, self.xi, self.psi = start, nbr, act, xi, psi
+                self._after_sort(ids0)
+                self.sorts += 1
         self._set_list(integrate.rebuild(self.pos, self.radius, self.mass, self.L, self.extra, self.cell_size,
                                          self.start, self.nbr, self.act, self.xi, self.psi, self.tilt[TILT_XY]))
         self.pos_ref = self.pos.copy()
@@ -197,8 +239,8 @@ class Sim:
         cj = np.asarray(cj, np.int64)
         sw = ci > cj
         ci, cj = np.where(sw, cj, ci), np.where(sw, ci, cj)
-        xi = np.asarray(xi, float)
-        psi = np.zeros(len(ci)) if psi is None else np.asarray(psi, float)
+        xi = np.asarray(xi, float)  # δ_t is symmetric in i, j: the spring keeps its sign
+        psi = np.zeros(len(ci)) if psi is None else np.where(sw, -1.0, 1.0) * np.asarray(psi, float)  # ω_i − ω_j
         start, nbr, order = csr_from_pairs(n, ci, cj)
         self.start, self.nbr = start, nbr
         self.act = np.ones(len(nbr), np.int8)
@@ -246,14 +288,18 @@ class Sim:
         bitwise the same for any number)."""
         if n <= 0:
             return
-        grains = (self.pos, self.vel, self.omega, self.theta, self.force, self.torque, self.minv, self.iinv,
-                  self.radius, self.mass, self.srow, self.disp2)
+        grains = self._grains()
         cell = (self.L, self.edot, self.stress, self.baro, self.par, self.tilt)
-        geometry = (self.extra, self.cell_size, self.skin, self.cutmax, self.pos_ref, self.L_ref)
+        geometry = (self.extra, self.cell_size, self.skin, self.cutmax, self.pos_ref, self.L_ref, self.ids,
+                    self._sort_decay())
         nlist = tuple(getattr(self, name) for name in self.LIST_ARRAYS)
+        ids0 = self.ids.copy()
         out = integrate.advance(int(n), self.dt, self.drag, grains, cell, geometry, nlist, self._serial(), self.fire)
-        self._set_list(out[:-1])
-        nreb = out[-1]
+        self._set_list(out[:-2])
+        nreb, nsort = out[-2], out[-1]
+        if nsort:  # the kernel permuted its own arrays; the inertia is not among them
+            self._after_sort(ids0)
+            self.sorts += int(nsort)
         self.rebuilds += int(nreb)
         self.steps += int(n)
         self.time += n * self.dt
@@ -293,6 +339,14 @@ class Sim:
         return {"i": ci, "j": cj, "normal": nrm, "overlap": h, "normal_force": N, "tangential_force": T,
                 "rolling_moment": M, "tangential_spring": X, "rolling_spring": P}
 
+    def in_grain_order(self, a) -> np.ndarray:
+        """A per-grain array of the engine (its order: ``ids``) in the order of the grains of the
+        state the run started from."""
+        a = np.asarray(a)
+        out = np.empty_like(a)
+        out[self.ids] = a
+        return out
+
     def velocity_t0(self):
         """Velocities [d_max/t0] and angular velocities [rad/t0] (engine units are t0)."""
         return self.vel, self.omega
@@ -313,14 +367,18 @@ class Sim:
             sim.edot[:] = np.asarray(pk.cell_velocity, float) / sim.L
         sim.time = float(pk.time)
         sim.steps = int(pk.steps)
+        if getattr(pk, "grain_id", None) is not None:
+            sim.ids = np.array(pk.grain_id, np.int64)
         if getattr(pk, "engine_dt", None):
             sim.dt = float(pk.engine_dt)
         spring = pk.tangential_spring if pk.tangential_spring is not None else np.zeros(len(pk.ci))
-        sim.set_history(pk.ci, pk.cj, spring, pk.rolling_spring)
+        ids0 = sim.ids.copy()
+        sim.set_history(pk.ci, pk.cj, spring, pk.rolling_spring)  # may re-sort (rebuild)
+        perm = np.argsort(ids0)[sim.ids]  # engine slot -> row of the packing
         ef = getattr(pk, "engine_force", None)
         if ef is not None and len(ef) == len(sim.radius):
-            sim.force[:] = ef
-            sim.torque[:] = pk.engine_torque
+            sim.force[:] = np.asarray(ef)[perm]
+            sim.torque[:] = np.asarray(pk.engine_torque)[perm]
             sim.stress[:] = pk.engine_stress
         else:
             sim.compute_forces(update=False)
@@ -340,7 +398,7 @@ class Sim:
             ci=c["i"], cj=c["j"], normal=c["normal"], overlap=c["overlap"], normal_force=c["normal_force"],
             tangential_force=c["tangential_force"], tangential_spring=c["tangential_spring"],
             rolling_spring=c["rolling_spring"] if self.params.Kr > 0 else None,
-            pressure=self.pressure(), time=self.time, steps=self.steps, **extra)
+            pressure=self.pressure(), time=self.time, steps=self.steps, grain_id=self.ids.copy(), **extra)
         pk.engine_force = self.force.copy()
         pk.engine_torque = self.torque.copy()
         pk.engine_stress = self.stress.copy()

@@ -645,7 +645,7 @@ def compare_nonlinear(pk, amplitude: float, duration: float = 20.0, dt: float | 
         snaps = []
 
         def cb(sim):
-            snaps.append(np.concatenate([sim.pos.copy(), sim.theta[:, None].copy()], axis=1))
+            snaps.append(sim.in_grain_order(np.concatenate([sim.pos, sim.theta[:, None]], axis=1)))
 
         res = nl_run(p, nsteps, dt=dt, damping=0.0, fixed_cell=True, record_every=every, callback=cb)
         return snaps, res.packing
@@ -674,6 +674,7 @@ def _copy_packing(pk):
     p = copy.deepcopy(pk)
     if hasattr(p, "engine_force"):
         p.engine_force = None
+    p.grain_id = None  # the engine's ids count from this packing's order (Sim.in_grain_order)
     return p
 
 
