@@ -8,7 +8,6 @@ import subprocess
 import sys
 
 import numpy as np
-import pytest
 
 from dem import contact, integrate
 from dem.gas import make_gas
