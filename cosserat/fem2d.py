@@ -58,11 +58,14 @@ def load_moduli_grid(path: str) -> dict:
                 d = {k: np.asarray(f[k][()], float) for k in f.keys()}
     except (OSError, ValueError) as e:
         raise InputError(f"{path}: cannot read moduli grid ({e})")
-    for k in ("x", "y") + FIELDS:
+    from . import field
+
+    need = ("x", "y") + (field.TENSOR + ("alpha", "rho", "J") if field.is_anisotropic(d) else FIELDS)
+    for k in need:
         if k not in d:
             raise InputError(f"{path}: moduli grid lacks {k!r}")
     shape = (d["x"].size, d["y"].size)
-    for k in FIELDS + ("beta", "gamma"):
+    for k in FIELDS + field.TENSOR + field.COUPLING + ("beta", "gamma"):
         if k in d and d[k].shape != shape:
             raise InputError(f"{path}: {k} has shape {d[k].shape}, expected (nx, ny) = {shape}")
     validate_grid(d)
@@ -70,7 +73,12 @@ def load_moduli_grid(path: str) -> dict:
 
 
 def validate_grid(d: dict) -> None:
-    """Positive definiteness at every grid point (same conditions as Material.validate)."""
+    """Positive definiteness at every grid point (same conditions as Material.validate;
+    an anisotropic grid: :func:`cosserat.field.validate_grid`)."""
+    from . import field
+
+    if field.is_anisotropic(d):
+        return field.validate_grid(d)
     C11, G, a, rho, J = (d[k] for k in FIELDS)
     beta = d.get("beta", np.zeros_like(C11))
     bad = ~((rho > 0) & (J > 0) & (G > 0) & (C11 > G) & (a > 0) & (beta**2 < 4 * a * (C11 - G)))
@@ -79,6 +87,12 @@ def validate_grid(d: dict) -> None:
         raise InputError(f"moduli grid not positive definite at x={d['x'][i]:.4g}, y={d['y'][j]:.4g} "
                          f"(C11={C11[i, j]:.4g}, G={G[i, j]:.4g}, alpha={a[i, j]:.4g}, rho={rho[i, j]:.4g}, "
                          f"J={J[i, j]:.4g})")
+
+
+def field_is_anisotropic(grid) -> bool:
+    from .field import is_anisotropic
+
+    return is_anisotropic(grid)
 
 
 def _coefficients(mat: Material, grid: dict | None, xq: np.ndarray, yq: np.ndarray) -> dict:
@@ -159,7 +173,10 @@ class Model2D:
         bt = fe.Basis(mesh, et, intorder=io)
         self.bu, self.bt = bu, bt
         X = bu.mapping.F(bu.X)  # (2, nel, nqp)
-        c = _coefficients(mat, grid, X[0], X[1])
+        from . import field
+
+        aniso = field.is_anisotropic(grid)  # per-element tensor of a moduli field (cosserat.field)
+        c = field.coefficients(mat, grid, mesh, X.shape[2]) if aniso else _coefficients(mat, grid, X[0], X[1])
         self.coef = c
 
         def curl(u):
@@ -194,11 +211,14 @@ class Model2D:
             return w.J * t * s
 
         kw = {k: c[k] for k in ("C11", "G", "alpha", "beta", "gamma", "rho", "J")}
-        Kuu = fe.asm(k_uu, bu, **kw)
-        Kut = fe.asm(k_tu, bt, bu, **kw)  # rows u-test, cols θ-trial
-        Ktt = fe.asm(k_tt, bt, **kw)
-        Kf = sp.bmat([[Kuu, Kut], [Kut.T, Ktt]], format="csr")
-        Mf = sp.block_diag([fe.asm(m_uu, bu, **kw), fe.asm(m_tt, bt, **kw)], format="csr")
+        if aniso:
+            Kf, Mf = field.assemble(bu, bt, c, self.theta)
+        else:
+            Kuu = fe.asm(k_uu, bu, **kw)
+            Kut = fe.asm(k_tu, bt, bu, **kw)  # rows u-test, cols θ-trial
+            Ktt = fe.asm(k_tt, bt, **kw)
+            Kf = sp.bmat([[Kuu, Kut], [Kut.T, Ktt]], format="csr")
+            Mf = sp.block_diag([fe.asm(m_uu, bu, **kw), fe.asm(m_tt, bt, **kw)], format="csr")
         Nu, Nt = bu.N, bt.N
         Nf = Nu + Nt
         # ---- periodicity in y: identify dofs on y = H with those on y = 0 --------------
@@ -275,7 +295,7 @@ class Model2D:
                   Qv["theta"], qp_operator(bt, Nu, Nf, "grad", dcomp=0), qp_operator(bt, Nu, Nf, "grad", dcomp=1)]
         self._rec_args = dict(x_qp=X[0].ravel(), dx=bu.dx.ravel(), elem_slice=np.repeat(es, nqp),
                               n_slices=self.n_slices, Qvals=Qv, strain_ops=strain,
-                              D=energy_tensor({k: v.ravel() for k, v in c.items()}),
+                              D=(field.energy_tensor if aniso else energy_tensor)({k: v.ravel() for k, v in c.items()}),
                               rho=c["rho"].ravel(), J=c["J"].ravel(), T=T)
         self._SliceRecorder = SliceRecorder
 
@@ -286,7 +306,7 @@ class Model2D:
         return {"dim": 2, "order": self.order, "shape": self.shape, "theta_element": self.theta,
                 "elements": int(self.mesh.t.shape[1]), "h": self.h, "n_per_slice": self.n_per_slice,
                 "ny": self.ny, "dofs": int(self.N), "length": self.length, "height": self.height,
-                "heterogeneous": self.grid is not None}
+                "heterogeneous": self.grid is not None, "anisotropic": field_is_anisotropic(self.grid)}
 
     # ---- XDMF export (meshio) ------------------------------------------------------------
     def xdmf_collector(self, max_frames: int = 100):

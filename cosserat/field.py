@@ -1,0 +1,191 @@
+"""The heterogeneous, locally anisotropic reduced Cosserat medium of a moduli grid (2D FE).
+
+A moduli grid that carries the stiffness tensor (``Cxxxx, Cyyyy, Cxxyy, Cxyxy`` and optionally
+``Cxxxy, Cyyxy``, e.g. ``dem moduli PACK --grid W``, see :mod:`dem.fields`) makes
+:class:`cosserat.fem2d.Model2D` use, per element, the energy density
+
+    W = ½ εᵀ C ε + 2α ψ² (+ β tr ε ψ + ½ γ |∇θ|², constants of the material),
+    ε = (∂x u_x, ∂y u_y, ∂y u_x + ∂x u_y),  ψ = θ − ½ curl u,
+
+with the 3 × 3 (Voigt) tensor C = [[C_xxxx, C_xxyy, C_xxxy], [C_xxyy, C_yyyy, C_yyxy],
+[C_xxxy, C_yyxy, C_xyxy]] [K_N], α [K_N], ρ [m/d_max²] and J [m] taken from the grid
+window whose centre is nearest to the element's centroid (piecewise constant: the windows
+are the homogenization cells; no interpolation smears a layer). The antisymmetric part of the
+displacement gradient is carried by α alone (the grid's tensor is symmetrized: the DEM's
+relaxes a rigid rotation by a uniform θ). For an isotropic tensor (C_xxxx = C_yyyy = C11,
+C_xxyy = C11 − 2G, C_xyxy = G, no coupling terms) this is the energy of the homogeneous medium
+of :mod:`cosserat.fem2d` exactly.
+
+Every element is checked before assembly: C positive definite (smallest eigenvalue > 0),
+α > 0, ρ > 0, J > 0, β² < 4α·λ_min(C); the first failing element is named in a one-line error.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from powderwaves.errors import InputError
+
+TENSOR = ("Cxxxx", "Cyyyy", "Cxxyy", "Cxyxy")
+COUPLING = ("Cxxxy", "Cyyxy")
+
+
+def is_anisotropic(grid: dict | None) -> bool:
+    return grid is not None and all(k in grid for k in TENSOR)
+
+
+def voigt(c: dict) -> np.ndarray:
+    """The Voigt tensor (3, 3, ...) of the components in ``c``."""
+    z = np.zeros_like(np.asarray(c["Cxxxx"], float))
+    xy1, xy2 = (np.asarray(c.get(k, z), float) for k in COUPLING)
+    return np.array([[c["Cxxxx"], c["Cxxyy"], xy1], [c["Cxxyy"], c["Cyyyy"], xy2], [xy1, xy2, c["Cxyxy"]]], float)
+
+
+def isotropic(C11: float, G: float) -> dict:
+    """The components of an isotropic tensor [K_N]."""
+    return {"Cxxxx": C11, "Cyyyy": C11, "Cxxyy": C11 - 2 * G, "Cxyxy": G, "Cxxxy": 0.0, "Cyyxy": 0.0}
+
+
+def rotate(c: dict, angle: float) -> dict:
+    """The components of the tensor rotated by ``angle`` [rad] (counter-clockwise):
+    C'_abcd = R_ai R_bj R_ck R_dl C_ijkl."""
+    V = voigt(c)
+    full = np.zeros((2, 2, 2, 2))
+    idx = {(0, 0): 0, (1, 1): 1, (0, 1): 2, (1, 0): 2}
+    for a in range(2):
+        for b in range(2):
+            for cc in range(2):
+                for d in range(2):
+                    full[a, b, cc, d] = V[idx[a, b], idx[cc, d]]
+    R = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    r = np.einsum("ai,bj,ck,dl,ijkl->abcd", R, R, R, R, full)
+    return {"Cxxxx": r[0, 0, 0, 0], "Cyyyy": r[1, 1, 1, 1], "Cxxyy": r[0, 0, 1, 1], "Cxyxy": r[0, 1, 0, 1],
+            "Cxxxy": r[0, 0, 0, 1], "Cyyxy": r[1, 1, 0, 1]}
+
+
+def check_positive(c: dict, where) -> None:
+    """Refuse, in one line, the first entry where the medium is not positive definite.
+    ``c``: arrays of one shape; ``where(k)`` describes flat entry k."""
+    V = voigt(c).reshape(3, 3, -1)
+    lam = np.linalg.eigvalsh(np.moveaxis(V, -1, 0))[:, 0]
+    a, rho, J = (np.ravel(np.asarray(c[k], float)) for k in ("alpha", "rho", "J"))
+    beta = np.ravel(np.broadcast_to(np.asarray(c.get("beta", 0.0), float), a.shape))
+    bad = ~((lam > 0) & (a > 0) & np.isfinite(a) & (rho > 0) & (J > 0) & (beta**2 < 4 * a * lam))
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise InputError(f"moduli grid not positive definite at {where(k)}: smallest eigenvalue of C = {lam[k]:.4g}, "
+                         f"alpha={a[k]:.4g}, rho={rho[k]:.4g}, J={J[k]:.4g} (C_xxxx={np.ravel(c['Cxxxx'])[k]:.4g}, "
+                         f"C_yyyy={np.ravel(c['Cyyyy'])[k]:.4g}, C_xxyy={np.ravel(c['Cxxyy'])[k]:.4g}, "
+                         f"C_xyxy={np.ravel(c['Cxyxy'])[k]:.4g})")
+
+
+def validate_grid(d: dict) -> None:
+    """Positive definiteness at every window of an anisotropic grid."""
+    ny = d["y"].size
+
+    def where(k):
+        return f"x={d['x'][k // ny]:.4g}, y={d['y'][k % ny]:.4g}"
+
+    check_positive(d, where)
+
+
+def element_values(grid: dict, mesh) -> dict:
+    """Per element (nel,): the grid's values at the window nearest to the centroid."""
+    xc = mesh.p[0, mesh.t].mean(axis=0)
+    yc = mesh.p[1, mesh.t].mean(axis=0)
+
+    def nearest(centres, v):
+        centres = np.asarray(centres, float)
+        if centres.size == 1:
+            return np.zeros(v.shape, int)
+        i = np.searchsorted(centres, v)
+        i = np.clip(i, 1, centres.size - 1)
+        return np.where(np.abs(v - centres[i - 1]) <= np.abs(centres[i] - v), i - 1, i)
+
+    ix, iy = nearest(grid["x"], xc), nearest(grid["y"], yc)
+    keys = TENSOR + COUPLING + ("alpha", "rho", "J", "beta", "gamma")
+    return {k: np.asarray(grid[k], float)[ix, iy] for k in keys if k in grid}
+
+
+def coefficients(mat, grid: dict, mesh, nqp: int) -> dict:
+    """Coefficients (nel, nqp) at the quadrature points, piecewise constant per element;
+    every element checked (module doc). Also ``C11``, ``G`` (the isotropic part)."""
+    e = element_values(grid, mesh)
+    nel = mesh.t.shape[1]
+    out = {}
+    for k in TENSOR + COUPLING + ("alpha", "rho", "J", "beta", "gamma"):
+        v = e[k] if k in e else np.full(nel, 0.0 if k in COUPLING else float(getattr(mat, k)))
+        out[k] = np.repeat(np.asarray(v, float)[:, None], nqp, axis=1)
+    xc = mesh.p[0, mesh.t].mean(axis=0)
+    yc = mesh.p[1, mesh.t].mean(axis=0)
+    check_positive({k: out[k][:, 0] for k in out}, lambda k: f"element {k} (x={xc[k]:.4g}, y={yc[k]:.4g})")
+    out["C11"] = 0.5 * (out["Cxxxx"] + out["Cyyyy"])
+    out["G"] = (out["Cxxxx"] + out["Cyyyy"] - 2 * out["Cxxyy"] + 4 * out["Cxyxy"]) / 8
+    return out
+
+
+def assemble(bu, bt, c: dict, theta: str):
+    """The full stiffness and mass matrices (u dofs first, then θ), as fem2d's blocks."""
+    import scipy.sparse as sp
+    import skfem as fe
+
+    def strain(u):
+        return (u.grad[0][0], u.grad[1][1], u.grad[0][1] + u.grad[1][0])
+
+    def curl(u):
+        return u.grad[1][0] - u.grad[0][1]
+
+    def div(u):
+        return u.grad[0][0] + u.grad[1][1]
+
+    @fe.BilinearForm
+    def k_uu(u, v, w):
+        C = [[w.Cxxxx, w.Cxxyy, w.Cxxxy], [w.Cxxyy, w.Cyyyy, w.Cyyxy], [w.Cxxxy, w.Cyyxy, w.Cxyxy]]
+        eu, ev = strain(u), strain(v)
+        out = w.alpha * curl(u) * curl(v) - 0.5 * w.beta * (div(u) * curl(v) + div(v) * curl(u))
+        for a in range(3):
+            for b in range(3):
+                out = out + C[a][b] * eu[b] * ev[a]
+        return out
+
+    @fe.BilinearForm
+    def k_tu(t, v, w):
+        return -2 * w.alpha * t * curl(v) + w.beta * t * div(v)
+
+    @fe.BilinearForm
+    def k_tt(t, s, w):
+        out = 4 * w.alpha * t * s
+        if theta == "cg":
+            out = out + w.gamma * (t.grad[0] * s.grad[0] + t.grad[1] * s.grad[1])
+        return out
+
+    @fe.BilinearForm
+    def m_uu(u, v, w):
+        return w.rho * (u[0] * v[0] + u[1] * v[1])
+
+    @fe.BilinearForm
+    def m_tt(t, s, w):
+        return w.J * t * s
+
+    kw = {k: c[k] for k in TENSOR + COUPLING + ("alpha", "beta", "gamma", "rho", "J")}
+    Kuu = fe.asm(k_uu, bu, **kw)
+    Kut = fe.asm(k_tu, bt, bu, **kw)
+    Ktt = fe.asm(k_tt, bt, **kw)
+    Kf = sp.bmat([[Kuu, Kut], [Kut.T, Ktt]], format="csr")
+    Mf = sp.block_diag([fe.asm(m_uu, bu, **kw), fe.asm(m_tt, bt, **kw)], format="csr")
+    return Kf, Mf
+
+
+def energy_tensor(c: dict) -> np.ndarray:
+    """D (7, 7, n) in q = (∂x u_x, ∂y u_y, ∂y u_x, ∂x u_y, θ, ∂x θ, ∂y θ), W = ½ qᵀDq
+    (the slice energies of :class:`cosserat.slices.SliceRecorder`)."""
+    e = np.eye(7)
+    L = np.stack([e[0], e[1], e[2] + e[3]])  # Voigt strain from q
+    psi = e[4] - 0.5 * (e[3] - e[2])
+    dv = e[0] + e[1]
+    V = voigt(c).reshape(3, 3, -1)
+    D = np.einsum("ai,abn,bj->ijn", L, V, L)
+    o = np.outer
+    D = D + (4 * np.ravel(c["alpha"])[None, None] * o(psi, psi)[:, :, None]
+             + np.ravel(c["beta"])[None, None] * (o(dv, psi) + o(psi, dv))[:, :, None]
+             + np.ravel(c["gamma"])[None, None] * (o(e[5], e[5]) + o(e[6], e[6]))[:, :, None])
+    return D
