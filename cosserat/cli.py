@@ -190,7 +190,8 @@ def add_waves(p):
     p.add_argument("--ny", type=int, default=None, help="2D: elements along y (default: same size as along x)")
     p.add_argument("--mesh", choices=["tri", "quad"], default="tri", help="2D element shape")
     p.add_argument("--moduli-grid", default=None,
-                   help="2D: HDF5/NPZ with x, y and C11, G, alpha, rho, J on the grid (nx, ny) [space-varying]")
+                   help="2D: HDF5/NPZ with x, y and C11, G, alpha, rho, J on the grid (nx, ny) [space-varying]; "
+                        "or 'dem moduli PACK --grid W' (anisotropic, per element; its x moved by -wall width)")
     p.add_argument("--scheme", choices=["explicit", "newmark"], default="explicit",
                    help="explicit central differences (lumped mass, CFL-limited step) or implicit "
                         "average-acceleration Newmark (unconditionally stable) (default explicit)")
@@ -297,7 +298,7 @@ def run_waves(args) -> int:
         else:
             from .fem2d import Model2D, load_moduli_grid
 
-            grid = load_moduli_grid(args.moduli_grid) if args.moduli_grid else None
+            grid = load_moduli_grid(args.moduli_grid, wall_width) if args.moduli_grid else None
             ny = args.ny or max(1, int(math.ceil(height * nps)))
             model = Model2D(mat, length, height, order=args.order, n_per_slice=nps, ny=ny, grid=grid,
                             shape=args.mesh)

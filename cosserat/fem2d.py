@@ -41,10 +41,13 @@ from .material import Material
 FIELDS = ("C11", "G", "alpha", "rho", "J")
 
 
-def load_moduli_grid(path: str) -> dict:
+def load_moduli_grid(path: str, wall_width: float = 0.0) -> dict:
     """Read a moduli grid: HDF5 or NPZ with ``x`` (nx,), ``y`` (ny,) [d_max] and
     ``C11, G, alpha, rho, J`` (and optionally ``beta, gamma``) of shape (nx, ny), in the
-    units of :mod:`cosserat.material`. Every grid point is validated."""
+    units of :mod:`cosserat.material`; or an anisotropic grid (:mod:`cosserat.field`). Every
+    grid point is validated. A packing's grid (``dem moduli --grid``, root attribute
+    ``format = "powderwaves-moduli-grid"``) is in the periodic cell's x: it is moved by
+    −``wall_width`` so that x = 0 is the driven wall of the sample (as ``dem waves``)."""
     if not os.path.exists(path):
         raise InputError(f"moduli grid not found: {path}")
     try:
@@ -56,6 +59,8 @@ def load_moduli_grid(path: str) -> dict:
 
             with open_h5_read(path) as f:
                 d = {k: np.asarray(f[k][()], float) for k in f.keys()}
+                if f.attrs.get("format") == "powderwaves-moduli-grid":
+                    d["x"] = d["x"] - float(wall_width)
     except (OSError, ValueError) as e:
         raise InputError(f"{path}: cannot read moduli grid ({e})")
     from . import field
