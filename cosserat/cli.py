@@ -327,6 +327,8 @@ def run_waves(args) -> int:
               "moduli_grid": args.moduli_grid, "from_moduli": args.from_moduli, "sample_size_from": sized_by,
               "wall_width": wall_width if record is not None and args.length is None else None}
     model_name = f"cosserat-{args.dim}d"
+    if args.dim == 2 and args.moduli_grid and model.describe().get("anisotropic"):
+        model_name = "cosserat-field"  # the level of a packing's moduli fields (docs/cosserat.md)
     write_waves(args.out, runs, model=model_name, config=config, source=args.from_moduli or "")
     wall = time.perf_counter() - t0
     if args.json:

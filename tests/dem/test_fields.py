@@ -83,6 +83,11 @@ def test_cli_writes_a_grid_the_continuum_reads(small_packing, tmp_path, cli_json
     L = r["grid"]["lengths"]
     m = Model2D(seed_material(), L[0], L[1], n_per_slice=1, grid=g)
     assert m.describe()["anisotropic"]
+    w = cli_json("cosserat", "waves", "--dim", "2", "--moduli-grid", out, "--polarization", "P", "--omega", "0.5",
+                 "--C11", "0.4", "--G", "0.12", "--alpha", "0.08", "--rho", "1", "--J", "0.08",
+                 "--length", "8", "--height", "4", "--elements-per-slice", "1", "--t-end", "4",
+                 "--out", tmp_path / "w.h5", "--json")
+    assert w["model"] == "cosserat-field"
     bad = run_cli("dem", "moduli", small_packing, "--overlap")
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
     bad = run_cli("dem", "moduli", small_packing, "--grid", "-1")
