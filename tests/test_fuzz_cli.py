@@ -161,6 +161,10 @@ case("moduli --rung -1", "dem", "moduli", "{i}/pack.h5", "--rung", "-1")
 for v in ["0", "-1", "nan", "inf"]:
     case(f"moduli --omega0-duration={v}", "dem", "moduli", "{i}/pack.h5", "--omega0-duration", v)
 case("moduli --out missing dir", "dem", "moduli", "{i}/pack.h5", "--out", "{o}/no/m.json")
+for v in ["0", "-1", "nan", "inf"]:
+    case(f"moduli --grid={v}", "dem", "moduli", "{i}/pack.h5", "--grid", v)
+case("moduli --overlap without --grid", "dem", "moduli", "{i}/pack.h5", "--overlap")
+case("moduli --grid --out missing dir", "dem", "moduli", "{i}/pack.h5", "--grid", "4", "--out", "{o}/no/g.h5")
 for opt, v in [("--omega", "0"), ("--omega", "-1"), ("--omega", "nan"), ("--omega", "inf"), ("--omega", ""),
                ("--omega", "a"), ("--amplitude", "0"), ("--amplitude", "nan"), ("--records", "1"),
                ("--t-end", "0"), ("--t-end", "nan"), ("--polarization", "X")]:
