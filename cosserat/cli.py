@@ -204,7 +204,8 @@ def add_waves(p):
     p.add_argument("--ny", type=int, default=None, help="2D: elements along y (default: same size as along x)")
     p.add_argument("--mesh", choices=["tri", "quad"], default="tri", help="2D element shape")
     p.add_argument("--moduli-grid", default=None,
-                   help="2D: HDF5/NPZ with x, y and C11, G, alpha, rho, J on the grid (nx, ny) [space-varying]")
+                   help="2D: HDF5/NPZ with x, y and C11, G, alpha, rho, J on the grid (nx, ny) [space-varying]; "
+                        "or 'dem moduli PACK --grid W' (anisotropic, per element; its x moved by -wall width)")
     p.add_argument("--scheme", choices=["explicit", "newmark"], default="explicit",
                    help="explicit central differences (lumped mass, CFL-limited step) or implicit "
                         "average-acceleration Newmark (unconditionally stable) (default explicit)")
@@ -298,7 +299,7 @@ def run_waves(args) -> int:
         if args.dim == 2 and args.moduli_grid:
             from .fem2d import load_moduli_grid
 
-            grid = load_moduli_grid(args.moduli_grid)
+            grid = load_moduli_grid(args.moduli_grid, wall_width)
         model = build_model(mat, length, height, w, dim=args.dim, order=args.order,
                             n_per_slice=args.elements_per_slice, ny=args.ny, grid=grid,
                             shape=args.mesh if args.dim == 2 else None, accuracy=args.accuracy,
@@ -330,6 +331,8 @@ def run_waves(args) -> int:
               "wall_width": wall_width if record is not None and args.length is None else None,
               "scale": scale, "accuracy": args.accuracy, "energy_fraction": args.energy_fraction}
     model_name = f"cosserat-{args.dim}d"
+    if args.dim == 2 and args.moduli_grid and model.describe().get("anisotropic"):
+        model_name = "cosserat-field"  # the level of a packing's moduli fields (docs/cosserat.md)
     write_waves(args.out, runs, model=model_name, config=config, source=args.from_moduli or "")
     wall = time.perf_counter() - t0
     if args.json:

@@ -41,10 +41,13 @@ from .material import Material
 FIELDS = ("C11", "G", "alpha", "rho", "J")
 
 
-def load_moduli_grid(path: str) -> dict:
+def load_moduli_grid(path: str, wall_width: float = 0.0) -> dict:
     """Read a moduli grid: HDF5 or NPZ with ``x`` (nx,), ``y`` (ny,) [d_max] and
     ``C11, G, alpha, rho, J`` (and optionally ``beta, gamma``) of shape (nx, ny), in the
-    units of :mod:`cosserat.material`. Every grid point is validated."""
+    units of :mod:`cosserat.material`; or an anisotropic grid (:mod:`cosserat.field`). Every
+    grid point is validated. A packing's grid (``dem moduli --grid``, root attribute
+    ``format = "powderwaves-moduli-grid"``) is in the periodic cell's x: it is moved by
+    −``wall_width`` so that x = 0 is the driven wall of the sample (as ``dem waves``)."""
     if not os.path.exists(path):
         raise InputError(f"moduli grid not found: {path}")
     try:
@@ -56,13 +59,18 @@ def load_moduli_grid(path: str) -> dict:
 
             with open_h5_read(path) as f:
                 d = {k: np.asarray(f[k][()], float) for k in f.keys()}
+                if f.attrs.get("format") == "powderwaves-moduli-grid":
+                    d["x"] = d["x"] - float(wall_width)
     except (OSError, ValueError) as e:
         raise InputError(f"{path}: cannot read moduli grid ({e})")
-    for k in ("x", "y") + FIELDS:
+    from . import field
+
+    need = ("x", "y") + (field.TENSOR + ("alpha", "rho", "J") if field.is_anisotropic(d) else FIELDS)
+    for k in need:
         if k not in d:
             raise InputError(f"{path}: moduli grid lacks {k!r}")
     shape = (d["x"].size, d["y"].size)
-    for k in FIELDS + ("beta", "gamma"):
+    for k in FIELDS + field.TENSOR + field.COUPLING + ("beta", "gamma"):
         if k in d and d[k].shape != shape:
             raise InputError(f"{path}: {k} has shape {d[k].shape}, expected (nx, ny) = {shape}")
     validate_grid(d)
@@ -70,7 +78,12 @@ def load_moduli_grid(path: str) -> dict:
 
 
 def validate_grid(d: dict) -> None:
-    """Positive definiteness at every grid point (same conditions as Material.validate)."""
+    """Positive definiteness at every grid point (same conditions as Material.validate;
+    an anisotropic grid: :func:`cosserat.field.validate_grid`)."""
+    from . import field
+
+    if field.is_anisotropic(d):
+        return field.validate_grid(d)
     C11, G, a, rho, J = (d[k] for k in FIELDS)
     beta = d.get("beta", np.zeros_like(C11))
     bad = ~((rho > 0) & (J > 0) & (G > 0) & (C11 > G) & (a > 0) & (beta**2 < 4 * a * (C11 - G)))
@@ -79,6 +92,12 @@ def validate_grid(d: dict) -> None:
         raise InputError(f"moduli grid not positive definite at x={d['x'][i]:.4g}, y={d['y'][j]:.4g} "
                          f"(C11={C11[i, j]:.4g}, G={G[i, j]:.4g}, alpha={a[i, j]:.4g}, rho={rho[i, j]:.4g}, "
                          f"J={J[i, j]:.4g})")
+
+
+def field_is_anisotropic(grid) -> bool:
+    from .field import is_anisotropic
+
+    return is_anisotropic(grid)
 
 
 def _coefficients(mat: Material, grid: dict | None, xq: np.ndarray, yq: np.ndarray) -> dict:
@@ -244,9 +263,12 @@ class Model2D:
         bt = fe.Basis(mesh, et, intorder=io)
         self.bu, self.bt = bu, bt
         X = bu.mapping.F(bu.X)  # (2, nel, nqp)
-        c = _coefficients(mat, grid, X[0], X[1])
+        from . import field
+
+        aniso = field.is_anisotropic(grid)  # per-element tensor of a moduli field (cosserat.field)
+        c = field.coefficients(mat, grid, mesh, X.shape[2]) if aniso else _coefficients(mat, grid, X[0], X[1])
         self.coef = c
-        Kf, Mf = _assemble(bu, bt, c, self.theta)
+        Kf, Mf = field.assemble(bu, bt, c, self.theta) if aniso else _assemble(bu, bt, c, self.theta)
         loc, keep, col, slave, T = _periodic_y(bu, bt, self.height, self.theta)
         self.T, self.Nf, self.N = T, bu.N + bt.N, keep.size
         self.K = (T.T @ Kf @ T).tocsr()
@@ -321,7 +343,7 @@ class Model2D:
                   Qv["theta"], qp_operator(bt, Nu, Nf, "grad", dcomp=0), qp_operator(bt, Nu, Nf, "grad", dcomp=1)]
         self._rec_args = dict(x_qp=X[0].ravel(), dx=bu.dx.ravel(), elem_slice=np.repeat(es, nqp),
                               n_slices=self.n_slices, Qvals=Qv, strain_ops=strain,
-                              D=energy_tensor({k: v.ravel() for k, v in c.items()}),
+                              D=(field.energy_tensor if aniso else energy_tensor)({k: v.ravel() for k, v in c.items()}),
                               rho=c["rho"].ravel(), J=c["J"].ravel(), T=self.T)
         self._SliceRecorder = SliceRecorder
 
@@ -332,7 +354,7 @@ class Model2D:
         return {"dim": 2, "order": self.order, "shape": self.shape, "theta_element": self.theta,
                 "elements": int(self.mesh.t.shape[1]), "h": self.h, "n_per_slice": self.n_per_slice,
                 "ny": self.ny, "dofs": int(self.N), "length": self.length, "height": self.height,
-                "heterogeneous": self.grid is not None}
+                "heterogeneous": self.grid is not None, "anisotropic": field_is_anisotropic(self.grid)}
 
     # ---- XDMF export (meshio) ------------------------------------------------------------
     def xdmf_collector(self, max_frames: int = 100):
