@@ -67,6 +67,8 @@ def own_choice(rows: list, tolerance: float) -> dict:
         by_q.setdefault(question_key(r), []).append(r)
     out = {}
     for k, rs in by_q.items():
+        if not any(r["level"] == "dem" and r["value"] is not None for r in rs):
+            continue  # the DEM measured nothing here (no arrival, no peak): not a question
         ok = [r for r in rs if r["error"] is not None and r["error"] <= tolerance]
         out[k] = min(ok, key=lambda r: (rank[r["level"]], med.get(r["medium"], 99))) if ok else None
     return out
@@ -87,6 +89,10 @@ def check(before: list, rows: list, tolerance: float) -> dict:
         probe = "fem1d" if lev == "fem2d" and (k, "fem2d", med) not in idx else lev
         r = idx.get((k, probe, med))
         o = own.get(k)
+        if o is None:  # the DEM measured nothing here: the choice cannot be checked
+            out.append({**b, "checked_with": None, "measured_error": None, "held": None, "own_level": None,
+                        "own_medium": None, "agrees": None})
+            continue
         if lev == "dem":  # held where the study's own choice is the DEM too (no cheaper level within it)
             held = None if o is None else o["level"] == "dem"
             err = 0.0

@@ -400,7 +400,8 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
                  "study, the DEM among them) whose error against the DEM is within the tolerance (relative for "
                  "velocities and frequencies, absolute for the energy fraction, HWHM/omega for a width). Before the runs: compare.select on the "
                  f"{before_medium} medium of the first sample's moduli with the shipped chart; a continuum choice "
-                 "held when its measured error is within the tolerance, a DEM choice when no continuum level was")}
+                 "held when its measured error is within the tolerance, a DEM choice when the study's own choice is "
+                 "the DEM too; questions where the DEM measured nothing (no arrival) are left out")}
     fca = cost_accuracy_figure(rows, own, o.tolerance, figdir, fmts)
     if fca:
         figs["cost_accuracy"] = fca
@@ -665,6 +666,10 @@ def cost_accuracy_figure(rows: list, own: dict, tolerance: float, figdir: str, f
             a.axhline(tolerance, color="0.4", ls=":", lw=1.0)
             a.set_xscale("log")
             a.set_yscale("log")
+            from matplotlib.ticker import LogLocator, NullFormatter
+
+            a.xaxis.set_major_locator(LogLocator(base=10, numticks=6))  # decades only: minor labels overlap
+            a.xaxis.set_minor_formatter(NullFormatter())
             a.set_ylim(floor / 2, top * 2)
             a.set(xlabel="cost [s, this run]", ylabel="error against the DEM", title=title)
         from matplotlib.lines import Line2D
@@ -725,7 +730,7 @@ def _html(r, figs) -> str:
            f"<p class='note'>{html.escape(r['note'])}</p>"]
     out.append("<h2 id='scene'>Scene and versions</h2>")
     out.append(f"<p>Scene <code>{html.escape(sc['source'])}</code>: N = {sc['assembly']['n']} grains, "
-               f"P* ladder {sc['assembly']['pressures']}, samples (seeds) {ex['samples']}, polarizations "
+               f"P* ladder {sc['assembly']['pressures']}, samples (packing seeds) {ex['samples']}, polarizations "
                f"{ex['polarizations']}, ω/ω* = {ex['omegas']}, A = {ex['amplitude']:g} d<sub>max</sub>; continuum "
                f"models {sc['study']['force_model'] or sc['continuum']['models']} ({sc['continuum']['dim']}D).</p>")
     v = r["versions"]
