@@ -126,7 +126,7 @@ def main(argv=None) -> int:
                      "cost_s": r["cost_s"], "errors": {k: (None if not math.isfinite(v) else v) for k, v in e.items()},
                      "values": vals, "info": info})
     from compare.select import gap_edge
-    from powderwaves.cli import write_text_atomic
+    from powderwaves.files import write_text_atomic
 
     import numba
 

@@ -19,9 +19,7 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--json", action="store_true", help="print one JSON object (the figure list) as the last line")
     _add_dispersion(sub)
     _add_fit_contrast(sub)
-    from .study import add_arguments as add_study
-
-    add_study(sub.add_parser("study", help="a whole study from a scene: packing, moduli, DEM waves, continuum, "
+    _add_study_arguments(sub.add_parser("study", help="a whole study from a scene: packing, moduli, DEM waves, continuum, "
                                            "dispersion, report (cached; a rerun reuses what is done)"))
     return p
 
@@ -246,10 +244,82 @@ def _plot_waves(args) -> int:
     return 0
 
 
-def _study(args) -> int:
-    from .study import run
+# ------------------------------------------------------------------------- compare study
+def _add_study_arguments(p) -> None:
+    from .scene import MODELS
 
-    return run(args)
+    p.add_argument("scene", help="study scene (TOML: [contact] [sizes] [assembly] of dem.params, [experiment], "
+                                 "[continuum], [observables], [dispersion], [fit], [contrast], [moduli], [study], [report])")
+    p.add_argument("--out", required=True, help="study folder: report.html, results.json, figures/, cache/ "
+                                                "(created if missing; its parent must exist)")
+    p.add_argument("--json", action="store_true", help="print one JSON object (stages, cache hits) as the last line")
+    p.add_argument("--dry-run", action="store_true", help="print the stages and their cache hits/misses, run nothing")
+    p.add_argument("--force-model", choices=MODELS, default=None, help="run only this continuum model")
+    p.add_argument("--n", type=int, default=None, help="override [assembly] n (grains per sample)")
+    p.add_argument("--seeds", default=None, help="override [experiment] samples (comma-separated seeds)")
+    p.add_argument("--omega", default=None, help="override [experiment] omegas (comma-separated) [omega*]")
+    p.add_argument("--polarization", default=None, help="override [experiment] polarizations (P, S or P,S)")
+    p.add_argument("--dim", type=int, choices=(1, 2), default=None, help="override [continuum] dim")
+    p.add_argument("--accept-unconverged", action="store_true",
+                   help="use packings that ended unconverged at the step cap (warned; [study] accept_unconverged)")
+    sweep = _sweep_module()
+    if sweep is not None:
+        sweep.add_arguments(p)
+
+
+def _sweep_module():
+    """compare.sweep (the sweep items on dask.distributed), where this version has it."""
+    try:
+        from . import sweep
+    except ImportError:
+        return None
+    return sweep
+
+
+def _runner(args):
+    """The sweep runner of the command line: compare.sweep's with its options, else serial."""
+    sweep = _sweep_module()
+    if sweep is None:
+        return None
+    opts = {k: v for k, v in sweep.options(args).items() if v is not None}
+    if not opts:
+        return None
+    import functools
+
+    return functools.partial(sweep.run_items, **opts)
+
+
+def _run_study(args) -> int:
+    import os
+    import sys
+
+    from powderwaves.cli import emit_json, interrupt_hint
+    from powderwaves.files import check_out
+
+    from .scene import load_scene, overrides_from_args
+    from .study import run_study
+
+    check_out(args.out, folder=True)
+    scene = load_scene(args.scene, overrides_from_args(args))
+    import shlex
+
+    cmd = "python -m compare " + shlex.join(sys.argv[1:])
+    interrupt_hint(f"finished stages and sweep items are kept in {os.path.join(args.out, 'cache')}; "
+                   f"resume with: {cmd}")
+    res = run_study(scene, args.out, runner=_runner(args), dry_run=args.dry_run)
+    if args.json:
+        emit_json(res)
+    else:
+        for s, v in res["stages"].items():
+            t = f"  {v['seconds']:.1f} s" if "seconds" in v else ""
+            print(f"{s:<11} {v['entries']:>4} entries  {v['hits']:>4} cached  {v['misses']:>4} to compute{t}")
+        if not args.dry_run:
+            print(f"wrote {res['report']} and {res['results']}")
+    return 0
+
+
+def _study(args) -> int:
+    return _run_study(args)
 
 
 COMMANDS = {"observables": _observables, "plot-waves": _plot_waves, "dispersion": _dispersion, "fit": _fit,

@@ -60,10 +60,6 @@ def _runs_of(src):
     raise InputError(f"waves must be a file path or a list of runs, got {type(src).__name__}")
 
 
-def _fitted_material(fit) -> Material:
-    return fitted_material(fit)
-
-
 def measure(run, thresholds=THRESHOLDS, width: float = 10.0, skip: float = 5.0) -> dict:
     """The contrast's observables of one run (module doc); velocities in d_max ω*, time in t0."""
     coh, inc = obs.rotation_parts(run)
@@ -117,13 +113,11 @@ class Contrast:
 
     # ---- the continuum runs ----------------------------------------------------------
     def _simulate(self, mat: Material, ref, height: float):
-        from cosserat.fem1d import Model1D
-        from cosserat.waves import default_resolution, run_waves
+        from cosserat.waves import build_model, run_waves
 
         if not (ref.length > 2):
             raise InputError(f"reference run has no usable sample length ({ref.length!r} d_max)")
-        nps = default_resolution(mat, ref.omega, self.order)
-        model = Model1D(mat, ref.length, order=self.order, n_per_slice=nps, height=height)
+        model = build_model(mat, ref.length, height, ref.omega, order=self.order)
         t = np.asarray(ref.time, float)
         dt_out = float(np.median(np.diff(t))) if t.size > 1 else None
         # a quarter interval past the last recorded time, so that rounding cannot drop the last frame
@@ -150,9 +144,9 @@ class Contrast:
             if mod.get("omega0"):
                 models["cosserat-omega0"] = medium_material("cosserat-omega0", mod)
             if fit is not None:
-                models["cosserat-fit"] = _fitted_material(fit)
+                models["cosserat-fit"] = fitted_material(fit)
         elif fit is not None:
-            models = {**models, "cosserat-fit": _fitted_material(fit)}
+            models = {**models, "cosserat-fit": fitted_material(fit)}
         self.materials = {n: (m.to_dict() if isinstance(m, Material) else None) for n, m in models.items()}
         given = {}
         for name, m in models.items():

@@ -17,8 +17,6 @@ free some of them). Units: moduli and α in K_N, ρ in m/d_max², J in m, ω in 
 """
 from __future__ import annotations
 
-import json
-import os
 
 from powderwaves.errors import InputError
 
@@ -36,33 +34,8 @@ ORIGIN = {"classical": "no couple modulus (α → 0: rotations decoupled)",
 CLASSICAL_ALPHA = 1e-9
 
 
-def fitted_material(fit):
-    """The Material of a fit: a fit.json path, its dict, a CosseratFit or a Material."""
-    from cosserat.material import Material, make_material
+from cosserat.material import fitted_material  # noqa: E402,F401 - the Material of a fit (one definition)
 
-    if isinstance(fit, Material):
-        return fit
-    if hasattr(fit, "material"):
-        return fit.material
-    if isinstance(fit, (str, os.PathLike)):
-        path = os.fspath(fit)
-        if not os.path.exists(path):
-            raise InputError(f"fit file not found: {path}")
-        with open(path) as f:
-            text = f.read()
-        try:
-            d = json.loads(text.strip().splitlines()[-1])
-        except (ValueError, IndexError):
-            raise InputError(f"{path}: not a fit JSON (compare fit's fit.json)")
-        fit = d
-    if isinstance(fit, dict):
-        m = fit.get("material", fit)
-        try:
-            return make_material(**{q: m[q] for q in ("C11", "G", "alpha", "rho", "J")},
-                                 beta=m.get("beta", 0.0) or 0.0, gamma=m.get("gamma", 0.0) or 0.0)
-        except KeyError as e:
-            raise InputError(f"fit lacks the material parameter {e}")
-    raise InputError(f"fit must be a fit.json path, a CosseratFit or a Material, got {type(fit).__name__}")
 
 
 def _get(rec, key):

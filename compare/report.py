@@ -22,7 +22,7 @@ import platform
 import numpy as np
 
 from powderwaves import observables as obs
-from powderwaves.cli import dumps, write_text_atomic
+from powderwaves.files import dumps, write_text_atomic
 from powderwaves.style import figure_style, savefig
 
 MODULI_KEYS = ("C11", "C22", "C12", "G", "B", "alpha", "alpha_affine", "omega0", "rho", "J", "Cp", "Cs")

@@ -39,7 +39,7 @@ def run_items(fn, items, desc: str = "items"):
     """``[fn(item) for item in items]``, serial, with a progress bar (item k of n, the time
     left). ``fn`` and the items are plain picklable objects (a module-level function and
     dicts), so a distributed runner with the same signature can take its place."""
-    from powderwaves.cli import progress
+    from powderwaves.progress import progress
 
     out = []
     with progress(total=len(items), desc=desc, unit="item") as bar:
@@ -52,7 +52,7 @@ def run_items(fn, items, desc: str = "items"):
 
 def _cached(entry: Entry, compute) -> dict:
     """The entry's result: loaded when complete, else ``compute(entry)`` then saved."""
-    from powderwaves.cli import check_interrupt
+    from powderwaves.progress import check_interrupt
 
     if entry.done:
         return entry.load()
@@ -169,7 +169,8 @@ def run_study(scene, out: str, runner=None, dry_run: bool = False, progress_disa
     Returns {"stages": {stage: {entries, hits, misses, seconds}}, "report", "results", ...}:
     the hits and misses found before the run (a miss is computed). ``runner``: the sweep
     runner (signature of :func:`run_items`; default serial)."""
-    from powderwaves.cli import check_out, progress, warn
+    from powderwaves.files import check_out
+    from powderwaves.progress import progress, warn
 
     check_out(out, folder=True)
     pl = plan(scene, out)
@@ -259,7 +260,7 @@ def _publish(entry: Entry, out: str) -> None:
     for name in REPORT_FILES:
         with open(entry.path(name), "rb") as f:
             data = f.read()
-        from powderwaves.cli import atomic_path
+        from powderwaves.files import atomic_path
 
         with atomic_path(os.path.join(out, name)) as tmp:
             with open(tmp, "wb") as g:
@@ -273,74 +274,3 @@ def _publish(entry: Entry, out: str) -> None:
     if os.path.exists(dst):
         shutil.rmtree(dst)
     os.replace(tmp, dst)
-
-
-# ------------------------------------------------------------------------------ command line
-def add_arguments(p) -> None:
-    from .scene import MODELS
-
-    p.add_argument("scene", help="study scene (TOML: [contact] [sizes] [assembly] of dem.params, [experiment], "
-                                 "[continuum], [observables], [dispersion], [fit], [contrast], [moduli], [study], [report])")
-    p.add_argument("--out", required=True, help="study folder: report.html, results.json, figures/, cache/ "
-                                                "(created if missing; its parent must exist)")
-    p.add_argument("--json", action="store_true", help="print one JSON object (stages, cache hits) as the last line")
-    p.add_argument("--dry-run", action="store_true", help="print the stages and their cache hits/misses, run nothing")
-    p.add_argument("--force-model", choices=MODELS, default=None, help="run only this continuum model")
-    p.add_argument("--n", type=int, default=None, help="override [assembly] n (grains per sample)")
-    p.add_argument("--seeds", default=None, help="override [experiment] samples (comma-separated seeds)")
-    p.add_argument("--omega", default=None, help="override [experiment] omegas (comma-separated) [omega*]")
-    p.add_argument("--polarization", default=None, help="override [experiment] polarizations (P, S or P,S)")
-    p.add_argument("--dim", type=int, choices=(1, 2), default=None, help="override [continuum] dim")
-    p.add_argument("--accept-unconverged", action="store_true",
-                   help="use packings that ended unconverged at the step cap (warned; [study] accept_unconverged)")
-    sweep = _sweep_module()
-    if sweep is not None:
-        sweep.add_arguments(p)
-
-
-def _sweep_module():
-    """compare.sweep (the sweep items on dask.distributed), where this version has it."""
-    try:
-        from . import sweep
-    except ImportError:
-        return None
-    return sweep
-
-
-def _runner(args):
-    """The sweep runner of the command line: compare.sweep's with its options, else serial."""
-    sweep = _sweep_module()
-    if sweep is None:
-        return None
-    opts = {k: v for k, v in sweep.options(args).items() if v is not None}
-    if not opts:
-        return None
-    import functools
-
-    return functools.partial(sweep.run_items, **opts)
-
-
-def run(args) -> int:
-    import sys
-
-    from powderwaves.cli import check_out, emit_json, interrupt_hint
-
-    from .scene import load_scene, overrides_from_args
-
-    check_out(args.out, folder=True)
-    scene = load_scene(args.scene, overrides_from_args(args))
-    import shlex
-
-    cmd = "python -m compare " + shlex.join(sys.argv[1:])
-    interrupt_hint(f"finished stages and sweep items are kept in {os.path.join(args.out, 'cache')}; "
-                   f"resume with: {cmd}")
-    res = run_study(scene, args.out, runner=_runner(args), dry_run=args.dry_run)
-    if args.json:
-        emit_json(res)
-    else:
-        for s, v in res["stages"].items():
-            t = f"  {v['seconds']:.1f} s" if "seconds" in v else ""
-            print(f"{s:<11} {v['entries']:>4} entries  {v['hits']:>4} cached  {v['misses']:>4} to compute{t}")
-        if not args.dry_run:
-            print(f"wrote {res['report']} and {res['results']}")
-    return 0

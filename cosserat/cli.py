@@ -387,15 +387,6 @@ def run_plot(args) -> int:
     return 0
 
 
-def __getattr__(name):
-    # sample_size moved to cosserat.waves; importable from here until its importers are
-    # rewired, loaded on first use so that --help stays instant
-    if name == "sample_size":
-        from .waves import sample_size
-
-        return sample_size
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
 COMMANDS = {
     "dispersion": (add_dispersion, run_dispersion, "plane-wave branches, cut-off, band gap (analytic or FE Bloch)"),
     "waves": (add_waves, run_waves, "wall-driven waves (1D/2D FE), shared waves HDF5 + observables JSON"),

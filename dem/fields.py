@@ -273,7 +273,7 @@ def write_grid(path: str, fields: dict, source: str = "") -> None:
     Read by :func:`cosserat.fem2d.load_moduli_grid` (``cosserat waves --moduli-grid``)."""
     import h5py
 
-    from powderwaves.cli import atomic_path, dumps
+    from powderwaves.files import atomic_path, dumps
 
     with atomic_path(path, suffix=".h5") as tmp:
         with h5py.File(tmp, "w") as f:

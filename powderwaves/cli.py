@@ -174,11 +174,3 @@ def check_converged(unconverged: "list[str]", accept: bool, what: str) -> None:
         warn(msg + " (accepted: --accept-unconverged)")
         return
     raise Unconverged(msg + " (the output is written; --accept-unconverged exits 0)")
-
-
-# the names that moved to powderwaves.files and powderwaves.progress, importable from here
-# until every importer takes them from their own module
-from .files import (  # noqa: E402,F401
-    _clean, _json_default, _umask, atomic_path, check_out, load_toml, make_folder, open_h5_read,
-    write_json, write_text_atomic)
-from .progress import StageProgress, progress, progress_iter  # noqa: E402,F401

@@ -3,12 +3,9 @@ sample, as long as the DEM run of the same question (powderwaves.drive.run_lengt
 packing's static C_p or C_s) and recorded as often, so that the contrast reads these runs."""
 from __future__ import annotations
 
-import math
-
 
 def compute_continuum(e, moduli_file: str, fit_file: str | None) -> dict:
-    from cosserat.cli import sample_size
-    from cosserat.waves import default_resolution, run_waves
+    from cosserat.waves import build_model, run_waves, sample_size
     from powderwaves.drive import driven_velocity, run_length
     from powderwaves.moduli import ModuliRecord
     from powderwaves.wavefile import write_waves
@@ -19,15 +16,7 @@ def compute_continuum(e, moduli_file: str, fit_file: str | None) -> dict:
     rec = ModuliRecord.read(moduli_file)
     mat = material(p["model"], rec, fit_file)
     L, H, _ = sample_size(rec, p["length"] or None, None, p["wall_width"])
-    nps = default_resolution(mat, p["omega"], p["order"])
-    if p["dim"] == 1:
-        from cosserat.fem1d import Model1D
-
-        model = Model1D(mat, L, order=p["order"], n_per_slice=nps, height=H)
-    else:
-        from cosserat.fem2d import Model2D
-
-        model = Model2D(mat, L, H, order=p["order"], n_per_slice=nps, ny=max(1, int(math.ceil(H * nps))))
+    model = build_model(mat, L, H, p["omega"], dim=p["dim"], order=p["order"])
     # the DEM's duration and records: the packing's static velocity, not the medium's
     t_end = p["t_end"] or run_length(L, driven_velocity(p["polarization"], rec.Cp, rec.Cs), p["omega"])
     dt_out = t_end / max(p["records"] - 1, 1)

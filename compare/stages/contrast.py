@@ -6,7 +6,7 @@ from __future__ import annotations
 def compute_contrast(entry, waves_files: list, moduli_file: str, continuum_files: dict) -> dict:
     """``continuum_files``: {medium: [waves.h5 of the continuum stage, one per run]}."""
     from compare.contrast import Contrast
-    from powderwaves.cli import dumps, write_text_atomic
+    from powderwaves.files import dumps, write_text_atomic
     from powderwaves.wavefile import read_waves
 
     p = entry.params

@@ -7,7 +7,7 @@ from powderwaves.errors import InputError
 def compute_fit(entry, dispersions: list, moduli_file: str) -> dict:
     """A fit that cannot be made (no finite branch point) is recorded as such, not fatal."""
     from compare.fit import CosseratFit
-    from powderwaves.cli import dumps, write_text_atomic
+    from powderwaves.files import dumps, write_text_atomic
 
     p = entry.params
     try:

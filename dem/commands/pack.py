@@ -74,8 +74,3 @@ def run(args):
                     + [f"rung {k} (P*={p:g})" for k, (p, c) in enumerate(zip(ap.ladder, summary["rungs_converged"]))
                        if not c], args.accept_unconverged, f"dem pack {args.out}")
     return 0
-
-
-# the names that moved to dem.packing, importable from here until their importers are rewired
-from dem.packing import contactless_warning  # noqa: E402,F401
-from dem.packing import history_summary as _history_summary  # noqa: E402,F401

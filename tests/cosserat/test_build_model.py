@@ -25,10 +25,6 @@ def test_sample_size_from_a_record_the_seed_and_the_options():
         sample_size(SimpleNamespace(L_x=5.0, L_y=2.0), None, None, 2.0)
     with pytest.raises(InputError, match="at least 2"):
         sample_size(None, 1.5, None, 2.0)
-    # the old command-line name is the same function
-    from cosserat.cli import sample_size as old
-
-    assert old is sample_size
 
 
 def test_build_model_is_the_direct_construction():
@@ -62,7 +58,7 @@ def test_fitted_material_from_each_form(tmp_path):
     (tmp_path / "text.json").write_text("not json\n")
     with pytest.raises(InputError, match="not a fit JSON"):
         fitted_material(str(tmp_path / "text.json"))
-    # the contrast's private copy agrees until it is rewired onto this one
-    from compare.contrast import _fitted_material
+    # the study's media take it too
+    from compare.media import fitted_material as media_fitted
 
-    assert _fitted_material(str(f)) == m
+    assert media_fitted(str(f)) == m

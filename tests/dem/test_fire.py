@@ -146,7 +146,7 @@ def test_default_cohesive_pack_has_no_contactless_grain(tmp_path):
     degree of freedom of the cell, which the engine does not have."""
     from dem import measure
     from dem.assemble import assemble
-    from dem.commands.pack import contactless_warning
+    from dem.packing import contactless_warning
     from dem.params import AssemblyParams, ContactParams
 
     ap = AssemblyParams(n=160, seed=3, cell_shape="aspect")

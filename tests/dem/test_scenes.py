@@ -80,7 +80,7 @@ def test_seed_preset_packing_is_isotropic_at_aspect_two_and_touches_everything()
 
     from dem import measure
     from dem.assemble import assemble
-    from dem.commands.pack import _history_summary
+    from dem.packing import history_summary as _history_summary
 
     root = pathlib.Path(__file__).parents[2]
     p = argparse.ArgumentParser()

@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from powderwaves.cli import atomic_path, dumps
+from powderwaves.files import atomic_path, dumps
 
 from powderwaves.errors import InputError
 
@@ -41,7 +41,7 @@ def test_waves_file_wrong_schema_one_line(tmp_path):
 
 
 def test_atomic_files_follow_the_umask(tmp_path):
-    from powderwaves.cli import write_text_atomic
+    from powderwaves.files import write_text_atomic
 
     old = os.umask(0o027)
     try:
@@ -55,7 +55,7 @@ def test_atomic_files_follow_the_umask(tmp_path):
 
 
 def test_output_into_missing_directory_is_refused(tmp_path):
-    from powderwaves.cli import check_out, write_text_atomic
+    from powderwaves.files import check_out, write_text_atomic
 
     with pytest.raises(InputError, match="does not exist"):
         write_text_atomic(tmp_path / "no" / "a.txt", "x")
@@ -142,7 +142,8 @@ def test_swallowed_ctrl_c_is_raised_again_at_the_next_progress_update(capsys):
     update instead of being lost."""
     import signal
 
-    from powderwaves.cli import StageProgress, run_cli
+    from powderwaves.cli import run_cli
+    from powderwaves.progress import StageProgress
 
     steps = []
 
