@@ -1,7 +1,7 @@
 """Mutation testing of the physics modules against a targeted fast test subset per module.
 
     python bench/mutation.py MODULE [MODULE ...] [--budget-min 60] [--timeout 300] [--out DIR]
-    python bench/mutation.py --all --budget-min 240 --out bench/mutation_results
+    python bench/mutation.py --all --budget-min 240 --out /tmp/mutation
     python bench/mutation.py --summary DIR          # the score table of finished runs
     python bench/mutation.py MODULE --recheck DIR --out DIR2   # DIR's survivors against today's tests
 
@@ -38,6 +38,7 @@ import os
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -290,7 +291,8 @@ def main():
     ap.add_argument("--all", action="store_true", help="every module of SUBSETS, in order")
     ap.add_argument("--budget-min", type=float, default=60.0, help="wall-clock budget of the whole run [min]")
     ap.add_argument("--timeout", type=float, default=300.0, help="largest per-mutant test time [s]")
-    ap.add_argument("--out", default=os.path.join(ROOT, "bench", "mutation_results"))
+    ap.add_argument("--out", default=os.path.join(tempfile.gettempdir(), "powderwaves_mutation"),
+                    help="results and the scratch copy of the repository (default: in the temporary folder)")
     ap.add_argument("--summary", metavar="DIR")
     ap.add_argument("--list", action="store_true", help="print the mutants of the modules and exit")
     ap.add_argument("--recheck", metavar="DIR", help="run only the mutants that survived in DIR (after new tests)")
