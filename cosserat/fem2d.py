@@ -327,8 +327,10 @@ class Model2D:
 
     def _slices(self, X, c) -> None:
         """The slices of width d_max from the driven wall and the recorder's operators."""
+        from . import field
         from .slices import SliceRecorder, qp_operator
 
+        aniso = field.is_anisotropic(self.grid)
         bu, bt, mesh = self.bu, self.bt, self.mesh
         Nu, Nf = bu.N, self.Nf
         self.n_slices = int(math.ceil(self.length - 1e-9))
