@@ -18,6 +18,7 @@ MOVING = dict(OK, max_force=1e-2, stress_err=0.3, ke=1e-6)
 class FakeSim:
     def __init__(self, static_force=0.0):
         self.radius = np.full(4, 0.5)
+        self.L = np.array([4.0, 2.0])  # the cell's lengths: the rung's history records its aspect
         self.static_force = static_force
         self.rebuilds = 0
 
@@ -49,7 +50,7 @@ def _assembly(**ap):
                            "check_every": 100, "checkpoint_steps": 1000, **ap})
     return FakeAssembly(ap=ap, cp=ContactParams(), sim=FakeSim(), stage="ladder", rung=0, stage_steps=0,
                         history=[], ladder=[], mass_factor=4.0, relaxing=True, relax_at=50,
-                        creep=dict(ladder.creep_state(), switches=2), shear_at=None, config={},
+                        creep=dict(ladder.creep_state(), switches=2), shear_at=None, mu_at=None, config={},
                         gs={}, installs=0, checkpoints=0)
 
 
@@ -71,6 +72,9 @@ def test_rungs_follow_each_other_to_the_end(metrics):
         assert a.ladder[-1].pressure_target == P and len(a.ladder) == k + 1
         h = a.history[-1]
         assert h["rung"] == k and h["pressure_target"] == P and h["converged"] and h["steps"] == 200
+        # without preconsolidation every rung loads, at the law's friction, in the cell's aspect
+        assert h["kind"] == "load" if k < 2 else h["kind"] == "top"
+        assert h["mu"] == a.cp.mu and h["aspect"] == 2.0
     assert a.stage == "done" and logged == a.history and a.sim.rebuilds == 3
     # each new rung restarts its bookkeeping and is checkpointed; the stage's end is not
     assert a.checkpoints == 2 and a.mass_factor == 1.0 and not a.relaxing and a.relax_at is None
