@@ -1,7 +1,7 @@
 """Mutation testing of the physics modules against a targeted fast test subset per module.
 
     python bench/mutation.py MODULE [MODULE ...] [--budget-min 60] [--timeout 300] [--out DIR]
-    python bench/mutation.py --all --budget-min 240 --out /tmp/mutation
+    python bench/mutation.py --all --budget-min 240 --out mutation-out
     python bench/mutation.py --summary DIR          # the score table of finished runs
     python bench/mutation.py MODULE --recheck DIR --out DIR2   # DIR's survivors against today's tests
 
