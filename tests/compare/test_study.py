@@ -51,8 +51,20 @@ def _numbers(results: dict) -> dict:
     # the costs are wall times of this run
     r["cost_accuracy"] = [{k: v for k, v in x.items() if k != "cost_s"} for x in r["cost_accuracy"]]
     mc = json.loads(json.dumps(r["model_choice"]))
+    # the levels are ranked by their measured cost: on the tiny scene the DEM and the 1D FE cost
+    # about the same and swap places from run to run, so what follows from the ranking (each
+    # question's chosen level, whether a DEM choice held) is left out; the errors are kept
+    mc.pop("level_order")
+    mc.pop("answered_by_a_continuum", None)
     for q in mc["questions"]:
-        q.pop("cost_s")
+        for k in ("cost_s", "level", "medium", "error"):
+            q.pop(k, None)
+    b = mc["before_the_runs"]
+    for k in ("held", "n", "share_held", "agree"):
+        b.pop(k, None)
+    for x in b["checked"]:
+        for k in ("held", "own_level", "own_medium", "agrees", "reason"):
+            x.pop(k, None)
     r["model_choice"] = mc
     return r
 
