@@ -157,9 +157,12 @@ def _tensor_mesh(length: float, height: float, h: float, ny: int, shape: str, or
     return mesh, eu, et
 
 
-def _assemble(bu, bt, c: dict, theta: str):
+def _assemble(bu, bt, c: dict, theta: str, k_uu_form=None, names=None):
     """(K, M) of (u, θ) on the full (not yet periodic) dofs, u first: the energy of
-    :mod:`cosserat.material` with the coefficients ``c`` at the quadrature points."""
+    :mod:`cosserat.material` with the coefficients ``c`` at the quadrature points. ``k_uu_form``
+    and ``names`` replace the isotropic displacement block and the coefficients it reads (an
+    anisotropic field: :func:`cosserat.field.stiffness_form`); the rotational and mass blocks
+    are the same."""
     import skfem as fe
     from skfem.helpers import ddot, sym_grad
 
@@ -194,8 +197,8 @@ def _assemble(bu, bt, c: dict, theta: str):
     def m_tt(t, s, w):
         return w.J * t * s
 
-    kw = {k: c[k] for k in ("C11", "G", "alpha", "beta", "gamma", "rho", "J")}
-    Kuu = fe.asm(k_uu, bu, **kw)
+    kw = {k: c[k] for k in (names or ("C11", "G", "alpha", "beta", "gamma", "rho", "J"))}
+    Kuu = fe.asm(k_uu_form or k_uu, bu, **kw)
     Kut = fe.asm(k_tu, bt, bu, **kw)  # rows u-test, cols θ-trial
     Ktt = fe.asm(k_tt, bt, **kw)
     Kf = sp.bmat([[Kuu, Kut], [Kut.T, Ktt]], format="csr")
@@ -268,7 +271,7 @@ class Model2D:
         aniso = field.is_anisotropic(grid)  # per-element tensor of a moduli field (cosserat.field)
         c = field.coefficients(mat, grid, mesh, X.shape[2]) if aniso else _coefficients(mat, grid, X[0], X[1])
         self.coef = c
-        Kf, Mf = field.assemble(bu, bt, c, self.theta) if aniso else _assemble(bu, bt, c, self.theta)
+        Kf, Mf = _assemble(bu, bt, c, self.theta, *(field.stiffness_form() if aniso else ()))
         loc, keep, col, slave, T = _periodic_y(bu, bt, self.height, self.theta)
         self.T, self.Nf, self.N = T, bu.N + bt.N, keep.size
         self.K = (T.T @ Kf @ T).tocsr()

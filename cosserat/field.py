@@ -123,9 +123,11 @@ def coefficients(mat, grid: dict, mesh, nqp: int) -> dict:
     return out
 
 
-def assemble(bu, bt, c: dict, theta: str):
-    """The full stiffness and mass matrices (u dofs first, then θ), as fem2d's blocks."""
-    import scipy.sparse as sp
+def stiffness_form():
+    """(k_uu, coefficient names): the bilinear form of the displacement block with the
+    per-element anisotropic tensor (Voigt ε = (u_x,x, u_y,y, γ)) and the coefficients it reads;
+    :func:`cosserat.fem2d._assemble` assembles it with the rotational and mass blocks it shares
+    with the isotropic medium."""
     import skfem as fe
 
     def strain(u):
@@ -147,32 +149,7 @@ def assemble(bu, bt, c: dict, theta: str):
                 out = out + C[a][b] * eu[b] * ev[a]
         return out
 
-    @fe.BilinearForm
-    def k_tu(t, v, w):
-        return -2 * w.alpha * t * curl(v) + w.beta * t * div(v)
-
-    @fe.BilinearForm
-    def k_tt(t, s, w):
-        out = 4 * w.alpha * t * s
-        if theta == "cg":
-            out = out + w.gamma * (t.grad[0] * s.grad[0] + t.grad[1] * s.grad[1])
-        return out
-
-    @fe.BilinearForm
-    def m_uu(u, v, w):
-        return w.rho * (u[0] * v[0] + u[1] * v[1])
-
-    @fe.BilinearForm
-    def m_tt(t, s, w):
-        return w.J * t * s
-
-    kw = {k: c[k] for k in TENSOR + COUPLING + ("alpha", "beta", "gamma", "rho", "J")}
-    Kuu = fe.asm(k_uu, bu, **kw)
-    Kut = fe.asm(k_tu, bt, bu, **kw)
-    Ktt = fe.asm(k_tt, bt, **kw)
-    Kf = sp.bmat([[Kuu, Kut], [Kut.T, Ktt]], format="csr")
-    Mf = sp.block_diag([fe.asm(m_uu, bu, **kw), fe.asm(m_tt, bt, **kw)], format="csr")
-    return Kf, Mf
+    return k_uu, TENSOR + COUPLING + ("alpha", "beta", "gamma", "rho", "J")
 
 
 def energy_tensor(c: dict) -> np.ndarray:
