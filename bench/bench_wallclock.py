@@ -23,34 +23,8 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-TINY = """
-[assembly]
-n = 100
-aspect = 4.0
-pressures = [1.0]
-agg_max_steps = 60000
-rung_max_steps = 60000
-final_rung_max_steps = 60000
-
-[experiment]
-samples = [3]
-omegas = [0.2]
-polarizations = ["P", "S"]
-records = 60
-
-[observables]
-skip = 2.0
-
-[dispersion]
-kmax = 1.5
-
-[study]
-accept_unconverged = true
-
-[report]
-title = "tiny bench study"
-formats = ["png"]
-"""
+with open(os.path.join(ROOT, "scenes", "tiny.toml")) as _f:
+    TINY = _f.read()  # the tests' tiny study (scenes/tiny.toml)
 
 
 def main():

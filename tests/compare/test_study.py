@@ -11,34 +11,7 @@ from pathlib import Path
 
 import pytest
 
-TINY = """
-[assembly]
-n = 100
-aspect = 4.0
-pressures = [1.0]
-agg_max_steps = 60000
-rung_max_steps = 60000
-final_rung_max_steps = 60000
-
-[experiment]
-samples = [3]
-omegas = [0.2]
-polarizations = ["P", "S"]
-records = 60
-
-[observables]
-skip = 2.0
-
-[dispersion]
-kmax = 1.5
-
-[study]
-accept_unconverged = true
-
-[report]
-title = "tiny test study"
-formats = ["png"]
-"""
+TINY = (Path(__file__).resolve().parents[2] / "scenes" / "tiny.toml").read_text()
 
 
 def _numbers(results: dict) -> dict:
