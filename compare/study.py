@@ -76,6 +76,21 @@ from .stages.moduli import compute_moduli  # noqa: E402
 from .stages.packing import compute_packing  # noqa: E402
 
 
+def packing_item(item: dict) -> dict:
+    """One sample's packing into its cache entry (resumed from its checkpoint if one is there)."""
+    return _cached(Entry(**item["entry"]), compute_packing)
+
+
+def moduli_item(item: dict) -> dict:
+    """One sample's moduli into its cache entry."""
+    return _cached(Entry(**item["entry"]), lambda e: compute_moduli(e, item["packing"]))
+
+
+def dispersion_item(item: dict) -> dict:
+    """One sample's DEM dispersion into its cache entry."""
+    return _cached(Entry(**item["entry"]), lambda e: compute_dispersion(e, item["packing"]))
+
+
 def wave_item(item: dict) -> dict:
     """One DEM wave run (sample, polarization, ω) into its cache entry; returns its result."""
     from .stages.waves import compute_wave
@@ -192,7 +207,15 @@ def run_study(scene, out: str, runner=None, dry_run: bool = False, progress_disa
             bar.update(1)
             return r
 
-        packs = stage("packing", lambda: {s: _cached(e, compute_packing) for s, e in pl.packing.items()})
+        # the samples' packings, moduli and dispersions are independent: they go through the
+        # sweep runner as the wave runs do (on a LocalCluster, one sample per worker)
+        def per_sample(fn, entries, desc, **files):
+            seeds = list(entries)
+            items = [dict({"entry": _spec(entries[s]), "label": f"sample {s}"}, **{k: f[s] for k, f in files.items()})
+                     for s in seeds]
+            return dict(zip(seeds, runner(fn, items, desc=desc)))
+
+        packs = stage("packing", lambda: per_sample(packing_item, pl.packing, "packings"))
         bad = [s for s, r in packs.items() if not r["summary"]["converged"]]
         if bad:
             msg = f"packing of sample(s) {', '.join(map(str, bad))} ended unconverged at the step cap"
@@ -201,14 +224,12 @@ def run_study(scene, out: str, runner=None, dry_run: bool = False, progress_disa
                                         "--accept-unconverged uses it)")
             warn(msg + " (accepted)")
         pfile = {s: pl.packing[s].path(packs[s]["file"]) for s in packs}
-        mods = stage("moduli", lambda: {s: _cached(e, lambda en, s=s: compute_moduli(en, pfile[s]))
-                                        for s, e in pl.moduli.items()})
+        mods = stage("moduli", lambda: per_sample(moduli_item, pl.moduli, "moduli", packing=pfile))
         mfile = {s: pl.moduli[s].path("moduli.json") for s in mods}
         items = [{"entry": _spec(e), "packing": pfile[k[0]], "moduli": mfile[k[0]],
                   "label": f"sample {k[0]} {k[1]} ω={k[2]:g}"} for k, e in pl.waves.items()]
         stage("waves", lambda: runner(wave_item, items, desc="DEM waves"))
-        stage("dispersion", lambda: {s: _cached(e, lambda en, s=s: compute_dispersion(en, pfile[s]))
-                                     for s, e in pl.dispersion.items()})
+        stage("dispersion", lambda: per_sample(dispersion_item, pl.dispersion, "dispersion", packing=pfile))
 
         def fit():
             import pickle
