@@ -29,7 +29,8 @@ STAGE_CODE = {"packing": ("dem", "powderwaves", "compare/stages/packing.py"),
                       "compare/stages/fit.py"),
               "contrast": ("cosserat", "powderwaves", "compare/contrast.py", "compare/media.py", "compare/fit.py",
                            "compare/stages/contrast.py"),
-              "report": ("compare", "dem", "cosserat", "powderwaves")}
+              # the report makes the before-the-runs model choices from the shipped chart
+              "report": ("compare", "dem", "cosserat", "powderwaves", "compare/model_levels.json")}
 # figure code, and the stages that draw no figure: an edit of a plot's style recomputes only
 # the stages that draw (contrast, report), not the packings and wave runs
 PLOT_ONLY = ("dem/plot.py", "powderwaves/style.py")
@@ -48,7 +49,7 @@ def code_version(stage: str) -> str:
     h = hashlib.sha256(str(__version__).encode())
     for part in STAGE_CODE[stage]:
         p = os.path.join(_ROOT, part)
-        files = [p] if p.endswith(".py") else sorted(
+        files = [p] if os.path.isfile(p) or p.endswith(".py") else sorted(
             os.path.join(d, f) for d, _, fs in os.walk(p) for f in fs if f.endswith(".py"))
         for f in files:
             rel = os.path.relpath(f, _ROOT).replace(os.sep, "/")

@@ -102,4 +102,6 @@ def test_code_version_follows_the_stage_sources_only(tmp_path, monkeypatch):
     # command-line modules run no stage (no library module may import them)
     assert after("dem/commands/pack.py") == set()
     assert after("compare/cli.py") == set()
+    # the shipped model-level chart is an input of the report's model choices
+    assert after("compare/model_levels.json", '{"rows": []}') == {"report"}
     assert versions() == v0
