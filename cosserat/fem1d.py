@@ -410,9 +410,32 @@ class Model1D:
         self.M_lumped = self.M_lumped * self.height
         self.M_lumped_inv = self.M_lumped_inv / self.height
         md = self.M_lumped.diagonal().copy()
-        if A.theta_dg:
+        if self.order == 1 and A.theta_dg:
+            md = self._short_column(md, nodes, xc)
+        elif A.theta_dg:
             md[A.off["theta"]:] = np.nan
         self.m_lumped = md
+
+    def _short_column(self, md, nodes, xc):
+        """P1 (all masses diagonal: HRZ u, P0 θ): the lumped masses of the last, shorter
+        element (when L is not a whole number of elements) raised to the interior's
+        Gershgorin frequency (:func:`cosserat.timestep.short_column_mass`); a P0 θ's mass,
+        exact as lumped, is recorded with the u masses."""
+        from .timestep import short_column_mass
+
+        A = self.A
+        x_full = nodes[-1] if nodes[-1] - nodes[-2] >= self.h * (1 - 1e-9) else nodes[-2]
+        xu = A.bu.doflocs[0]
+        short = np.zeros(self.N, bool)
+        nu = A.bu.N
+        for f in ("ux", "uy"):
+            short[A.off[f]:A.off[f] + nu] = xu >= x_full - 1e-9 * self.h
+        short[A.off["theta"]:] = xc > x_full
+        groups = [np.arange(A.off[f], A.off[f] + nu) for f in ("ux", "uy")] + [np.arange(A.off["theta"], self.N)]
+        md = short_column_mass(self.K, md, short, groups)
+        self.M_lumped = sp.diags(md).tocsr()
+        self.M_lumped_inv = sp.diags(1.0 / md).tocsr()
+        return md
 
     def recorder(self, lumped: bool):
         return self._SliceRecorder(**self.recorder_args, m_lumped=self.m_lumped if lumped else None)

@@ -84,6 +84,22 @@ def _linear(ptr, idx, dat, x, out):
 
 
 @njit(cache=True)
+def _invariant_kinetic(ptr, idx, dat, row_dof, u_prev, u, u_next, dt):
+    """½ v₊ᵀ M v₋ with v₊ = (u^{n+1} − u^n)/Δt, v₋ = (u^n − u^{n−1})/Δt and M the slice-split
+    mass form (rows of all slices): the kinetic part of the scheme's exact invariant."""
+    c = 1.0 / (dt * dt)
+    acc = 0.0
+    for r in range(ptr.size - 1):
+        y = 0.0
+        for k in range(ptr[r], ptr[r + 1]):
+            j = idx[k]
+            y += dat[k] * (u[j] - u_prev[j])
+        i = row_dof[r]
+        acc += (u_next[i] - u[i]) * y
+    return 0.5 * c * acc
+
+
+@njit(cache=True)
 def _record(f, u, v, F, Ek, Ee, fields, kin, ela, parallel):
     """Slice fields (3 × n_slices rows of F·u), kinetic (½ vᵀ M_s v) and elastic (½ uᵀ K_s u)
     energies per slice of frame f."""
@@ -98,10 +114,11 @@ def _record(f, u, v, F, Ek, Ee, fields, kin, ela, parallel):
 
 @njit(cache=True)
 def explicit_steps(n0, n1, every, dt, G, free, drive_dofs, dvals, u_prev, u, u_next, v, F, Ek, Ee,
-                   fields, kin, ela, blowup_limit, parallel):
+                   fields, kin, ela, tot, blowup_limit, parallel):
     """Central-difference steps n0 ≤ n < n1 in place on (u_prev, u) (buffers rotate: the
     state after the call is in the returned order). Frame n // every is recorded at each
-    n % every == 0 from (t_n, u^n, v^n = (u^{n+1} − u^{n−1}) / 2Δt); a frame with
+    n % every == 0 from (t_n, u^n, v^n = (u^{n+1} − u^{n−1}) / 2Δt), with ``tot`` the scheme's
+    exact invariant ½ v₊ᵀ M v₋ + ½ u^nᵀ K u^n (constant while the walls rest); a frame with
     max|u^n| > blowup_limit or a non-finite value stops the run.
     Returns (last step done + 1 or the blow-up step, blew_up, u_prev, u, u_next)."""
     ptr, idx, dat = G
@@ -124,7 +141,9 @@ def explicit_steps(n0, n1, every, dt, G, free, drive_dofs, dvals, u_prev, u, u_n
                     finite = False
                 elif a > m:
                     m = a
-            _record(n // every, u, v, F, Ek, Ee, fields, kin, ela, parallel)
+            f = n // every
+            _record(f, u, v, F, Ek, Ee, fields, kin, ela, parallel)
+            tot[f] = _invariant_kinetic(Ek[0], Ek[1], Ek[2], Ek[3], u_prev, u, u_next, dt) + np.sum(ela[f])
             if (not finite) or m > blowup_limit:
                 return n, True, u_prev, u, u_next
         tmp = u_prev

@@ -12,8 +12,12 @@ For a mode of frequency ω the amplification factors z solve z² − (2 − ω²
 ω_max² = λ_max(M_l⁻¹ K_II), computed here with ARPACK (``eigsh``) on the symmetrized
 M_l^{-1/2} K_II M_l^{-1/2} (M_l is diagonal, or block diagonal for a discontinuous θ,
 whose Cholesky factor is used). Above Δt_c the highest mode grows by |z| per step.
-Conserved (shadow) energy: ½ v_{n+½}ᵀ M v_{n+½} + ½ u_{n+1}ᵀ K u_n; the recorded
-E_n = ½ v_nᵀ M v_n + ½ u_nᵀ K u_n (v_n centred) oscillates by O((ωΔt)²), no drift.
+Exactly conserved while the walls rest: E_n = ½ v_{n+½}ᵀ M v_{n−½} + ½ u_nᵀ K u_n (with
+M(v_{n+½} − v_{n−½}) = −Δt K u_n, E_{n+1} − E_n = −½(u_{n+1} − u_n)ᵀK(u_{n+1} + u_n) +
+½(u_{n+1}ᵀKu_{n+1} − u_nᵀKu_n) = 0 for symmetric K); it is the recorded total. The slice
+energies use the centred v_n, ½ v_nᵀ M v_n + ½ u_nᵀ K u_n, whose sum oscillates by
+O((ωΔt)²) about it (most at the Courant-1 step of a classical wave, ωΔt → 2 for the
+shortest waves).
 
 Implicit Newmark, average acceleration (β = 1/4, γ = 1/2), unconditionally stable and
 exactly energy conserving for the free linear system (its amplification matrix is a
@@ -186,6 +190,30 @@ def cfl_bound(K: sp.spmatrix, Minv: sp.spmatrix, free: np.ndarray) -> float:
     return 2.0 / math.sqrt(nrm)
 
 
+def short_column_mass(K: sp.spmatrix, m: np.ndarray, short: np.ndarray, groups) -> np.ndarray:
+    """Diagonal lumped masses ``m`` with those of the dofs marked ``short`` (the last, shorter
+    element column of a mesh whose edges lie on the slice boundaries: the sample's length is
+    rarely a whole number of elements) raised so that none of them has a larger Gershgorin
+    frequency Σ_j |K_ij| / m_i than the largest of the other dofs of its field (``groups``:
+    index arrays of u_x, u_y, θ). A column of width w ≪ h would otherwise set the explicit step
+    (its local frequency grows as h/w) and keep the uniform mesh from its own limit, at which
+    a classical wave is stepped exactly (Courant number 1). The stiffness, the other masses
+    and the energy bookkeeping (½ vᵀ M_l v) are unchanged; the column, at the fixed wall, is
+    reached at the end of the run, and its heavier nodes shift the far wall's reflection by
+    less than one step. Returns the new masses."""
+    g = np.asarray(abs(K).sum(axis=1)).ravel() / m
+    out = np.array(m, float)
+    for grp in groups:
+        grp = np.asarray(grp, int)
+        sel = short[grp]
+        if not sel.any() or sel.all():
+            continue
+        ref = float(np.max(g[grp[~sel]]))
+        idx = grp[sel]
+        out[idx] *= np.maximum(1.0, g[idx] / ref)
+    return out
+
+
 @dataclass
 class RunResult:
     steps: int
@@ -209,10 +237,12 @@ def aligned_step(dt: float, drive: Drive) -> float:
 
 def central_difference_reference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float, t_end: float,
                        record, record_every: int = 1, dt_crit: float | None = None, force: bool = False,
-                       progress=None) -> RunResult:
+                       progress=None, M_lumped=None) -> RunResult:
     """Explicit central differences, one Python iteration per step: the reference that
     :func:`central_difference` (compiled) is tested against. ``Minv``: inverse lumped mass
-    (sparse). ``record(t, u, v)`` is called every ``record_every`` steps (v centred). Refuses Δt > Δt_c unless ``force``;
+    (sparse). ``record(t, u, v, E)`` is called every ``record_every`` steps (v centred; E the
+    scheme's exact invariant ½ v₊ᵀ M_l v₋ + ½ uᵀ K u, v± the one-sided velocities, constant
+    while the walls rest; ``M_lumped``: M_l, by default the inverse of ``Minv``). Refuses Δt > Δt_c unless ``force``;
     a forced unstable run stops at the blow-up (|u| > 10⁴ A or non-finite) and is reported."""
     import time as _time
 
@@ -227,6 +257,7 @@ def central_difference_reference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, 
     K = K.tocsr()
     MinvI = Minv[free][:, free].tocsr()
     KI = K[free]  # rows of free dofs, all columns
+    M_l = spla.inv(Minv.tocsc()).tocsr() if M_lumped is None else M_lumped
     n_steps = int(math.ceil(t_end / dt - 1e-9))
     u_prev = np.zeros(N)
     u = np.zeros(N)
@@ -243,7 +274,8 @@ def central_difference_reference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, 
         u_next[dd] = drive.value(t1)
         if n % record_every == 0:
             v = (u_next - u_prev) / (2 * dt)
-            record(n * dt, u, v)
+            vp, vm = (u_next - u) / dt, (u - u_prev) / dt
+            record(n * dt, u, v, 0.5 * vp @ (M_l @ vm) + 0.5 * u @ (K @ u))
             if _blowup(u, drive.amplitude):
                 res.blew_up = True
                 res.blowup_time = n * dt
@@ -272,10 +304,11 @@ class Recorded:
     theta: np.ndarray
     kinetic: np.ndarray
     elastic: np.ndarray
+    total: np.ndarray  # the scheme's invariant ½ v₊ᵀ M v₋ + ½ uᵀ K u [K_N d_max²] (n_frames,)
 
     def arrays(self) -> dict:
         return {"time": self.time, "ux": self.ux, "uy": self.uy, "theta": self.theta, "kinetic": self.kinetic,
-                "elastic": self.elastic, "total": self.kinetic.sum(axis=1) + self.elastic.sum(axis=1)}
+                "elastic": self.elastic, "total": self.total}
 
 
 def step_matrix(K, Minv, free, dt: float) -> sp.csr_matrix:
@@ -328,6 +361,7 @@ def central_difference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float,
     fields = np.zeros((n_frames, 3 * ns))
     kin = np.zeros((n_frames, ns))
     ela = np.zeros((n_frames, ns))
+    tot = np.zeros(n_frames)
     u_prev, u, u_next, v = (np.zeros(N) for _ in range(4))
     if parallel is None:
         parallel = free.size >= PARALLEL_MIN_DOFS and numba.get_num_threads() > 1
@@ -341,7 +375,7 @@ def central_difference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float,
             frames(n * dt, u.copy())
         n1 = min(n + chunk, n_steps)
         done, blew, u_prev, u, u_next = kernels.explicit_steps(n, n1, every, dt, Gt, free, dd, dvals, u_prev, u,
-                                                               u_next, v, F, Ek, Ee, fields, kin, ela, limit,
+                                                               u_next, v, F, Ek, Ee, fields, kin, ela, tot, limit,
                                                                bool(parallel))
         if progress is not None:
             progress.update(done - n)
@@ -354,7 +388,7 @@ def central_difference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float,
     nf = (n // every + 1) if res.blew_up else n_frames
     t = np.arange(nf) * every * dt
     rec = Recorded(time=t, ux=fields[:nf, :ns], uy=fields[:nf, ns:2 * ns], theta=fields[:nf, 2 * ns:],
-                   kinetic=kin[:nf], elastic=ela[:nf])
+                   kinetic=kin[:nf], elastic=ela[:nf], total=tot[:nf])
     return res, rec
 
 

@@ -150,6 +150,28 @@ def default_t_end(mat: Material, length: float, omega: float, polarization: str 
     return run_length(length, driven_velocity(polarization, mat.Cp, mat.Cs), omega)
 
 
+def inert_dofs(K, drive_dofs, fixed_dofs) -> np.ndarray:
+    """Free dofs that the drive cannot reach: those whose connected component in the graph of
+    K (restricted to the free and the driven dofs; a prescribed-zero dof transmits nothing)
+    holds no driven dof. Starting from rest they stay exactly zero at every step of either
+    scheme, so they are held at zero instead of stepped (e.g. u_y and θ of a 1D P drive when
+    β = 0: K has no entry coupling them to u_x). Their frequencies then do not limit the step."""
+    from scipy.sparse.csgraph import connected_components
+
+    N = K.shape[0]
+    keep = np.ones(N, bool)
+    keep[np.asarray(fixed_dofs, int)] = False
+    idx = np.where(keep)[0]
+    A = K.tocsr()[idx][:, idx]
+    A = A != 0  # explicit zeros transmit nothing
+    _, lab = connected_components(A, directed=False)
+    pos = np.full(N, -1)
+    pos[idx] = np.arange(idx.size)
+    driven = np.unique(lab[pos[np.asarray(drive_dofs, int)]])
+    out = idx[~np.isin(lab, driven)]
+    return np.setdiff1d(out, np.asarray(drive_dofs, int))
+
+
 def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, scheme: str = "explicit",
               dt: float | None = None, t_end: float | None = None, dt_out: float | None = None,
               force: bool = False, cycles: float = 1.0, ramp_cycles: float = 0.0, cfl_safety: float = 0.9,
@@ -160,91 +182,130 @@ def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, s
     ``mass``: "lumped" (default for explicit, the only choice there) or "consistent"
     (default for Newmark). ``info`` holds dt, dt_crit, steps, wall time, blow-up report (a forced unstable
     explicit run stops and has ``blew_up`` True). ``frames`` (optional callable
-    ``(t, u_full)``) receives every recorded full state (for XDMF export)."""
-    from powderwaves.wavefile import WaveRun
+    ``(t, u_full)``) receives every recorded full state (for XDMF export).
 
-    from .slices import FrameBuffer
+    Dofs the drive cannot reach (:func:`inert_dofs`) are held at zero. The default explicit
+    step is ``cfl_safety`` × the CFL limit, or, when what is stepped is one classical wave
+    (:func:`courant_step`), exactly its Courant-1 step, at which the scheme is exact."""
+    from powderwaves.errors import InputError
 
     pol = polarization.upper()
     if pol not in ("P", "S"):
-        from powderwaves.errors import InputError
-
         raise InputError(f"polarization must be P or S, got {polarization!r}")
+    if scheme not in ("explicit", "newmark"):
+        raise InputError(f"scheme must be explicit or newmark, got {scheme!r}")
+    if mass is None:
+        mass = "lumped" if scheme == "explicit" else "consistent"
+    if scheme == "explicit" and mass != "lumped":
+        raise InputError("the explicit scheme needs the lumped mass")
     mat = model.mat
     drive = Drive(omega=omega, amplitude=amplitude, cycles=cycles, ramp_cycles=ramp_cycles)
     if t_end is None:
         t_end = default_t_end(mat, model.length, omega, pol) if cycles == 1 else model.length / mat.front_speed
     Tdrive = drive.duration / cycles
-    if dt_out is None:
-        dt_out = min(0.5, Tdrive / 40)
-        dt_out = max(dt_out, t_end / 4000)
     dd = model.drive_dofs[pol]
     fixed = np.concatenate([model.drive_dofs["S" if pol == "P" else "P"], model.fixed_dofs])
-    pres = np.concatenate([dd, fixed])
-    free = np.setdiff1d(np.arange(model.N), pres)
+    fixed = np.concatenate([fixed, inert_dofs(model.K, dd, fixed)])
+    free = np.setdiff1d(np.arange(model.N), np.concatenate([dd, fixed]))
     t_setup = time.perf_counter()
-    # The exact CFL limit (ARPACK) is cheap in 1D; in 2D it is computed only when a
-    # requested explicit step exceeds the safe (Gershgorin) bound of cfl_bound.
+    dt, info = _time_step(model, pol, scheme, free, drive, dt, force, cfl_safety, Tdrive)
+    if dt_out is None:
+        dt_out = max(min(0.5, Tdrive / 40), t_end / 4000)
+    every = max(1, int(round(dt_out / dt)))
+    info.update(mass=mass, stepped_dofs=int(free.size))
+    rec = model.recorder(lumped=(mass == "lumped"))
+    info["setup_s"] = time.perf_counter() - t_setup
+    res, a = _integrate(model, scheme, mass, dd, fixed, drive, dt, t_end, rec, every, info, force, frames, pol,
+                        omega)
+    info.update(steps=res.steps, integrate_s=res.wall_s, blew_up=res.blew_up, blowup_time=res.blowup_time,
+                integrate_cpu_s=res.cpu_s, t_end=t_end, dt_out=every * dt, dofs=int(model.N),
+                ns_per_dof_step=1e9 * res.wall_s / max(1, res.steps * model.N))
+    from powderwaves.wavefile import WaveRun
+
+    dt_crit = info["dt_crit"]
+    run = WaveRun(polarization=pol, omega=float(omega), amplitude=float(amplitude), x=model.slice_x,
+                  time=a["time"], ux=a["ux"], uy=a["uy"], theta=a["theta"], kinetic=a["kinetic"],
+                  elastic=a["elastic"], wall_x=0.0, length=model.length, slice_width=1.0, total=a["total"],
+                  extra={"scheme": scheme, "dt": dt, "dt_crit": dt_crit if dt_crit is not None else float("nan"),
+                         "dt_crit_bound": info["dt_crit_bound"], "cycles": float(cycles)})
+    return run, info
+
+
+def courant_step(model, free) -> float | None:
+    """The Courant-1 step h/c [t0] when the stepped dofs ``free`` are one classical wave on a
+    uniform P1 mesh with diagonal mass (a 1D model whose stepped dofs are all u_x, a P drive
+    with β = 0, or all u_y): there u^{n+1}_j = u^n_{j+1} + u^n_{j−1} − u^{n−1}_j, d'Alembert's
+    solution sampled on the grid, exact at any h (no dispersion, whatever the drive's band).
+    None otherwise. The last, shorter element column has its mass raised to the interior's
+    frequency (:func:`cosserat.timestep.short_column_mass`) so that this step is stable."""
+    if getattr(model, "dim", None) != 1 or model.order != 1 or not model.A.theta_dg:
+        return None
+    nu = model.A.bu.N
+    for name, c2 in (("ux", model.mat.C11), ("uy", model.mat.G + model.mat.alpha)):
+        lo = model.A.off[name]
+        if np.all((free >= lo) & (free < lo + nu)):
+            return float(model.h / math.sqrt(c2 / model.mat.rho))
+    return None
+
+
+def _time_step(model, pol, scheme, free, drive, dt, force, cfl_safety, Tdrive):
+    """(dt, info) of a run: the CFL limit (exact in 1D; in 2D the safe Gershgorin bound, and
+    the exact ARPACK limit only when a requested explicit step exceeds it), the refusal of an
+    explicit step above it (unless ``force``), the default step and its alignment with the
+    end of the drive."""
+    from powderwaves.errors import InputError
+
     dt_bound = cfl_bound(model.K, model.M_lumped_inv, free)
     need_exact = model.dim == 1 or (dt is not None and scheme == "explicit" and dt > dt_bound)
     dt_crit = cfl_limit(model.K, model.M_lumped_inv, free) if need_exact else None
-    info = {"scheme": scheme, "dt_crit": dt_crit, "dt_crit_bound": dt_bound, "cfl_safety": cfl_safety}
+    info = {"scheme": scheme, "dt_crit": dt_crit, "dt_crit_bound": dt_bound, "cfl_safety": cfl_safety,
+            "courant_exact": False}
+    limit = dt_crit if dt_crit is not None else dt_bound
+    dt_req = dt
     if dt is None:
-        dt = cfl_safety * (dt_crit if dt_crit is not None else dt_bound)
+        dc = courant_step(model, free) if scheme == "explicit" else None
+        if dc is not None and dc <= limit:
+            # exact at Courant 1 whatever the wall's sampling: not realigned to the drive's end
+            info.update(dt=dc, dt_requested=None, courant_exact=True)
+            return dc, info
+        dt = cfl_safety * limit
         if scheme == "newmark":
             dt = min(dt, Tdrive / 40)
-    dt_req = dt
+        dt_req = dt
     if scheme == "explicit" and dt_crit is not None and dt_req > dt_crit:
         if not force:
-            from powderwaves.errors import InputError
-
             raise InputError(f"explicit step dt = {dt_req:.6g} t0 exceeds the CFL limit dt_crit = {dt_crit:.6g} t0 "
                              "(use the newmark scheme, a smaller step, or --force)")
         # forced: keep the requested (unstable) step exactly, do not align it to the drive
     else:
         dt = aligned_step(dt, drive)
     info.update(dt=dt, dt_requested=dt_req)
-    every = max(1, int(round(dt_out / dt)))
-    if mass is None:
-        mass = "lumped" if scheme == "explicit" else "consistent"
-    if scheme == "explicit" and mass != "lumped":
-        from powderwaves.errors import InputError
+    return dt, info
 
-        raise InputError("the explicit scheme needs the lumped mass")
-    info["mass"] = mass
-    rec = model.recorder(lumped=(mass == "lumped"))
-    info["setup_s"] = time.perf_counter() - t_setup
+
+def _integrate(model, scheme, mass, dd, fixed, drive, dt, t_end, rec, every, info, force, frames, pol, omega):
+    """Step the run (compiled central differences or Newmark) → (RunResult, recorded arrays)."""
     from powderwaves.progress import progress
-    from powderwaves.errors import InputError
 
-    if scheme not in ("explicit", "newmark"):
-        raise InputError(f"scheme must be explicit or newmark, got {scheme!r}")
+    from .slices import FrameBuffer
+
+    dt_crit = info["dt_crit"] if info["dt_crit"] is not None else info["dt_crit_bound"]
     with progress(total=int(math.ceil(t_end / dt - 1e-9)), desc=f"{scheme} {pol} omega={omega:g}") as bar:
         if scheme == "explicit":
             res, recd = central_difference(model.K, model.M_lumped_inv, dd, fixed, drive, dt, t_end, rec,
-                                           record_every=every, dt_crit=dt_crit if dt_crit is not None else dt_bound,
-                                           force=force, progress=bar, frames=frames)
-            a = recd.arrays()
-        else:
-            buf = FrameBuffer(rec)
+                                           record_every=every, dt_crit=dt_crit, force=force, progress=bar,
+                                           frames=frames)
+            return res, recd.arrays()
+        buf = FrameBuffer(rec)
 
-            def record(t, u, v):
-                buf(t, u, v)
-                if frames is not None:
-                    frames(t, u)
+        def record(t, u, v):
+            buf(t, u, v)
+            if frames is not None:
+                frames(t, u)
 
-            res = newmark(model.K, model.M_lumped if mass == "lumped" else model.M, dd, fixed, drive, dt, t_end,
-                          record, record_every=every, progress=bar)
-            a = buf.arrays()
-    info.update(steps=res.steps, integrate_s=res.wall_s, blew_up=res.blew_up, blowup_time=res.blowup_time,
-                integrate_cpu_s=res.cpu_s, t_end=t_end, dt_out=every * dt, dofs=int(model.N),
-                ns_per_dof_step=1e9 * res.wall_s / max(1, res.steps * model.N))
-    run = WaveRun(polarization=pol, omega=float(omega), amplitude=float(amplitude), x=model.slice_x,
-                  time=a["time"], ux=a["ux"], uy=a["uy"], theta=a["theta"], kinetic=a["kinetic"],
-                  elastic=a["elastic"], wall_x=0.0, length=model.length, slice_width=1.0, total=a["total"],
-                  extra={"scheme": scheme, "dt": dt, "dt_crit": dt_crit if dt_crit is not None else float("nan"),
-                         "dt_crit_bound": dt_bound, "cycles": float(cycles)})
-    return run, info
+        res = newmark(model.K, model.M_lumped if mass == "lumped" else model.M, dd, fixed, drive, dt, t_end,
+                      record, record_every=every, progress=bar)
+        return res, buf.arrays()
 
 
 def sample_size(record, length=None, height=None, wall_width: float = 2.0):

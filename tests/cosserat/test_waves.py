@@ -244,7 +244,8 @@ def test_default_resolution_follows_the_wavelength():
 def test_default_resolution_arrivals(order):
     """At the default resolution the P arrival is C_p within 1 % (P1) and the S arrival equals
     that of a 4x finer P2 mesh within 1 %; P2 on the coarser mesh that its dispersion alone would
-    allow (one element per d_max) is 2-5 % fast: the 30 % arrival sees the drive's front (its
+    allow (one element per d_max) is 2-8 % fast (5.5 % at the step of its u_x alone, which a P
+drive steps when beta = 0): the 30 % arrival sees the drive's front (its
     velocity jump), which needs the element size, not the order (docs/cosserat.md)."""
     from cosserat.waves import default_resolution
 
@@ -262,4 +263,4 @@ def test_default_resolution_arrivals(order):
     if order == 2:
         coarse = Model1D(MAT, 60.0, order=2, n_per_slice=default_resolution(MAT, w, 2, lo=1), height=1.0)
         run, _ = run_waves(coarse, "P", w)
-        assert 0.02 < tof_velocity(run) / MAT.Cp - 1 < 0.05
+        assert 0.02 < tof_velocity(run) / MAT.Cp - 1 < 0.08
