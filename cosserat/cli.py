@@ -245,27 +245,16 @@ def _checked_run_options(args) -> float:
     return amp
 
 
-def run_waves(args) -> int:
-    import time
-
-    from powderwaves.cli import emit_json
-
+def _waves_sample(args):
+    """(material, record, ω list, wall width, length, height, what sized it, scale) of a waves
+    command, every option checked (one-line InputError)."""
     from powderwaves.errors import InputError, float_list, positive
-    from powderwaves.observables import summarize
-    from powderwaves.wavefile import write_waves
 
-    from powderwaves.files import check_out
-    from powderwaves.inputs import expect
+    from .waves import sample_size
 
-    check_out(args.out)
-    check_out(args.xdmf, option="--xdmf")
-    if args.moduli_grid:
-        expect(args.moduli_grid, "moduli-grid", option="--moduli-grid")
     mat, record = moduli_from_args(args)
     omegas = [positive("--omega", w) for w in float_list(args.omega, "--omega")]
     wall_width = positive("--wall-width", args.wall_width)
-    from .waves import sample_size
-
     length, height, sized_by = sample_size(record, args.length, args.height, wall_width)
     scale = positive("--scale", args.scale)
     if scale != 1:
@@ -285,38 +274,59 @@ def run_waves(args) -> int:
 
         print(f"note: {args.from_moduli} is not a moduli record (no sample size): the sample is the seed's; "
               "'python -m dem moduli PACK.h5 --out MODULI.json' writes one", file=sys.stderr)
-    amp = _checked_run_options(args)
-    pol = args.polarization.upper()
+    return mat, record, omegas, wall_width, length, height, sized_by, scale
+
+
+def _waves_one(args, mat, length, height, w, wall_width, pol, amp, several):
+    """One frequency of a waves command: build the model, run it, export XDMF → (model, run, info)."""
+    from powderwaves.errors import InputError
+
     from .waves import build_model, run_waves as _run
 
-    runs, results, infos = [], [], []
-    xdmf_frames = None
-    t0 = time.perf_counter()
+    grid = None
+    if args.dim == 2 and args.moduli_grid:
+        from .fem2d import load_moduli_grid
+
+        grid = load_moduli_grid(args.moduli_grid, wall_width)
+    model = build_model(mat, length, height, w, dim=args.dim, order=args.order, n_per_slice=args.elements_per_slice,
+                        ny=args.ny, grid=grid, shape=args.mesh if args.dim == 2 else None, accuracy=args.accuracy,
+                        fraction=args.energy_fraction, polarization=pol)
+    frames = model.xdmf_collector() if args.dim == 2 and args.xdmf else None
+    run, info = _run(model, pol, w, amplitude=amp, scheme=args.scheme, dt=args.dt, t_end=args.t_end,
+                     dt_out=args.dt_out, force=args.force, frames=frames)
+    if info["blew_up"]:
+        raise InputError(f"unstable explicit run at omega={w:g}: blew up at t = {info['blowup_time']:.4g} t0 "
+                         f"(dt = {info['dt']:.6g} > dt_crit = {info['dt_crit'] or info['dt_crit_bound']:.6g} t0)")
+    if frames is not None:
+        base, ext = (args.xdmf.rsplit(".", 1) + ["xdmf"])[:2]
+        path = args.xdmf if not several else f"{base}_omega{w:g}.{ext}"
+        model.write_xdmf(path, frames)
+        info["xdmf"] = path
+    info["mesh"] = model.describe()
+    return model, run, info
+
+
+def run_waves(args) -> int:
+    import time
+
+    from powderwaves.cli import emit_json
+    from powderwaves.files import check_out
+    from powderwaves.inputs import expect
+    from powderwaves.observables import summarize
     from powderwaves.progress import progress_iter
+    from powderwaves.wavefile import write_waves
 
+    check_out(args.out)
+    check_out(args.xdmf, option="--xdmf")
+    if args.moduli_grid:
+        expect(args.moduli_grid, "moduli-grid", option="--moduli-grid")
+    mat, record, omegas, wall_width, length, height, sized_by, scale = _waves_sample(args)
+    amp = _checked_run_options(args)
+    pol = args.polarization.upper()
+    runs, results, infos = [], [], []
+    t0 = time.perf_counter()
     for w in progress_iter(omegas, desc=f"cosserat waves {pol} omega"):
-        grid = None
-        if args.dim == 2 and args.moduli_grid:
-            from .fem2d import load_moduli_grid
-
-            grid = load_moduli_grid(args.moduli_grid, wall_width)
-        model = build_model(mat, length, height, w, dim=args.dim, order=args.order,
-                            n_per_slice=args.elements_per_slice, ny=args.ny, grid=grid,
-                            shape=args.mesh if args.dim == 2 else None, accuracy=args.accuracy,
-                            fraction=args.energy_fraction)
-        if args.dim == 2 and args.xdmf:
-            xdmf_frames = model.xdmf_collector()
-        run, info = _run(model, pol, w, amplitude=amp, scheme=args.scheme, dt=args.dt, t_end=args.t_end,
-                         dt_out=args.dt_out, force=args.force, frames=xdmf_frames)
-        if info["blew_up"]:
-            raise InputError(f"unstable explicit run at omega={w:g}: blew up at t = {info['blowup_time']:.4g} t0 "
-                             f"(dt = {info['dt']:.6g} > dt_crit = {info['dt_crit'] or info['dt_crit_bound']:.6g} t0)")
-        if xdmf_frames is not None:
-            base, ext = (args.xdmf.rsplit(".", 1) + ["xdmf"])[:2]
-            path = args.xdmf if len(omegas) == 1 else f"{base}_omega{w:g}.{ext}"
-            model.write_xdmf(path, xdmf_frames)
-            info["xdmf"] = path
-        info["mesh"] = model.describe()
+        model, run, info = _waves_one(args, mat, length, height, w, wall_width, pol, amp, len(omegas) > 1)
         runs.append(run)
         infos.append(info)
         res = summarize(run, width=args.near_wall)

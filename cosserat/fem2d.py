@@ -277,6 +277,8 @@ class Model2D:
         self.K = (T.T @ Kf @ T).tocsr()
         self.M = (T.T @ Mf @ T).tocsr()
         self._lump(Mf, keep)
+        if self.order == 1 and self.theta == "dg":
+            self._short_column(loc, keep)
         self._walls(loc, col, slave)
         self._slices(X, c)
 
@@ -305,6 +307,28 @@ class Model2D:
             self.M_lumped = sp.diags(md).tocsr()
             self.M_lumped_inv = sp.diags(1 / md).tocsr()
         self.m_lumped = md
+
+    def _short_column(self, loc, keep) -> None:
+        """P1/Q1 with a P0/Q0 θ (every lumped mass diagonal): the masses of the last, shorter
+        element column (the length is rarely a whole number of elements) raised to the
+        interior's Gershgorin frequency, as in 1D (:func:`cosserat.timestep.short_column_mass`);
+        the θ masses, exact as lumped, are then recorded with the u masses."""
+        from .timestep import short_column_mass
+
+        h, L, Nu = self.h, self.length, self.bu.N
+        x_full = math.floor(L / h + 1e-9) * h
+        if L - x_full <= 1e-9 * max(1.0, L):
+            x_full = L
+        comp = np.full(self.Nf, 2)
+        for ci, idx in enumerate(self.bu.split_indices()):
+            comp[idx] = ci
+        x, c = loc[0][keep], comp[keep]
+        short = np.where(c < 2, x >= x_full - 1e-9 * h, x > x_full)
+        d = self.M_lumped.diagonal().copy()
+        d = short_column_mass(self.K, d, short, [np.where(c == k)[0] for k in range(3)])
+        self.M_lumped = sp.diags(d).tocsr()
+        self.M_lumped_inv = sp.diags(1.0 / d).tocsr()
+        self.m_lumped = d
 
     def _walls(self, loc, col, slave) -> None:
         """The reduced dofs of the driven wall (x = 0: u_x for P, u_y for S) and of the fixed

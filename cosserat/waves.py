@@ -110,9 +110,17 @@ def elements_per_wavelength(mat: Material, order: int, k: float, accuracy: float
     return float(_EPW[first]) if first < _EPW.size and ok.size else float(_EPW[-1])
 
 
+def courant_exact(mat: Material, polarization: str | None, dim: int, order: int) -> bool:
+    """Whether a run is one classical wave stepped at Courant 1, hence exact on any uniform
+    mesh (:func:`courant_step`): a P drive (u_x decouples from u_y and θ when β = 0) on the 1D
+    P1 model with the discontinuous P0 θ (γ = 0)."""
+    return (polarization is not None and polarization.upper() == "P" and int(dim) == 1 and int(order) == 1
+            and mat.beta == 0 and mat.gamma == 0)
+
+
 def default_resolution(mat: Material, omega: float, order: int, per_wavelength: float | None = None,
                        lo: int = 4, hi: int = 32, accuracy: float = ACCURACY,
-                       fraction: float = ENERGY_FRACTION) -> int:
+                       fraction: float = ENERGY_FRACTION, polarization: str | None = None, dim: int = 1) -> int:
     """Elements per slice (d_max) for a drive at ω, from the physics: the shortest
     wavelength λ the drive carries (propagating, at the upper edge Ω of the band holding
     ``fraction`` of its energy, :func:`drive_band`, and at ω itself; and the evanescent decay
@@ -125,7 +133,12 @@ def default_resolution(mat: Material, omega: float, order: int, per_wavelength: 
     overshoot crosses a 10 % threshold ahead of the pulse (the 10 % arrival of a 0.05 ω* P
     drive on 30 d_max at 0.185 against 0.671); at two the 30 % P arrival is 1.3 % fast and the
     50 % S arrivals of the reduced and the classical medium at 0.05 ω* (physically equal to
-    < 0.1 %) differ by 1.4 %; at four both are within 1 %."""
+    < 0.1 %) differ by 1.4 %; at four both are within 1 %.
+
+    With ``polarization`` "P" on the 1D P1 model (β = γ = 0, :func:`courant_exact`) the run is
+    d'Alembert's solution on the grid at any element size: one element per slice."""
+    if courant_exact(mat, polarization, dim, order):
+        return 1
     W = drive_band(omega, fraction)
     cands = [(shortest_wavelength(mat, W), W), (shortest_wavelength(mat, omega), omega),
              (shortest_wavelength(mat, omega, propagating=False), None)]
@@ -340,7 +353,8 @@ def sample_size(record, length=None, height=None, wall_width: float = 2.0):
 
 def build_model(mat: Material, length: float, height: float, omega: float, dim: int = 1, order: int = 1,
                 n_per_slice: int | None = None, ny: int | None = None, grid: dict | None = None,
-                shape: str | None = None, accuracy: float | None = None, fraction: float | None = None):
+                shape: str | None = None, accuracy: float | None = None, fraction: float | None = None,
+                polarization: str | None = None):
     """The finite-element sample of the wall-driven experiment at ω [ω*]: a
     :class:`cosserat.fem1d.Model1D` (``dim`` 1) or :class:`cosserat.fem2d.Model2D` (``dim`` 2)
     of ``length`` × ``height`` [d_max], elements of ``order`` 1 or 2.
@@ -349,10 +363,12 @@ def build_model(mat: Material, length: float, height: float, omega: float, dim: 
     ``ny`` elements across the height (default ⌈height · n_per_slice⌉, at least 1), ``grid``
     a moduli grid (:func:`cosserat.fem2d.load_moduli_grid`), ``shape`` the mesh's cells
     ("tri" or "quad", default Model2D's); ``accuracy`` and ``fraction``: the resolution's knobs
-    (:func:`default_resolution`, defaults ACCURACY and ENERGY_FRACTION). A 1D sample the
-    material cannot have is an InputError."""
+    (:func:`default_resolution`, defaults ACCURACY and ENERGY_FRACTION); ``polarization`` (P or
+    S, optional) lets the resolution use the exact Courant-1 step of a 1D P drive. A 1D sample
+    the material cannot have is an InputError."""
     nps = n_per_slice or default_resolution(mat, omega, order, accuracy=ACCURACY if accuracy is None else accuracy,
-                                            fraction=ENERGY_FRACTION if fraction is None else fraction)
+                                            fraction=ENERGY_FRACTION if fraction is None else fraction,
+                                            polarization=polarization, dim=dim)
     if dim == 1:
         from .fem1d import Model1D
 

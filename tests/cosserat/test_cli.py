@@ -93,7 +93,10 @@ def test_bad_input_one_line_exit_2(args, word):
 
 
 def test_forced_unstable_step_reported(tmp_path):
+    # four elements per d_max: the P step limit is then h/C_p = 0.37 t0 (by default a P drive
+    # gets one element per d_max, stepped exactly at h/C_p = 1.49 t0)
     r = cli("waves", *MAT, "--polarization", "P", "--omega", "0.5", "--length", "20", "--dt", "0.5", "--force",
+            "--elements-per-slice", "4",
             "--t-end", "200", "--out", str(tmp_path / "x.h5"))
     assert r.returncode == 2 and "blew up" in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "x.h5").exists()
