@@ -14,7 +14,9 @@ cross the sample (as ``bench/bench_model_levels.py``). Per run: wall seconds of 
 ``integrate_s`` of the FE), steps, dofs (DEM: 3 per free grain), ns per dof-step, and the
 errors of the arrival velocities (30 %, 1 %), the energy velocity and the near-wall energy
 fraction against the DEM, and of the 30 % arrival against the analytic velocity of the
-uniform medium (C_p for P, C_s for S). Writes DIR/continuum_vs_dem.json, DIR/model_levels.json
+uniform medium (C_p for P, C_s for S). The 2D FE runs on its default mesh (``fem2d``: on this
+uniform medium elements 1 d_max high, ``cosserat.waves.default_ny``) and on square elements
+(``fem2d_square``, the mesh a moduli field needs; not in the chart). Writes DIR/continuum_vs_dem.json, DIR/model_levels.json
 (the chart of :func:`compare.select.choose`, bench/bench_model_levels.py's format) and its
 figure, and prints the table. Serial, so that no two runs share the cores.
 """
@@ -59,25 +61,32 @@ def run_level(level, pol, omega, pack, moduli, order):
                 "ns_per_dof_step": 1e9 * ex["step_seconds"] / max(1, ex["steps"] * dofs), "setup_s": setup_s}
         obs = bml.observe(run)
     else:
-        from cosserat.waves import default_resolution, run_waves
+        from cosserat.waves import build_model, default_resolution, run_waves
 
-        nps = default_resolution(mat, omega, order)
-        if level == "fem1d":
-            from cosserat.fem1d import Model1D
-
-            model = Model1D(mat, L, order=order, n_per_slice=nps, height=H)
-        else:
-            from cosserat.fem2d import Model2D
-
-            model = Model2D(mat, L, H, order=order, n_per_slice=nps)
+        dim = 1 if level == "fem1d" else 2
+        nps = default_resolution(mat, omega, order, polarization=pol, dim=dim)
+        # fem2d: the default mesh (uniform medium: h_y = 1 d_max); fem2d_square: h_y = h_x,
+        # the mesh a moduli field needs, on the same medium
+        ny = int(math.ceil(H * nps - 1e-9)) if level == "fem2d_square" else None
+        model = build_model(mat, L, H, omega, dim=dim, order=order, n_per_slice=nps, ny=ny, polarization=pol)
         build = time.perf_counter() - t
         run, ri = run_waves(model, pol, omega, t_end=t_end)
         wall = time.perf_counter() - t
         info = {"solver_s": ri["integrate_s"], "steps": ri["steps"], "dofs": int(model.N),
-                "ns_per_dof_step": ri["ns_per_dof_step"], "build_s": build, "setup_s": ri["setup_s"],
-                "order": order, "n_per_slice": nps, "dt": ri["dt"]}
+                "stepped_dofs": ri["stepped_dofs"], "ns_per_dof_step": ri["ns_per_dof_step"], "build_s": build,
+                "setup_s": ri["setup_s"], "order": order, "n_per_slice": nps, "dt": ri["dt"],
+                "courant_exact": ri["courant_exact"], "integrate_cpu_s": ri["integrate_cpu_s"]}
+        if dim == 2:
+            info["ny"] = model.ny
+            info["max_rss_mb"] = _max_rss_mb()
         obs = bml.observe(run)
     return {"model": level, "polarization": pol, "omega": omega, "cost_s": wall, "obs": obs, "info": info}
+
+
+def _max_rss_mb() -> float:
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def main(argv=None) -> int:
@@ -106,7 +115,7 @@ def main(argv=None) -> int:
     res = []
     for pol in ("P", "S"):
         for w in omegas:
-            levels = ["classical", "cosserat", "fem1d"] + (["fem2d"] if w in om2 else []) + ["dem"]
+            levels = ["classical", "cosserat", "fem1d"] + (["fem2d", "fem2d_square"] if w in om2 else []) + ["dem"]
             for lv in levels:
                 r = run_level(lv, pol, w, pack, moduli, args.order)
                 res.append(r)
@@ -137,18 +146,22 @@ def main(argv=None) -> int:
              "units": {"omega": "omega*", "cost_s": "s", "velocity": "d_max omega*",
                        "errors": "relative (energy_fraction: rms of the fraction)"}}
     write_text_atomic(os.path.join(args.out, "continuum_vs_dem.json"), json.dumps(chart, indent=1) + "\n")
+    # the chart of compare.select holds its levels only (fem2d_square is this bench's comparison)
+    chart = dict(chart, rows=[r for r in rows if r["model"] in bml.LEVEL_ORDER])
     write_text_atomic(os.path.join(args.out, "model_levels.json"), json.dumps(chart, indent=1) + "\n")
     print(f"material: C_p = {mat.Cp:.4g}, C_s = {mat.Cs:.4g} d_max omega*, omega0 = {mat.omega0:.4g}; "
           f"{numba.get_num_threads()} threads; total {wall:.1f} s")
     print("errors in % against the DEM (energy fraction: rms x 100); 'vs C': 30 % arrival against C_p or C_s")
-    print(f"{'pol':>3} {'omega':>5} {'model':>9} {'wall_s':>8} {'solver_s':>9} {'steps':>6} {'dofs':>8} "
+    print(f"{'pol':>3} {'omega':>5} {'model':>12} {'wall_s':>8} {'solver_s':>9} {'steps':>6} {'dofs':>8} "
           f"{'ns/dof-st':>9} {'DEM/lvl':>8} {'v30%':>6} {'v1%':>6} {'v_E':>6} {'frac':>6} {'vs C':>6}")
     dem = {(r["polarization"], r["omega"]): r for r in rows if r["model"] == "dem"}
-    for r in sorted(rows, key=lambda r: (r["polarization"], r["omega"], bml.LEVEL_ORDER.index(r["model"]))):
+    order = list(bml.LEVEL_ORDER)
+    order.insert(order.index("fem2d") + 1, "fem2d_square")
+    for r in sorted(rows, key=lambda r: (r["polarization"], r["omega"], order.index(r["model"]))):
         i, e = r["info"], r["errors"]
         d = dem[(r["polarization"], r["omega"])]["info"]["solver_s"]
         ratio = d / i["solver_s"] if i.get("solver_s") else math.inf
-        print(f"{r['polarization']:>3} {r['omega']:5.3g} {r['model']:>9} {r['cost_s']:8.3g} {i.get('solver_s', 0):9.3g} "
+        print(f"{r['polarization']:>3} {r['omega']:5.3g} {r['model']:>12} {r['cost_s']:8.3g} {i.get('solver_s', 0):9.3g} "
               f"{i.get('steps', ''):>6} {i.get('dofs', ''):>8} "
               f"{(format(i['ns_per_dof_step'], '9.1f') if 'ns_per_dof_step' in i else ''):>9} {ratio:8.3g} "
               + " ".join(bml.fmt(e[k]) for k in bml.KEYS) + f" {bml.fmt(i['error_vs_uniform_C'])}")

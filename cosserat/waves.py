@@ -351,6 +351,21 @@ def sample_size(record, length=None, height=None, wall_width: float = 2.0):
     return float(L), float(H), by
 
 
+#: element height [d_max] of a 2D mesh on a uniform medium: the slices' width
+UNIFORM_HY = 1.0
+
+
+def default_ny(height: float, n_per_slice: int, grid=None) -> int:
+    """Elements across a 2D sample's ``height`` [d_max]. A moduli field (``grid``) varies along
+    y as along x: square elements, h_y = h_x = 1/``n_per_slice``. A uniform medium under the
+    uniform wall drive carries no y-dependence at all (the 2D fields equal the 1D ones to
+    round-off, tested), so y is resolved at the slices' width, h_y = max(h_x, UNIFORM_HY):
+    waves along y down to a few d_max stay representable and the mesh holds n_per_slice
+    times fewer elements than a square one, with the same result."""
+    hy = 1.0 / n_per_slice if grid is not None else max(1.0 / n_per_slice, UNIFORM_HY)
+    return max(1, int(math.ceil(height / hy - 1e-9)))
+
+
 def build_model(mat: Material, length: float, height: float, omega: float, dim: int = 1, order: int = 1,
                 n_per_slice: int | None = None, ny: int | None = None, grid: dict | None = None,
                 shape: str | None = None, accuracy: float | None = None, fraction: float | None = None,
@@ -360,7 +375,8 @@ def build_model(mat: Material, length: float, height: float, omega: float, dim: 
     of ``length`` × ``height`` [d_max], elements of ``order`` 1 or 2.
 
     ``n_per_slice``: elements per d_max (default :func:`default_resolution` at ω); 2D only:
-    ``ny`` elements across the height (default ⌈height · n_per_slice⌉, at least 1), ``grid``
+    ``ny`` elements across the height (default :func:`default_ny`: square elements on a moduli
+    field, h_y = 1 d_max on a uniform medium), ``grid``
     a moduli grid (:func:`cosserat.fem2d.load_moduli_grid`), ``shape`` the mesh's cells
     ("tri" or "quad", default Model2D's); ``accuracy`` and ``fraction``: the resolution's knobs
     (:func:`default_resolution`, defaults ACCURACY and ENERGY_FRACTION); ``polarization`` (P or
@@ -380,6 +396,6 @@ def build_model(mat: Material, length: float, height: float, omega: float, dim: 
             raise InputError(str(e))
     from .fem2d import Model2D
 
-    ny = ny or max(1, int(math.ceil(height * nps)))
+    ny = ny or default_ny(height, nps, grid)
     kw = {} if shape is None else {"shape": shape}
     return Model2D(mat, length, height, order=order, n_per_slice=nps, ny=ny, grid=grid, **kw)

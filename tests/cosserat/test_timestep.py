@@ -47,8 +47,10 @@ def test_explicit_step_above_cfl_refused_or_blows_up(model):
     assert energy_drift(run) < 0.05
 
 
-@pytest.mark.parametrize("scheme, tol", [("explicit", 2e-3), ("newmark", 1e-9)])
+@pytest.mark.parametrize("scheme, tol", [("explicit", 1e-10), ("newmark", 1e-9)])
 def test_energy_conserved_after_drive(model, scheme, tol):
+    """The explicit total is the exact invariant of central differences (docstring of
+    cosserat.timestep), Newmark's energy is exactly conserved for the free linear system."""
     run, info = run_waves(model, "P", 0.2, scheme=scheme, dt=0.2 if scheme == "newmark" else None, t_end=60.0)
     assert info["t_end"] > run.drive_duration
     d = energy_drift(run)
