@@ -16,7 +16,8 @@ errors of the arrival velocities (30 %, 1 %), the energy velocity and the near-w
 fraction against the DEM, and of the 30 % arrival against the analytic velocity of the
 uniform medium (C_p for P, C_s for S). The 2D FE runs on its default mesh (``fem2d``: on this
 uniform medium elements 1 d_max high, ``cosserat.waves.default_ny``) and on square elements
-(``fem2d_square``, the mesh a moduli field needs; not in the chart). Writes DIR/continuum_vs_dem.json, DIR/model_levels.json
+(``fem2d_square``, the mesh a moduli field needs; not in the chart). Writes
+DIR/continuum_vs_dem.json, DIR/model_levels.json
 (the chart of :func:`compare.select.choose`, bench/bench_model_levels.py's format) and its
 figure, and prints the table. Serial, so that no two runs share the cores.
 """

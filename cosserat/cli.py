@@ -201,7 +201,8 @@ def add_waves(p):
                    help="multiply the sample's length and height by this factor (10: a sample of 100x the "
                         "area, beyond the DEM's reach) (default 1)")
     p.add_argument("--threads", type=int, default=None, help="numba threads of the explicit stepping (default: all)")
-    p.add_argument("--ny", type=int, default=None, help="2D: elements along y (default: square elements on a --moduli-grid, 1 d_max high on a uniform medium)")
+    p.add_argument("--ny", type=int, default=None,
+                   help="2D: elements along y (default: square on a --moduli-grid, 1 d_max high on a uniform medium)")
     p.add_argument("--mesh", choices=["tri", "quad"], default="tri", help="2D element shape")
     p.add_argument("--moduli-grid", default=None,
                    help="2D: HDF5/NPZ with x, y and C11, G, alpha, rho, J on the grid (nx, ny) [space-varying]; "

@@ -42,7 +42,8 @@ def test_inert_dofs_are_what_the_coupling_leaves_out():
 @pytest.mark.parametrize("length, nps", [(30.0, 1), (30.0, 2), (30.37, 1)])
 def test_courant_one_is_dalembert_on_the_grid(length, nps):
     """Slice means of u_x equal the exact d'Alembert solution g(t - x/C_p) - g(t - (2L - x)/C_p)
-    + g(t - (2L + x)/C_p) (walls fixed after the drive) averaged over each slice as the P1 field is (trapezoid of the nodal values)
+    + g(t - (2L + x)/C_p) (walls fixed after the drive) averaged over each slice as the P1 field
+    is (trapezoid of the nodal values)
     to round-off, before the front reaches a short last column (L = 30.37) and, on a whole
     number of elements, also after the reflection."""
     A, w = 1e-3, 0.3
