@@ -29,23 +29,37 @@ def drive_values(times, amplitude, omega, cycles):
 
 
 @njit(cache=True, parallel=True)
-def _update_par(ptr, idx, dat, free, u, u_prev, u_next):
+def _update_par(ptr, idx, dat, free, u, u_prev, u_next, gu, keep):
     for r in prange(free.size):
         s = 0.0
         for k in range(ptr[r], ptr[r + 1]):
             s += dat[k] * u[idx[k]]
         i = free[r]
         u_next[i] = 2.0 * u[i] - u_prev[i] - s
+        if keep:
+            gu[r] = s
 
 
 @njit(cache=True)
-def _update_ser(ptr, idx, dat, free, u, u_prev, u_next):
+def _update_ser(ptr, idx, dat, free, u, u_prev, u_next, gu, keep):
     for r in range(free.size):
         s = 0.0
         for k in range(ptr[r], ptr[r + 1]):
             s += dat[k] * u[idx[k]]
         i = free[r]
         u_next[i] = 2.0 * u[i] - u_prev[i] - s
+        if keep:
+            gu[r] = s
+
+
+@njit(cache=True)
+def _elastic_from_step(free, row_slice, row_w, u, gu, out):
+    """Adds ½ u_i (K u)_i to the slice of each free dof whose stiffness row lies in one slice,
+    with (K u)_i = (m_i/Δt²)(G u)_r taken from the step just made (``row_w`` = m_i/Δt²)."""
+    for r in range(free.size):
+        s = row_slice[r]
+        if s >= 0:
+            out[s] += 0.5 * u[free[r]] * row_w[r] * gu[r]
 
 
 @njit(cache=True, parallel=True)
@@ -113,29 +127,38 @@ def _record(f, u, v, F, Ek, Ee, fields, kin, ela, parallel):
 
 
 @njit(cache=True)
-def explicit_steps(n0, n1, every, dt, G, free, drive_dofs, dvals, u_prev, u, u_next, v, F, Ek, Ee,
+def explicit_steps(n0, n1, every, dt, G, free, drive_dofs, dvals, u_prev, u, u_next, v, F, Ek, Ee, Ef,
                    fields, kin, ela, tot, blowup_limit, parallel):
     """Central-difference steps n0 ≤ n < n1 in place on (u_prev, u) (buffers rotate: the
     state after the call is in the returned order). Frame n // every is recorded at each
     n % every == 0 from (t_n, u^n, v^n = (u^{n+1} − u^{n−1}) / 2Δt), with ``tot`` the scheme's
-    exact invariant ½ v₊ᵀ M v₋ + ½ u^nᵀ K u^n (constant while the walls rest); a frame with
+    exact invariant ½ v₊ᵀ M v₋ + ½ u^nᵀ K u^n (constant while the walls rest). ``Ef`` = (row_slice,
+    row_w, gu, mdiag): the elastic energy of the free dofs whose stiffness row lies in one slice
+    comes from the step's own G u^n (``Ee`` then holds the other rows only; row_slice all −1
+    when unused), and with a diagonal lumped mass ``mdiag`` (empty otherwise) the kinetic
+    part of the invariant comes from the velocity loop; a frame with
     max|u^n| > blowup_limit or a non-finite value stops the run.
     Returns (last step done + 1 or the blow-up step, blew_up, u_prev, u, u_next)."""
     ptr, idx, dat = G
+    row_slice, row_w, gu, mdiag = Ef
     for n in range(n0, n1):
+        rec = n % every == 0
         if parallel:
-            _update_par(ptr, idx, dat, free, u, u_prev, u_next)
+            _update_par(ptr, idx, dat, free, u, u_prev, u_next, gu, rec)
         else:
-            _update_ser(ptr, idx, dat, free, u, u_prev, u_next)
+            _update_ser(ptr, idx, dat, free, u, u_prev, u_next, gu, rec)
         val = dvals[n]
         for j in range(drive_dofs.size):
             u_next[drive_dofs[j]] = val
-        if n % every == 0:
+        if rec:
             c = 0.5 / dt
             m = 0.0
             finite = True
+            kin_inv = 0.0
             for i in range(u.size):
                 v[i] = (u_next[i] - u_prev[i]) * c
+                if mdiag.size:
+                    kin_inv += mdiag[i] * (u_next[i] - u[i]) * (u[i] - u_prev[i])
                 a = abs(u[i])
                 if not np.isfinite(a):
                     finite = False
@@ -143,7 +166,12 @@ def explicit_steps(n0, n1, every, dt, G, free, drive_dofs, dvals, u_prev, u, u_n
                     m = a
             f = n // every
             _record(f, u, v, F, Ek, Ee, fields, kin, ela, parallel)
-            tot[f] = _invariant_kinetic(Ek[0], Ek[1], Ek[2], Ek[3], u_prev, u, u_next, dt) + np.sum(ela[f])
+            _elastic_from_step(free, row_slice, row_w, u, gu, ela[f])
+            if mdiag.size:
+                kin_inv *= 0.5 / (dt * dt)
+            else:
+                kin_inv = _invariant_kinetic(Ek[0], Ek[1], Ek[2], Ek[3], u_prev, u, u_next, dt)
+            tot[f] = kin_inv + np.sum(ela[f])
             if (not finite) or m > blowup_limit:
                 return n, True, u_prev, u, u_next
         tmp = u_prev

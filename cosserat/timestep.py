@@ -321,6 +321,29 @@ def step_matrix(K, Minv, free, dt: float) -> sp.csr_matrix:
     return G
 
 
+def _fused_elastic(Ee, Minv, free, N: int, n_slices: int, dt: float):
+    """Split the recorder's elastic form: the rows of free dofs whose stiffness lies in one
+    slice (interior nodes, P0 θ) are recorded from the step's own G u = Δt² M⁻¹ K u (a
+    diagonal M_l only), the rest (slice-boundary nodes, walls) by the slice-split form.
+    Saves most of a matrix–vector product per frame. Returns (Ee rows left, Ef)."""
+    ptr, idx, dat, row_dof, slice_ptr = Ee
+    row_slice = np.full(free.size, -1, np.int64)
+    diag = sp.triu(Minv, 1).nnz == 0 and sp.tril(Minv, -1).nnz == 0
+    if not diag:
+        return Ee, (row_slice, np.zeros(free.size), np.zeros(free.size), np.zeros(0))
+    row_s = np.repeat(np.arange(n_slices), np.diff(slice_ptr))
+    pos = np.full(N, -1)
+    pos[free] = np.arange(free.size)
+    single = (np.bincount(row_dof, minlength=N)[row_dof] == 1) & (pos[row_dof] >= 0)
+    row_slice[pos[row_dof[single]]] = row_s[single]
+    row_w = 1.0 / (dt * dt * np.asarray(Minv.diagonal())[free])
+    B = sp.csr_matrix((dat, idx, ptr), shape=(ptr.size - 1, N))[np.where(~single)[0]]
+    rows = np.where(~single)[0]
+    sp_left = np.searchsorted(row_s[rows], np.arange(n_slices + 1)).astype(np.int64)
+    left = (B.indptr.astype(np.int64), B.indices.astype(np.int64), B.data, row_dof[rows], sp_left)
+    return left, (row_slice, row_w, np.zeros(free.size), 1.0 / np.asarray(Minv.diagonal(), float))
+
+
 def central_difference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float, t_end: float, recorder,
                        record_every: int = 1, dt_crit: float | None = None, force: bool = False, progress=None,
                        frames=None, parallel: bool | None = None) -> tuple[RunResult, Recorded]:
@@ -355,6 +378,7 @@ def central_difference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float,
     if drive.ramp_cycles > 0:
         dvals = drive._env(times)[0] * dvals
     F, Ek, Ee = recorder.compiled_ops()
+    Ee, Ef = _fused_elastic(Ee, Minv, free, N, recorder.n_slices, dt)
     ns = recorder.n_slices
     every = int(record_every)
     n_frames = (n_steps + every - 1) // every
@@ -375,7 +399,7 @@ def central_difference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float,
             frames(n * dt, u.copy())
         n1 = min(n + chunk, n_steps)
         done, blew, u_prev, u, u_next = kernels.explicit_steps(n, n1, every, dt, Gt, free, dd, dvals, u_prev, u,
-                                                               u_next, v, F, Ek, Ee, fields, kin, ela, tot, limit,
+                                                               u_next, v, F, Ek, Ee, Ef, fields, kin, ela, tot, limit,
                                                                bool(parallel))
         if progress is not None:
             progress.update(done - n)
