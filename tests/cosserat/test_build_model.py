@@ -37,8 +37,9 @@ def test_build_model_is_the_direct_construction():
     b = Model1D(MAT, 12.0, order=1, n_per_slice=nps, height=3.0)
     assert a.n_per_slice == nps and (a.K != b.K).nnz == 0 and (a.M != b.M).nnz == 0
     a = build_model(MAT, 6.0, 1.5, w, dim=2, order=2, n_per_slice=3, shape="quad")
-    b = Model2D(MAT, 6.0, 1.5, order=2, n_per_slice=3, ny=int(np.ceil(1.5 * 3)), shape="quad")
-    assert a.ny == 5 and a.shape == "quad" and (a.K != b.K).nnz == 0
+    # a uniform medium: elements 1 d_max high (cosserat.waves.default_ny)
+    b = Model2D(MAT, 6.0, 1.5, order=2, n_per_slice=3, ny=2, shape="quad")
+    assert a.ny == 2 and a.shape == "quad" and (a.K != b.K).nnz == 0
     assert build_model(MAT, 6.0, 1.5, w, dim=2, n_per_slice=3, ny=2).ny == 2
     assert build_model(MAT, 6.0, 1.5, w, dim=2, n_per_slice=3).shape == "tri"
 
