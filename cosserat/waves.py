@@ -136,9 +136,13 @@ def default_resolution(mat: Material, omega: float, order: int, per_wavelength: 
     < 0.1 %) differ by 1.4 %; at four both are within 1 %.
 
     With ``polarization`` "P" on the 1D P1 model (β = γ = 0, :func:`courant_exact`) the run is
-    d'Alembert's solution on the grid at any element size: one element per slice."""
+    d'Alembert's solution on the grid: every arrival is exact at any element size and the floor
+    goes (``lo`` = 1). The dispersion rule is kept: at Courant 1 (Δt = h/C_p) it also bounds
+    the error of the recorded, centred velocity, sinc(ΩΔt) (measured on a 6300-grain packing's
+    medium, peak kinetic energy against a P2 reference: −0.9, −1.3, −1.6, −1.9 % at 0.05, 0.1,
+    0.25, 0.5 ω* on this rule's 1, 2, 4, 8 elements per d_max; −25 % at 0.5 ω* on one)."""
     if courant_exact(mat, polarization, dim, order):
-        return 1
+        lo = 1
     W = drive_band(omega, fraction)
     cands = [(shortest_wavelength(mat, W), W), (shortest_wavelength(mat, omega), omega),
              (shortest_wavelength(mat, omega, propagating=False), None)]

@@ -105,7 +105,8 @@ def test_recorded_total_is_the_exact_invariant(pol):
 
 
 def test_default_resolution_and_2d_mesh_follow_what_the_run_needs():
-    assert default_resolution(MAT, 0.25, 1, polarization="P") == 1
+    # exact arrivals: no floor, the dispersion rule alone (1, 2, 4, 8 at 0.05 ... 0.5 omega*)
+    assert [default_resolution(MAT, w, 1, polarization="P") for w in (0.05, 0.1, 0.25, 0.5)] == [1, 2, 4, 8]
     assert default_resolution(MAT, 0.25, 1, polarization="S") == default_resolution(MAT, 0.25, 1) == 4
     assert default_resolution(MAT, 0.25, 1, polarization="P", dim=2) == 4
     m = build_model(MAT, 12.0, 6.0, 0.25, dim=2, polarization="P")
