@@ -140,7 +140,8 @@ def default_resolution(mat: Material, omega: float, order: int, per_wavelength: 
     goes (``lo`` = 1). The dispersion rule is kept: at Courant 1 (Δt = h/C_p) it also bounds
     the error of the recorded, centred velocity, sinc(ΩΔt) (measured on a 6300-grain packing's
     medium, peak kinetic energy against a P2 reference: −0.9, −1.3, −1.6, −1.9 % at 0.05, 0.1,
-    0.25, 0.5 ω* on this rule's 1, 2, 4, 8 elements per d_max; −25 % at 0.5 ω* on one)."""
+    0.25, 0.5 ω* on 1, 2, 4, 8 elements per d_max, where this rule asks 1, 2, 3, 7; −25 % at
+    0.5 ω* on one)."""
     if courant_exact(mat, polarization, dim, order):
         lo = 1
     W = drive_band(omega, fraction)
