@@ -166,7 +166,7 @@ def main(argv=None) -> int:
               f"{i.get('steps', ''):>6} {i.get('dofs', ''):>8} "
               f"{(format(i['ns_per_dof_step'], '9.1f') if 'ns_per_dof_step' in i else ''):>9} {ratio:8.3g} "
               + " ".join(bml.fmt(e[k]) for k in bml.KEYS) + f" {bml.fmt(i['error_vs_uniform_C'])}")
-    bml.figure(rows, args.out)
+    bml.figure(chart["rows"], args.out)
     print(f"wrote {args.out}/continuum_vs_dem.json, model_levels.json, model_levels.png/.pdf")
     return 0
 

@@ -391,7 +391,10 @@ def central_difference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float,
         parallel = free.size >= PARALLEL_MIN_DOFS and numba.get_num_threads() > 1
     limit = 1e4 * max(abs(drive.amplitude), 1e-300)
     res = RunResult(steps=0, dt=dt)
-    chunk = every if frames is not None else every * max(1, -(-n_steps // (50 * every)))
+    # at most 50 kernel calls (progress, interrupts), each of at least ~2e6 dof-steps: a call
+    # costs tens of µs, a whole 1D run a few ms
+    per = max(-(-n_steps // 50), -(-2_000_000 // max(1, free.size)))
+    chunk = every if frames is not None else every * max(1, -(-per // every))
     t0, c0 = _time.perf_counter(), _time.process_time()
     n = 0
     while n < n_steps:
