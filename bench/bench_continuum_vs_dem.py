@@ -1,7 +1,7 @@
 """The continuum levels against the DEM they reduce: one sample, the same drives, one run.
 
     python bench/bench_continuum_vs_dem.py PACK.h5 MODULI.json [--omega 0.05,0.1,0.25,0.5]
-                                           [--omega-2d 0.25] [--out DIR] [--threads 2]
+                                           [--omega-2d 0.25] [--elements-2d N] [--out DIR] [--threads 2]
 
 PACK.h5 a packing (``python -m dem pack``), MODULI.json its moduli record (``python -m dem
 moduli PACK.h5 --out MODULI.json``). For both polarizations and each ω: the DEM (linear,
@@ -39,7 +39,7 @@ sys.path.insert(0, os.path.dirname(HERE))
 import bench_model_levels as bml  # noqa: E402
 
 
-def run_level(level, pol, omega, pack, moduli, order):
+def run_level(level, pol, omega, pack, moduli, order, n2d=None):
     from compare.select import classical_velocity, cosserat_velocity
 
     mat, setup, setup_s, L, H = bml._inputs(pack, moduli)
@@ -65,7 +65,7 @@ def run_level(level, pol, omega, pack, moduli, order):
         from cosserat.waves import build_model, default_resolution, run_waves
 
         dim = 1 if level == "fem1d" else 2
-        nps = default_resolution(mat, omega, order, polarization=pol, dim=dim)
+        nps = default_resolution(mat, omega, order, polarization=pol, dim=dim) if dim == 1 or not n2d else n2d
         # fem2d: the default mesh (uniform medium: h_y = 1 d_max); fem2d_square: h_y = h_x,
         # the mesh a moduli field needs, on the same medium
         ny = int(math.ceil(H * nps - 1e-9)) if level == "fem2d_square" else None
@@ -98,6 +98,8 @@ def main(argv=None) -> int:
     ap.add_argument("--omega", default="0.05,0.1,0.25,0.5")
     ap.add_argument("--omega-2d", default="0.25")
     ap.add_argument("--order", type=int, default=1, choices=[1, 2])
+    ap.add_argument("--elements-2d", type=int, default=None,
+                    help="elements per d_max of the 2D FE (default: cosserat.waves.default_resolution)")
     ap.add_argument("--threads", type=int, default=None, help="numba threads (default: all)")
     args = ap.parse_args(argv)
     if args.threads:
@@ -118,7 +120,7 @@ def main(argv=None) -> int:
         for w in omegas:
             levels = ["classical", "cosserat", "fem1d"] + (["fem2d", "fem2d_square"] if w in om2 else []) + ["dem"]
             for lv in levels:
-                r = run_level(lv, pol, w, pack, moduli, args.order)
+                r = run_level(lv, pol, w, pack, moduli, args.order, args.elements_2d)
                 res.append(r)
                 print(f"  {pol} {w:g} {lv}: {r['cost_s']:.3g} s", flush=True)
     wall = time.perf_counter() - t0
