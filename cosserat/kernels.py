@@ -133,14 +133,16 @@ def explicit_steps(n0, n1, every, dt, G, free, drive_dofs, dvals, u_prev, u, u_n
     state after the call is in the returned order). Frame n // every is recorded at each
     n % every == 0 from (t_n, u^n, v^n = (u^{n+1} − u^{n−1}) / 2Δt), with ``tot`` the scheme's
     exact invariant ½ v₊ᵀ M v₋ + ½ u^nᵀ K u^n (constant while the walls rest). ``Ef`` = (row_slice,
-    row_w, gu, mdiag): the elastic energy of the free dofs whose stiffness row lies in one slice
+    row_w, gu, mdiag, active): the elastic energy of the free dofs whose stiffness row lies in one slice
     comes from the step's own G u^n (``Ee`` then holds the other rows only; row_slice all −1
     when unused), and with a diagonal lumped mass ``mdiag`` (empty otherwise) the kinetic
-    part of the invariant comes from the velocity loop; a frame with
+    part of the invariant comes from the velocity loop; ``active``: the free and driven dofs
+    (every other dof is held at exactly 0, and the recorder's forms hold no entry of it); a
+    frame with
     max|u^n| > blowup_limit or a non-finite value stops the run.
     Returns (last step done + 1 or the blow-up step, blew_up, u_prev, u, u_next)."""
     ptr, idx, dat = G
-    row_slice, row_w, gu, mdiag = Ef
+    row_slice, row_w, gu, mdiag, active = Ef
     for n in range(n0, n1):
         rec = n % every == 0
         if parallel:
@@ -155,7 +157,8 @@ def explicit_steps(n0, n1, every, dt, G, free, drive_dofs, dvals, u_prev, u, u_n
             m = 0.0
             finite = True
             kin_inv = 0.0
-            for i in range(u.size):
+            for q in range(active.size):
+                i = active[q]
                 v[i] = (u_next[i] - u_prev[i]) * c
                 if mdiag.size:
                     kin_inv += mdiag[i] * (u_next[i] - u[i]) * (u[i] - u_prev[i])

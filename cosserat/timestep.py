@@ -321,6 +321,27 @@ def step_matrix(K, Minv, free, dt: float) -> sp.csr_matrix:
     return G
 
 
+def _prune(form, active, N: int, n_slices):
+    """A recorder form (F: (indptr, indices, data); a slice-split form: plus row_dof and
+    slice_ptr) without the entries and rows of the dofs held at exactly zero (walls, inert
+    dofs): they add exact zeros, so the frames are unchanged and cheaper."""
+    on = np.zeros(N, bool)
+    on[active] = True
+    ptr, idx, dat = form[:3]
+    A = sp.csr_matrix((dat, idx, ptr), shape=(ptr.size - 1, N))
+    A = (A @ sp.diags(on.astype(float))).tocsr()
+    A.eliminate_zeros()
+    A.sort_indices()
+    if n_slices is None:
+        return (A.indptr.astype(np.int64), A.indices.astype(np.int64), A.data)
+    row_dof, slice_ptr = form[3], form[4]
+    rows = np.where(on[row_dof])[0]
+    row_s = np.repeat(np.arange(n_slices), np.diff(slice_ptr))[rows]
+    A = A[rows]
+    sp_new = np.searchsorted(row_s, np.arange(n_slices + 1)).astype(np.int64)
+    return (A.indptr.astype(np.int64), A.indices.astype(np.int64), A.data, row_dof[rows], sp_new)
+
+
 def _fused_elastic(Ee, Minv, free, N: int, n_slices: int, dt: float):
     """Split the recorder's elastic form: the rows of free dofs whose stiffness lies in one
     slice (interior nodes, P0 θ) are recorded from the step's own G u = Δt² M⁻¹ K u (a
@@ -378,7 +399,11 @@ def central_difference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float,
     if drive.ramp_cycles > 0:
         dvals = drive._env(times)[0] * dvals
     F, Ek, Ee = recorder.compiled_ops()
+    active = np.union1d(free, dd).astype(np.int64)
+    F, Ek, Ee = _prune(F, active, N, None), _prune(Ek, active, N, recorder.n_slices), \
+        _prune(Ee, active, N, recorder.n_slices)
     Ee, Ef = _fused_elastic(Ee, Minv, free, N, recorder.n_slices, dt)
+    Ef = Ef + (active,)
     ns = recorder.n_slices
     every = int(record_every)
     n_frames = (n_steps + every - 1) // every
