@@ -18,8 +18,10 @@ Defaults (documented choices, each overridable):
   drive carries, at the upper edge of the band that holds 90 % of its energy (2.42 ω for
   the one-period drive), with the fewest elements per wavelength that keep the FE
   dispersion (lumped mass) within 1 % of the analytic one there; at least four elements
-  per slice (d_max: the arrival thresholds see the drive's front), at most 32;
-* explicit step 0.9 Δt_c (exact in 1D; in 2D 0.9 × the safe Gershgorin bound (cfl_bound) unless a
+  per slice (d_max: the arrival thresholds see the drive's front), at most 32 (a 1D P drive,
+  exact at Courant 1: no floor);
+* dofs the drive cannot reach held at zero (:func:`inert_dofs`); explicit step h/C_p for one
+  classical wave on the 1D P1 mesh (:func:`courant_step`), else 0.9 Δt_c (exact in 1D; in 2D 0.9 × the safe Gershgorin bound (cfl_bound) unless a
   larger step is requested, which is then checked against the exact limit); Newmark step = min(explicit default, T/40);
 * output every dt_out = min(0.5, T/40) t0 (at most 4000 frames).
 """
