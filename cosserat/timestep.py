@@ -12,8 +12,12 @@ For a mode of frequency ω the amplification factors z solve z² − (2 − ω²
 ω_max² = λ_max(M_l⁻¹ K_II), computed here with ARPACK (``eigsh``) on the symmetrized
 M_l^{-1/2} K_II M_l^{-1/2} (M_l is diagonal, or block diagonal for a discontinuous θ,
 whose Cholesky factor is used). Above Δt_c the highest mode grows by |z| per step.
-Conserved (shadow) energy: ½ v_{n+½}ᵀ M v_{n+½} + ½ u_{n+1}ᵀ K u_n; the recorded
-E_n = ½ v_nᵀ M v_n + ½ u_nᵀ K u_n (v_n centred) oscillates by O((ωΔt)²), no drift.
+Exactly conserved while the walls rest: E_n = ½ v_{n+½}ᵀ M v_{n−½} + ½ u_nᵀ K u_n (with
+M(v_{n+½} − v_{n−½}) = −Δt K u_n, E_{n+1} − E_n = −½(u_{n+1} − u_n)ᵀK(u_{n+1} + u_n) +
+½(u_{n+1}ᵀKu_{n+1} − u_nᵀKu_n) = 0 for symmetric K); it is the recorded total. The slice
+energies use the centred v_n, ½ v_nᵀ M v_n + ½ u_nᵀ K u_n, whose sum oscillates by
+O((ωΔt)²) about it (most at the Courant-1 step of a classical wave, ωΔt → 2 for the
+shortest waves).
 
 Implicit Newmark, average acceleration (β = 1/4, γ = 1/2), unconditionally stable and
 exactly energy conserving for the free linear system (its amplification matrix is a
@@ -186,6 +190,30 @@ def cfl_bound(K: sp.spmatrix, Minv: sp.spmatrix, free: np.ndarray) -> float:
     return 2.0 / math.sqrt(nrm)
 
 
+def short_column_mass(K: sp.spmatrix, m: np.ndarray, short: np.ndarray, groups) -> np.ndarray:
+    """Diagonal lumped masses ``m`` with those of the dofs marked ``short`` (the last, shorter
+    element column of a mesh whose edges lie on the slice boundaries: the sample's length is
+    rarely a whole number of elements) raised so that none of them has a larger Gershgorin
+    frequency Σ_j |K_ij| / m_i than the largest of the other dofs of its field (``groups``:
+    index arrays of u_x, u_y, θ). A column of width w ≪ h would otherwise set the explicit step
+    (its local frequency grows as h/w) and keep the uniform mesh from its own limit, at which
+    a classical wave is stepped exactly (Courant number 1). The stiffness, the other masses
+    and the energy bookkeeping (½ vᵀ M_l v) are unchanged; the column, at the fixed wall, is
+    reached at the end of the run, and its heavier nodes shift the far wall's reflection by
+    less than one step. Returns the new masses."""
+    g = np.asarray(abs(K).sum(axis=1)).ravel() / m
+    out = np.array(m, float)
+    for grp in groups:
+        grp = np.asarray(grp, int)
+        sel = short[grp]
+        if not sel.any() or sel.all():
+            continue
+        ref = float(np.max(g[grp[~sel]]))
+        idx = grp[sel]
+        out[idx] *= np.maximum(1.0, g[idx] / ref)
+    return out
+
+
 @dataclass
 class RunResult:
     steps: int
@@ -209,10 +237,12 @@ def aligned_step(dt: float, drive: Drive) -> float:
 
 def central_difference_reference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float, t_end: float,
                        record, record_every: int = 1, dt_crit: float | None = None, force: bool = False,
-                       progress=None) -> RunResult:
+                       progress=None, M_lumped=None) -> RunResult:
     """Explicit central differences, one Python iteration per step: the reference that
     :func:`central_difference` (compiled) is tested against. ``Minv``: inverse lumped mass
-    (sparse). ``record(t, u, v)`` is called every ``record_every`` steps (v centred). Refuses Δt > Δt_c unless ``force``;
+    (sparse). ``record(t, u, v, E)`` is called every ``record_every`` steps (v centred; E the
+    scheme's exact invariant ½ v₊ᵀ M_l v₋ + ½ uᵀ K u, v± the one-sided velocities, constant
+    while the walls rest; ``M_lumped``: M_l, by default the inverse of ``Minv``). Refuses Δt > Δt_c unless ``force``;
     a forced unstable run stops at the blow-up (|u| > 10⁴ A or non-finite) and is reported."""
     import time as _time
 
@@ -227,6 +257,7 @@ def central_difference_reference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, 
     K = K.tocsr()
     MinvI = Minv[free][:, free].tocsr()
     KI = K[free]  # rows of free dofs, all columns
+    M_l = spla.inv(Minv.tocsc()).tocsr() if M_lumped is None else M_lumped
     n_steps = int(math.ceil(t_end / dt - 1e-9))
     u_prev = np.zeros(N)
     u = np.zeros(N)
@@ -243,7 +274,8 @@ def central_difference_reference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, 
         u_next[dd] = drive.value(t1)
         if n % record_every == 0:
             v = (u_next - u_prev) / (2 * dt)
-            record(n * dt, u, v)
+            vp, vm = (u_next - u) / dt, (u - u_prev) / dt
+            record(n * dt, u, v, 0.5 * vp @ (M_l @ vm) + 0.5 * u @ (K @ u))
             if _blowup(u, drive.amplitude):
                 res.blew_up = True
                 res.blowup_time = n * dt
@@ -272,10 +304,11 @@ class Recorded:
     theta: np.ndarray
     kinetic: np.ndarray
     elastic: np.ndarray
+    total: np.ndarray  # the scheme's invariant ½ v₊ᵀ M v₋ + ½ uᵀ K u [K_N d_max²] (n_frames,)
 
     def arrays(self) -> dict:
         return {"time": self.time, "ux": self.ux, "uy": self.uy, "theta": self.theta, "kinetic": self.kinetic,
-                "elastic": self.elastic, "total": self.kinetic.sum(axis=1) + self.elastic.sum(axis=1)}
+                "elastic": self.elastic, "total": self.total}
 
 
 def step_matrix(K, Minv, free, dt: float) -> sp.csr_matrix:
@@ -286,6 +319,50 @@ def step_matrix(K, Minv, free, dt: float) -> sp.csr_matrix:
     G.sum_duplicates()
     G.sort_indices()
     return G
+
+
+def _prune(form, active, N: int, n_slices):
+    """A recorder form (F: (indptr, indices, data); a slice-split form: plus row_dof and
+    slice_ptr) without the entries and rows of the dofs held at exactly zero (walls, inert
+    dofs): they add exact zeros, so the frames are unchanged and cheaper."""
+    on = np.zeros(N, bool)
+    on[active] = True
+    ptr, idx, dat = form[:3]
+    A = sp.csr_matrix((dat, idx, ptr), shape=(ptr.size - 1, N))
+    A = (A @ sp.diags(on.astype(float))).tocsr()
+    A.eliminate_zeros()
+    A.sort_indices()
+    if n_slices is None:
+        return (A.indptr.astype(np.int64), A.indices.astype(np.int64), A.data)
+    row_dof, slice_ptr = form[3], form[4]
+    rows = np.where(on[row_dof])[0]
+    row_s = np.repeat(np.arange(n_slices), np.diff(slice_ptr))[rows]
+    A = A[rows]
+    sp_new = np.searchsorted(row_s, np.arange(n_slices + 1)).astype(np.int64)
+    return (A.indptr.astype(np.int64), A.indices.astype(np.int64), A.data, row_dof[rows], sp_new)
+
+
+def _fused_elastic(Ee, Minv, free, N: int, n_slices: int, dt: float):
+    """Split the recorder's elastic form: the rows of free dofs whose stiffness lies in one
+    slice (interior nodes, P0 θ) are recorded from the step's own G u = Δt² M⁻¹ K u (a
+    diagonal M_l only), the rest (slice-boundary nodes, walls) by the slice-split form.
+    Saves most of a matrix–vector product per frame. Returns (Ee rows left, Ef)."""
+    ptr, idx, dat, row_dof, slice_ptr = Ee
+    row_slice = np.full(free.size, -1, np.int64)
+    diag = sp.triu(Minv, 1).nnz == 0 and sp.tril(Minv, -1).nnz == 0
+    if not diag:
+        return Ee, (row_slice, np.zeros(free.size), np.zeros(free.size), np.zeros(0))
+    row_s = np.repeat(np.arange(n_slices), np.diff(slice_ptr))
+    pos = np.full(N, -1)
+    pos[free] = np.arange(free.size)
+    single = (np.bincount(row_dof, minlength=N)[row_dof] == 1) & (pos[row_dof] >= 0)
+    row_slice[pos[row_dof[single]]] = row_s[single]
+    row_w = 1.0 / (dt * dt * np.asarray(Minv.diagonal())[free])
+    B = sp.csr_matrix((dat, idx, ptr), shape=(ptr.size - 1, N))[np.where(~single)[0]]
+    rows = np.where(~single)[0]
+    sp_left = np.searchsorted(row_s[rows], np.arange(n_slices + 1)).astype(np.int64)
+    left = (B.indptr.astype(np.int64), B.indices.astype(np.int64), B.data, row_dof[rows], sp_left)
+    return left, (row_slice, row_w, np.zeros(free.size), 1.0 / np.asarray(Minv.diagonal(), float))
 
 
 def central_difference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float, t_end: float, recorder,
@@ -322,18 +399,27 @@ def central_difference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float,
     if drive.ramp_cycles > 0:
         dvals = drive._env(times)[0] * dvals
     F, Ek, Ee = recorder.compiled_ops()
+    active = np.union1d(free, dd).astype(np.int64)
+    F, Ek, Ee = _prune(F, active, N, None), _prune(Ek, active, N, recorder.n_slices), \
+        _prune(Ee, active, N, recorder.n_slices)
+    Ee, Ef = _fused_elastic(Ee, Minv, free, N, recorder.n_slices, dt)
+    Ef = Ef + (active,)
     ns = recorder.n_slices
     every = int(record_every)
     n_frames = (n_steps + every - 1) // every
     fields = np.zeros((n_frames, 3 * ns))
     kin = np.zeros((n_frames, ns))
     ela = np.zeros((n_frames, ns))
+    tot = np.zeros(n_frames)
     u_prev, u, u_next, v = (np.zeros(N) for _ in range(4))
     if parallel is None:
         parallel = free.size >= PARALLEL_MIN_DOFS and numba.get_num_threads() > 1
     limit = 1e4 * max(abs(drive.amplitude), 1e-300)
     res = RunResult(steps=0, dt=dt)
-    chunk = every if frames is not None else every * max(1, -(-n_steps // (50 * every)))
+    # at most 50 kernel calls (progress, interrupts), each of at least ~2e6 dof-steps: a call
+    # costs tens of µs, a whole 1D run a few ms
+    per = max(-(-n_steps // 50), -(-2_000_000 // max(1, free.size)))
+    chunk = every if frames is not None else every * max(1, -(-per // every))
     t0, c0 = _time.perf_counter(), _time.process_time()
     n = 0
     while n < n_steps:
@@ -341,7 +427,7 @@ def central_difference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float,
             frames(n * dt, u.copy())
         n1 = min(n + chunk, n_steps)
         done, blew, u_prev, u, u_next = kernels.explicit_steps(n, n1, every, dt, Gt, free, dd, dvals, u_prev, u,
-                                                               u_next, v, F, Ek, Ee, fields, kin, ela, limit,
+                                                               u_next, v, F, Ek, Ee, Ef, fields, kin, ela, tot, limit,
                                                                bool(parallel))
         if progress is not None:
             progress.update(done - n)
@@ -354,7 +440,7 @@ def central_difference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float,
     nf = (n // every + 1) if res.blew_up else n_frames
     t = np.arange(nf) * every * dt
     rec = Recorded(time=t, ux=fields[:nf, :ns], uy=fields[:nf, ns:2 * ns], theta=fields[:nf, 2 * ns:],
-                   kinetic=kin[:nf], elastic=ela[:nf])
+                   kinetic=kin[:nf], elastic=ela[:nf], total=tot[:nf])
     return res, rec
 
 
