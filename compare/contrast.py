@@ -39,6 +39,7 @@ import numpy as np
 from cosserat.material import Material
 from powderwaves import observables as obs
 from powderwaves.errors import InputError
+from powderwaves.style import mark_missing
 
 from .media import CLASSICAL_ALPHA, COLORS, fitted_material  # noqa: F401 - one vocabulary (compare.media)
 from .media import material as medium_material
@@ -266,11 +267,9 @@ class Contrast:
             c = COLORS.get(name, None)
             style = dict(marker="o", ms=4, ls="-" if name != "dem" else "none")
             ax.plot(th, v, color=c, label="DEM" if name == "dem" else name, **style)
-            miss = ~np.isfinite(v)
-            if miss.any():
-                # one row per series on the lower axis, so that coinciding misses stay visible
-                ax.plot(th[miss], np.full(miss.sum(), 0.03 + 0.05 * i), marker="v", mfc="none", ls="none", color=c,
-                        transform=ax.get_xaxis_transform(), clip_on=False)
+            # one row per series on the lower axis, so that coinciding misses stay visible; one legend
+            # entry for all (save_figures)
+            mark_missing(ax, th, v, label="_nolegend_", color=c, marker="v", edge=0.03 + 0.05 * i)
         ax.set_xscale("log")
         ax.set_xlabel(r"threshold / drive amplitude")
         lab = r"$C_p$" if row["polarization"] == "P" else r"$C_s$"
@@ -334,10 +333,7 @@ class Contrast:
                         c = COLORS.get(name)
                         a.plot(w, v, marker="o", ms=4, color=c, ls="none" if name == "dem" else "-",
                                label="DEM" if name == "dem" else name)
-                        miss = ~np.isfinite(v)
-                        if miss.any():
-                            a.plot(w[miss], np.full(miss.sum(), 0.03 + 0.05 * n_s), marker="v", mfc="none", ls="none", color=c,
-                                   transform=a.get_xaxis_transform(), clip_on=False)
+                        mark_missing(a, w, v, label="_nolegend_", color=c, marker="v", edge=0.03 + 0.05 * n_s)
                     a.set_xscale("log")
                     if len(w) > 1:  # only the swept ω labelled: the log axis's minor labels overlap
                         from matplotlib.ticker import FixedLocator, NullFormatter, NullLocator
