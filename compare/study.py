@@ -170,7 +170,7 @@ def run_study(scene, out: str, runner=None, dry_run: bool = False, progress_disa
     the hits and misses found before the run (a miss is computed). ``runner``: the sweep
     runner (signature of :func:`run_items`; default serial)."""
     from powderwaves.files import check_out
-    from powderwaves.progress import progress, warn
+    from powderwaves.progress import progress
 
     check_out(out, folder=True)
     pl = plan(scene, out)
@@ -193,13 +193,7 @@ def run_study(scene, out: str, runner=None, dry_run: bool = False, progress_disa
             return r
 
         packs = stage("packing", lambda: {s: _cached(e, compute_packing) for s, e in pl.packing.items()})
-        bad = [s for s, r in packs.items() if not r["summary"]["converged"]]
-        if bad:
-            msg = f"packing of sample(s) {', '.join(map(str, bad))} ended unconverged at the step cap"
-            if not scene.study.accept_unconverged:
-                raise Unconverged(msg + " (kept in the cache; [study] accept_unconverged = true or "
-                                        "--accept-unconverged uses it)")
-            warn(msg + " (accepted)")
+        _check_converged(scene, packs)
         pfile = {s: pl.packing[s].path(packs[s]["file"]) for s in packs}
         mods = stage("moduli", lambda: {s: _cached(e, lambda en, s=s: compute_moduli(en, pfile[s]))
                                         for s, e in pl.moduli.items()})
@@ -209,21 +203,7 @@ def run_study(scene, out: str, runner=None, dry_run: bool = False, progress_disa
         stage("waves", lambda: runner(wave_item, items, desc="DEM waves"))
         stage("dispersion", lambda: {s: _cached(e, lambda en, s=s: compute_dispersion(en, pfile[s]))
                                      for s, e in pl.dispersion.items()})
-
-        def fit():
-            import pickle
-
-            def disps():
-                out = []
-                for e in pl.dispersion.values():
-                    with open(e.path("dispersion.pkl"), "rb") as f:
-                        out.append(pickle.load(f).as_dict(maps=False))
-                return out
-
-            return {k: _cached(e, lambda en: compute_fit(en, disps(), mfile[ex.samples[0]]))
-                    for k, e in pl.fit.items()}
-
-        fits = stage("fit", fit)
+        fits = stage("fit", lambda: _fit_stage(pl, mfile[ex.samples[0]]))
         fit_file = None
         if "all" in fits and "file" in fits["all"]:
             fit_file = pl.fit["all"].path("fit.json")
@@ -233,10 +213,7 @@ def run_study(scene, out: str, runner=None, dry_run: bool = False, progress_disa
         citems = [{"entry": _spec(e), "moduli": mfile[k[1]], "fit": fit_file,
                    "label": f"{k[0]} sample {k[1]} {k[2]} ω={k[3]:g}"} for k, e in pl.continuum.items()]
         stage("continuum", lambda: runner(continuum_item, citems, desc="continuum"))
-        stage("contrast", lambda: {s: _cached(e, lambda en, s=s: compute_contrast(
-            en, [pl.waves[(s, p, w)].path("waves.h5") for p in ex.polarizations for w in ex.omegas], mfile[s],
-            {m: [pl.continuum[(m, s, p, w)].path("waves.h5") for p in ex.polarizations for w in ex.omegas]
-             for m in scene.models})) for s, e in pl.contrast.items()})
+        stage("contrast", lambda: _contrast_stage(scene, pl, mfile))
 
         def report():
             from compare.report import build_report
@@ -249,6 +226,47 @@ def run_study(scene, out: str, runner=None, dry_run: bool = False, progress_disa
     return {"out": os.path.abspath(out), "report": os.path.join(os.path.abspath(out), "report.html"),
             "results": os.path.join(os.path.abspath(out), "results.json"), "stages": stages,
             "samples": ex.samples, "models": scene.models}
+
+
+def _check_converged(scene, packs) -> None:
+    """Refuse (Unconverged) the packings that ended at the step cap unless the scene accepts
+    them ([study] accept_unconverged), then with a warning."""
+    from powderwaves.progress import warn
+
+    bad = [s for s, r in packs.items() if not r["summary"]["converged"]]
+    if bad:
+        msg = f"packing of sample(s) {', '.join(map(str, bad))} ended unconverged at the step cap"
+        if not scene.study.accept_unconverged:
+            raise Unconverged(msg + " (kept in the cache; [study] accept_unconverged = true or "
+                                    "--accept-unconverged uses it)")
+        warn(msg + " (accepted)")
+
+
+def _fit_stage(pl, moduli_file) -> dict:
+    """The fit entries, each fitted to every sample's dispersion (read only on a cache miss)."""
+    import pickle
+
+    def disps():
+        out = []
+        for e in pl.dispersion.values():
+            with open(e.path("dispersion.pkl"), "rb") as f:
+                out.append(pickle.load(f).as_dict(maps=False))
+        return out
+
+    return {k: _cached(e, lambda en: compute_fit(en, disps(), moduli_file)) for k, e in pl.fit.items()}
+
+
+def _contrast_stage(scene, pl, mfile) -> dict:
+    """Each sample's contrast entry: its DEM runs against each continuum medium's runs."""
+    ex = scene.experiment
+
+    def runs(s, m=None):
+        return [(pl.waves[(s, p, w)] if m is None else pl.continuum[(m, s, p, w)]).path("waves.h5")
+                for p in ex.polarizations for w in ex.omegas]
+
+    return {s: _cached(e, lambda en, s=s: compute_contrast(en, runs(s), mfile[s],
+                                                           {m: runs(s, m) for m in scene.models}))
+            for s, e in pl.contrast.items()}
 
 
 def _spec(e: Entry) -> dict:
