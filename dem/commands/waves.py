@@ -64,20 +64,56 @@ def _summary(r, near_wall: float) -> dict:
     return s
 
 
+def _settings(args, safety: float) -> dict:
+    """What a run of the sweep depends on: a partial file is resumed only with the same."""
+    import os
+
+    return {"packing": os.path.abspath(str(args.packing)), "amplitude": args.amplitude, "t_end": args.t_end,
+            "dt": args.dt, "safety": safety, "wall_width": args.wall_width, "records": args.records,
+            "geometric": bool(args.geometric)}
+
+
+def _resumed(args, partial: str, settings: dict) -> dict:
+    """(polarization, ω) → run of the partial file, with --resume and the same settings; else {}."""
+    import os
+
+    from powderwaves.wavefile import read_waves
+
+    if not (args.resume and os.path.exists(partial)):
+        return {}
+    pattrs, pruns = read_waves(partial)
+    if pattrs.get("config", {}).get("settings") != settings:
+        return {}
+    return {(r.polarization, float(r.omega)): r for r in pruns}
+
+
+def _config(args, pols, omegas, safety, setup, mod, settings) -> dict:
+    """The resolved configuration written into the waves file."""
+    return {
+        "packing": str(args.packing), "polarizations": pols, "omegas": omegas, "amplitude": args.amplitude,
+        "t_end": args.t_end, "dt": args.dt, "safety": safety, "force_dt": bool(args.force_dt),
+        "wall_width": args.wall_width, "records": args.records, "geometric": bool(args.geometric),
+        "slice_width": setup.slice_width, "Cp_static": mod["Cp"], "Cs_static": mod["Cs"], "C11": mod["C11"],
+        "G": mod["G"], "rho": mod["rho"], "Kn": setup.net.Kn, "Kt": setup.net.Kt, "n_grains": setup.net.n,
+        "n_contacts_cut_seam": setup.net.info.get("n_cut_seam", 0), "floppy": setup.floppy,
+        "integrator": "leapfrog (velocity Verlet), undamped, linear", "settings": settings,
+    }
+
+
 def run(args):
+    import os
+    import sys
     import time
 
-    from powderwaves import units
-    from powderwaves.cli import emit_json
-    from powderwaves.progress import progress
-    from powderwaves.wavefile import write_waves
     from dem import waves
     from dem.io import read_packing
     from dem.moduli import compute_moduli
-
-    from powderwaves.cli import interrupt_hint, resume_hint
+    from powderwaves import units
+    from powderwaves.cli import emit_json, interrupt_hint, resume_hint
     from powderwaves.files import check_out
     from powderwaves.inputs import expect
+    from powderwaves.progress import progress
+    from powderwaves.wavefile import write_waves
 
     check_out(args.out)
     expect(args.packing, "packing")
@@ -91,19 +127,9 @@ def run(args):
     cp = mod["Cp"]
     runs, results = [], []
     t0 = time.perf_counter()
-    import os
-
-    from powderwaves.wavefile import read_waves
-
     partial = str(args.out) + ".partial.h5"
-    settings = {"packing": os.path.abspath(str(args.packing)), "amplitude": args.amplitude, "t_end": args.t_end,
-                "dt": args.dt, "safety": safety, "wall_width": args.wall_width, "records": args.records,
-                "geometric": bool(args.geometric)}
-    done = {}
-    if args.resume and os.path.exists(partial):
-        pattrs, pruns = read_waves(partial)
-        if pattrs.get("config", {}).get("settings") == settings:
-            done = {(r.polarization, float(r.omega)): r for r in pruns}
+    settings = _settings(args, safety)
+    done = _resumed(args, partial, settings)
     bar = progress(total=len(pols) * len(omegas), desc="waves")
     for p in pols:
         sysm = setup.system(p)
@@ -120,15 +146,7 @@ def run(args):
             bar.set_postfix_str(f"{p} omega={w:g}")
             bar.update(1)
     bar.close()
-    config = {
-        "packing": str(args.packing), "polarizations": pols, "omegas": omegas, "amplitude": args.amplitude,
-        "t_end": args.t_end, "dt": args.dt, "safety": safety, "force_dt": bool(args.force_dt),
-        "wall_width": args.wall_width, "records": args.records, "geometric": bool(args.geometric),
-        "slice_width": setup.slice_width, "Cp_static": cp, "Cs_static": mod["Cs"], "C11": mod["C11"], "G": mod["G"],
-        "rho": mod["rho"], "Kn": setup.net.Kn, "Kt": setup.net.Kt, "n_grains": setup.net.n,
-        "n_contacts_cut_seam": setup.net.info.get("n_cut_seam", 0), "floppy": setup.floppy,
-        "integrator": "leapfrog (velocity Verlet), undamped, linear", "settings": settings,
-    }
+    config = _config(args, pols, omegas, safety, setup, mod, settings)
     write_waves(args.out, runs, model="dem-linear", config=config, source=str(args.packing))
     if os.path.exists(partial):
         os.remove(partial)
@@ -137,7 +155,6 @@ def run(args):
            "wall_seconds": wall, "results": results,
            "units": units.DEM_WAVES}
     if any(r["blew_up"] for r in results):
-        import sys
         print("warning: a run blew up (time step above the stable limit)", file=sys.stderr)
     if args.json:
         emit_json(out)
