@@ -185,7 +185,7 @@ def run_study(scene, out: str, runner=None, dry_run: bool = False, progress_disa
     the hits and misses found before the run (a miss is computed). ``runner``: the sweep
     runner (signature of :func:`run_items`; default serial)."""
     from powderwaves.files import check_out
-    from powderwaves.progress import progress, warn
+    from powderwaves.progress import progress
 
     check_out(out, folder=True)
     pl = plan(scene, out)
@@ -209,42 +209,16 @@ def run_study(scene, out: str, runner=None, dry_run: bool = False, progress_disa
 
         # the samples' packings, moduli and dispersions are independent: they go through the
         # sweep runner as the wave runs do (on a LocalCluster, one sample per worker)
-        def per_sample(fn, entries, desc, **files):
-            seeds = list(entries)
-            items = [dict({"entry": _spec(entries[s]), "label": f"sample {s}"}, **{k: f[s] for k, f in files.items()})
-                     for s in seeds]
-            return dict(zip(seeds, runner(fn, items, desc=desc)))
-
-        packs = stage("packing", lambda: per_sample(packing_item, pl.packing, "packings"))
-        bad = [s for s, r in packs.items() if not r["summary"]["converged"]]
-        if bad:
-            msg = f"packing of sample(s) {', '.join(map(str, bad))} ended unconverged at the step cap"
-            if not scene.study.accept_unconverged:
-                raise Unconverged(msg + " (kept in the cache; [study] accept_unconverged = true or "
-                                        "--accept-unconverged uses it)")
-            warn(msg + " (accepted)")
+        packs = stage("packing", lambda: _per_sample(runner, packing_item, pl.packing, "packings"))
+        _check_converged(scene, packs)
         pfile = {s: pl.packing[s].path(packs[s]["file"]) for s in packs}
-        mods = stage("moduli", lambda: per_sample(moduli_item, pl.moduli, "moduli", packing=pfile))
+        mods = stage("moduli", lambda: _per_sample(runner, moduli_item, pl.moduli, "moduli", packing=pfile))
         mfile = {s: pl.moduli[s].path("moduli.json") for s in mods}
         items = [{"entry": _spec(e), "packing": pfile[k[0]], "moduli": mfile[k[0]],
                   "label": f"sample {k[0]} {k[1]} ω={k[2]:g}"} for k, e in pl.waves.items()]
         stage("waves", lambda: runner(wave_item, items, desc="DEM waves"))
-        stage("dispersion", lambda: per_sample(dispersion_item, pl.dispersion, "dispersion", packing=pfile))
-
-        def fit():
-            import pickle
-
-            def disps():
-                out = []
-                for e in pl.dispersion.values():
-                    with open(e.path("dispersion.pkl"), "rb") as f:
-                        out.append(pickle.load(f).as_dict(maps=False))
-                return out
-
-            return {k: _cached(e, lambda en: compute_fit(en, disps(), mfile[ex.samples[0]]))
-                    for k, e in pl.fit.items()}
-
-        fits = stage("fit", fit)
+        stage("dispersion", lambda: _per_sample(runner, dispersion_item, pl.dispersion, "dispersion", packing=pfile))
+        fits = stage("fit", lambda: _fit_stage(pl, mfile[ex.samples[0]]))
         fit_file = None
         if "all" in fits and "file" in fits["all"]:
             fit_file = pl.fit["all"].path("fit.json")
@@ -254,10 +228,7 @@ def run_study(scene, out: str, runner=None, dry_run: bool = False, progress_disa
         citems = [{"entry": _spec(e), "moduli": mfile[k[1]], "fit": fit_file,
                    "label": f"{k[0]} sample {k[1]} {k[2]} ω={k[3]:g}"} for k, e in pl.continuum.items()]
         stage("continuum", lambda: runner(continuum_item, citems, desc="continuum"))
-        stage("contrast", lambda: {s: _cached(e, lambda en, s=s: compute_contrast(
-            en, [pl.waves[(s, p, w)].path("waves.h5") for p in ex.polarizations for w in ex.omegas], mfile[s],
-            {m: [pl.continuum[(m, s, p, w)].path("waves.h5") for p in ex.polarizations for w in ex.omegas]
-             for m in scene.models})) for s, e in pl.contrast.items()})
+        stage("contrast", lambda: _contrast_stage(scene, pl, mfile))
 
         def report():
             from compare.report import build_report
@@ -270,6 +241,56 @@ def run_study(scene, out: str, runner=None, dry_run: bool = False, progress_disa
     return {"out": os.path.abspath(out), "report": os.path.join(os.path.abspath(out), "report.html"),
             "results": os.path.join(os.path.abspath(out), "results.json"), "stages": stages,
             "samples": ex.samples, "models": scene.models}
+
+
+def _per_sample(runner, fn, entries: dict, desc: str, **files) -> dict:
+    """{seed: fn(item)} over one item per sample (its entry, and each ``files`` map's file of that
+    sample), through the sweep ``runner``."""
+    seeds = list(entries)
+    items = [dict({"entry": _spec(entries[s]), "label": f"sample {s}"}, **{k: f[s] for k, f in files.items()})
+             for s in seeds]
+    return dict(zip(seeds, runner(fn, items, desc=desc)))
+
+
+def _check_converged(scene, packs) -> None:
+    """Refuse (Unconverged) the packings that ended at the step cap unless the scene accepts
+    them ([study] accept_unconverged), then with a warning."""
+    from powderwaves.progress import warn
+
+    bad = [s for s, r in packs.items() if not r["summary"]["converged"]]
+    if bad:
+        msg = f"packing of sample(s) {', '.join(map(str, bad))} ended unconverged at the step cap"
+        if not scene.study.accept_unconverged:
+            raise Unconverged(msg + " (kept in the cache; [study] accept_unconverged = true or "
+                                    "--accept-unconverged uses it)")
+        warn(msg + " (accepted)")
+
+
+def _fit_stage(pl, moduli_file) -> dict:
+    """The fit entries, each fitted to every sample's dispersion (read only on a cache miss)."""
+    import pickle
+
+    def disps():
+        out = []
+        for e in pl.dispersion.values():
+            with open(e.path("dispersion.pkl"), "rb") as f:
+                out.append(pickle.load(f).as_dict(maps=False))
+        return out
+
+    return {k: _cached(e, lambda en: compute_fit(en, disps(), moduli_file)) for k, e in pl.fit.items()}
+
+
+def _contrast_stage(scene, pl, mfile) -> dict:
+    """Each sample's contrast entry: its DEM runs against each continuum medium's runs."""
+    ex = scene.experiment
+
+    def runs(s, m=None):
+        return [(pl.waves[(s, p, w)] if m is None else pl.continuum[(m, s, p, w)]).path("waves.h5")
+                for p in ex.polarizations for w in ex.omegas]
+
+    return {s: _cached(e, lambda en, s=s: compute_contrast(en, runs(s), mfile[s],
+                                                           {m: runs(s, m) for m in scene.models}))
+            for s, e in pl.contrast.items()}
 
 
 def _spec(e: Entry) -> dict:
