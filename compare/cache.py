@@ -23,16 +23,18 @@ STAGE_CODE = {"packing": ("dem", "powderwaves", "compare/stages/packing.py"),
               "moduli": ("dem", "powderwaves", "compare/stages/moduli.py"),
               "waves": ("dem", "powderwaves", "compare/stages/waves.py"),
               "continuum": ("cosserat", "powderwaves", "compare/stages/continuum.py", "compare/media.py"),
+              "grid": ("dem", "powderwaves", "compare/stages/grid.py"),
+              "field": ("cosserat", "powderwaves", "compare/stages/field.py", "compare/field.py", "compare/media.py"),
               "dispersion": ("dem", "powderwaves", "compare/dispersion.py", "compare/stages/dispersion.py"),
               "fit": ("cosserat", "powderwaves", "compare/fit.py", "compare/dispersion.py", "dem/dispersion.py",
                       "compare/stages/fit.py"),
               "contrast": ("cosserat", "powderwaves", "compare/contrast.py", "compare/media.py", "compare/fit.py",
-                           "compare/stages/contrast.py"),
+                           "compare/field.py", "compare/stages/contrast.py"),
               "report": ("compare", "dem", "cosserat", "powderwaves")}
 # figure code, and the stages that draw no figure: an edit of a plot's style recomputes only
 # the stages that draw (contrast, report), not the packings and wave runs
 PLOT_ONLY = ("dem/plot.py", "powderwaves/style.py")
-NO_FIGURES = ("packing", "moduli", "waves", "continuum", "dispersion", "fit")
+NO_FIGURES = ("packing", "moduli", "waves", "continuum", "grid", "field", "dispersion", "fit")
 ENTRY = "entry.json"
 
 _ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

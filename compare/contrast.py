@@ -20,7 +20,11 @@ elasticity with the moduli's C11 and G), ``cosserat-static`` (the reduced Cosser
 with the body-moment α), ``cosserat-omega0`` (α = J ω0²/4 from the measured free rotation,
 when the moduli have ω0) and ``cosserat-fit`` (the medium of ``compare fit``: its fit.json, a
 :class:`compare.fit.CosseratFit` or a Material), when given. A medium given as runs (a waves
-path or a list of WaveRun: the study passes its continuum stage's) is read, not solved.
+path or a list of WaveRun: the study passes its continuum stage's) is read, not solved. The
+field medium (``cosserat-field-wW``, compare.field) is given as runs or as a moduli grid
+(``grids``: solved in 2D on the packing's sample) and may cover a subset of the reference's
+runs (2D runs are dear); each row with a field level also has ``field``, what of the DEM's
+localization and incoherent rotation it recovers (:func:`compare.field.recovery`).
 
 Error metrics, per model and observable: for a velocity v, the relative error
 v_model/v_DEM − 1 at each (polarization, ω), summarized by its root mean square over the
@@ -40,7 +44,7 @@ from cosserat.material import Material
 from powderwaves import observables as obs
 from powderwaves.errors import InputError
 
-from .media import CLASSICAL_ALPHA, COLORS, fitted_material  # noqa: F401 - one vocabulary (compare.media)
+from .media import CLASSICAL_ALPHA, COLORS, color, field_label, field_window, fitted_material  # noqa: F401 - one vocabulary (compare.media)
 from .media import material as medium_material
 
 THRESHOLDS = (0.01, 0.02, 0.05, 0.1, 0.3, 0.5)
@@ -125,7 +129,18 @@ class Contrast:
         run, info = run_waves(model, ref.polarization, ref.omega, amplitude=ref.amplitude, t_end=t_end, dt_out=dt_out)
         return run
 
-    def compute(self, waves, moduli=None, fit=None, models=None):
+    def _simulate_field(self, mat: Material, grid_file: str, ref, height: float):
+        from .field import simulate
+
+        t = np.asarray(ref.time, float)
+        dt_out = float(np.median(np.diff(t))) if t.size > 1 else 0.5
+        run, _, _ = simulate(mat, grid_file, ref.wall_x, ref.length, height, ref.polarization, ref.omega,
+                             ref.amplitude, float(t[-1]) + 0.25 * dt_out, dt_out, order=self.order)
+        return run
+
+    def compute(self, waves, moduli=None, fit=None, models=None, grids=None):
+        """``grids``: {window [d_max] or label: moduli grid file} of field levels solved here
+        (with the moduli's cosserat-static medium as their mean)."""
         attrs, ref_runs = _runs_of(waves)
         if not ref_runs:
             raise InputError("the reference waves file has no run")
@@ -147,6 +162,12 @@ class Contrast:
                 models["cosserat-fit"] = fitted_material(fit)
         elif fit is not None:
             models = {**models, "cosserat-fit": fitted_material(fit)}
+        grid_files = {}
+        for w, g in (grids or {}).items():
+            if mod is None:
+                raise InputError("moduli are needed to build the field medium")
+            grid_files[w if isinstance(w, str) else field_label(w)] = g
+        base = medium_material("cosserat-static", mod) if grid_files else None
         self.materials = {n: (m.to_dict() if isinstance(m, Material) else None) for n, m in models.items()}
         given = {}
         for name, m in models.items():
@@ -158,7 +179,7 @@ class Contrast:
             Cp = float(mod.get("Cp") or math.sqrt(mod["C11"] / mod["rho"]))
             Cs = float(mod.get("Cs") or math.sqrt(float(mod.get("G", mod.get("mu"))) / mod["rho"]))
         self.Cp, self.Cs = Cp, Cs
-        self.runs = {n: [] for n in models}
+        self.runs = {n: [] for n in list(models) + list(grid_files)}
         rows = []
         for ref in ref_runs:
             height = 1.0
@@ -167,12 +188,16 @@ class Contrast:
             row = {"polarization": ref.polarization, "omega": float(ref.omega),
                    "C": (Cp if ref.polarization == "P" else Cs), "length": float(ref.length),
                    "dem": measure(ref, self.thresholds, self.width, self.skip), "models": {}, "errors": {}}
-            for name, m in models.items():
-                if isinstance(m, Material):
+            for name, m in list(models.items()) + list(grid_files.items()):
+                if name in grid_files:
+                    run = self._simulate_field(base, m, ref, height)
+                elif isinstance(m, Material):
                     run = self._simulate(m, ref, height)
                 else:
                     run = given[name].get((ref.polarization, round(float(ref.omega), 12)))
                     if run is None:
+                        if field_window(name) is not None:
+                            continue  # a field level runs a subset of the questions
                         raise InputError(f"model {name!r} has no run at {ref.polarization} omega={ref.omega:g}")
                 self.runs[name].append(run)
                 o = measure(run, self.thresholds, self.width, self.skip)
@@ -187,6 +212,10 @@ class Contrast:
                 e["_missing"].update({f"arrival_{r}": (math.isfinite(o["arrival"][r]) != math.isfinite(d["arrival"][r]))
                                       for r in o["arrival"]})
                 row["errors"][name] = e
+            if any(field_window(n) is not None for n in row["models"]):
+                from .field import recovery
+
+                row["field"] = recovery(row)
             rows.append(row)
         self.rows = rows
         self.reference_model = attrs.get("model") if isinstance(attrs, dict) else None
@@ -200,7 +229,7 @@ class Contrast:
         for name in names:
             s = {}
             for pol in ("P", "S", "all"):
-                rows = [r for r in self.rows if pol == "all" or r["polarization"] == pol]
+                rows = [r for r in self.rows if (pol == "all" or r["polarization"] == pol) and name in r["errors"]]
                 if not rows:
                     continue
                 d = {}
@@ -227,7 +256,8 @@ class Contrast:
         for r in self.rows:
             rows.append({**{k: r[k] for k in ("polarization", "omega", "C", "length")},
                          "dem": clean(r["dem"]), "models": {n: clean(o) for n, o in r["models"].items()},
-                         "errors": {n: {k: v for k, v in e.items() if k != "_missing"} for n, e in r["errors"].items()}})
+                         "errors": {n: {k: v for k, v in e.items() if k != "_missing"} for n, e in r["errors"].items()},
+                         **({"field": r["field"]} if "field" in r else {})})
         return {"thresholds": list(self.thresholds), "width": self.width, "skip": self.skip,
                 "reference_model": self.reference_model, "Cp_static": self.Cp, "Cs_static": self.Cs,
                 "models": self.materials, "errors": self.errors, "runs": rows,
@@ -263,7 +293,7 @@ class Contrast:
         series = [("dem", row["dem"])] + list(row["models"].items())
         for i, (name, o) in enumerate(series):
             v = np.array([o["arrival"][f"{r:g}"] for r in th], float) / C
-            c = COLORS.get(name, None)
+            c = color(name)
             style = dict(marker="o", ms=4, ls="-" if name != "dem" else "none")
             ax.plot(th, v, color=c, label="DEM" if name == "dem" else name, **style)
             miss = ~np.isfinite(v)
@@ -308,7 +338,7 @@ class Contrast:
                 for a, r in zip(axs.flat, rows):
                     a.plot(r["dem"]["fraction_time"], r["dem"]["fraction"], "k-", lw=2, label="DEM")
                     for name, o in r["models"].items():
-                        a.plot(o["fraction_time"], o["fraction"], color=COLORS.get(name), lw=1, label=name)
+                        a.plot(o["fraction_time"], o["fraction"], color=color(name), lw=1, label=name)
                     a.set_xlabel(r"$t$ [$t_0$]")
                     a.set_ylabel(rf"$E(x < {self.width:g}\,d_{{\max}})/E$")
                     a.set_title(rf"{pol}, $\omega = {r['omega']:g}\,\omega^*$", fontsize=9)
@@ -329,9 +359,11 @@ class Contrast:
                 C = np.array([self._norm(r) for r in rows])
                 for i, (q, lab) in enumerate((("first_signal", "first-signal"), ("energy_velocity", "energy"))):
                     a = axs[i, j]
-                    for n_s, name in enumerate(["dem"] + list(rows[0]["models"])):
-                        v = np.array([(r["dem"] if name == "dem" else r["models"][name])[q] for r in rows]) / C
-                        c = COLORS.get(name)
+                    names = list(dict.fromkeys(n for r in rows for n in r["models"]))
+                    for n_s, name in enumerate(["dem"] + names):
+                        v = np.array([(r["dem"] if name == "dem" else r["models"].get(name, {q: np.nan}))[q]
+                                      for r in rows], float) / C
+                        c = color(name)
                         a.plot(w, v, marker="o", ms=4, color=c, ls="none" if name == "dem" else "-",
                                label="DEM" if name == "dem" else name)
                         miss = ~np.isfinite(v)
@@ -366,7 +398,7 @@ class Contrast:
         for r in self.rows:
             C = self._norm(r)
             cells = []
-            for o in [r["dem"]] + [r["models"][n] for n in names]:
+            for o in [r["dem"]] + [r["models"].get(n, {"arrival": {}}) for n in names]:
                 a = o["arrival"].get(k1, float("nan")) / C
                 b = o["arrival"].get(k30, float("nan")) / C
                 cells.append(f"{a:7.3f} {b:8.3f} ")

@@ -10,25 +10,57 @@ One vocabulary for scenes, ``results.json``, the contrast, the report and its co
                      posed (:func:`dem.moduli.static_alpha_conditioning`);
 ``cosserat-omega0``  α = J ω0²/4 from the measured free rotation ω0 (the seed's "approximation
                      of the cut-off": the medium's uniform rotation oscillates at the DEM's ω0);
-``cosserat-fit``     α (and whatever ``[fit] free`` names) fitted to the DEM dispersion.
+``cosserat-fit``     α (and whatever ``[fit] free`` names) fitted to the DEM dispersion;
+``cosserat-field``   the moduli fields of the packing on windows of w d_max (``dem moduli --grid``):
+                     per element the window's stiffness tensor, static α, ρ and J (cosserat.field),
+                     a heterogeneous, locally anisotropic cosserat-static medium, always 2D; one
+                     level per window width, labelled :func:`field_label` (``cosserat-field-w8``).
 
 C11, G, ρ and J are the packing's static and geometric values in every medium (the fit may
 free some of them). Units: moduli and α in K_N, ρ in m/d_max², J in m, ω in ω*.
 """
 from __future__ import annotations
 
+import math
 
 from powderwaves.errors import InputError
 
-MEDIA = ("classical", "cosserat-static", "cosserat-omega0", "cosserat-fit")
+MEDIA = ("classical", "cosserat-static", "cosserat-omega0", "cosserat-fit", "cosserat-field")
+FIELD = "cosserat-field"
 # one colour and marker per medium, in every figure
 COLORS = {"dem": "k", "classical": "tab:blue", "cosserat-static": "tab:red", "cosserat-omega0": "tab:purple",
-          "cosserat-fit": "tab:green"}
-MARKERS = {"dem": "o", "classical": "s", "cosserat-static": "^", "cosserat-omega0": "D", "cosserat-fit": "v"}
+          "cosserat-fit": "tab:green", "cosserat-field": "tab:orange"}
+MARKERS = {"dem": "o", "classical": "s", "cosserat-static": "^", "cosserat-omega0": "D", "cosserat-fit": "v",
+           "cosserat-field": "P"}
 ORIGIN = {"classical": "no couple modulus (α → 0: rotations decoupled)",
           "cosserat-static": "α from the static body moment (moment = 4α⟨θ⟩)",
           "cosserat-omega0": "α = J ω0²/4 from the measured free rotation ω0",
-          "cosserat-fit": "α fitted to the DEM dispersion"}
+          "cosserat-fit": "α fitted to the DEM dispersion",
+          "cosserat-field": "per element the static α (and tensor, ρ, J) of its window of the packing"}
+
+
+def field_label(window: float) -> str:
+    """The level of the field medium on windows of ``window`` d_max: ``cosserat-field-w8``."""
+    return f"{FIELD}-w{float(window):g}"
+
+
+def field_window(label: str) -> float | None:
+    """The window width [d_max] of a :func:`field_label`, None for another medium."""
+    if isinstance(label, str) and label.startswith(FIELD + "-w"):
+        return float(label[len(FIELD) + 2:])
+    return None
+
+
+def color(name: str):
+    """The colour of a medium, a field level in shades of :data:`COLORS`' field colour (darker
+    for wider windows: the wider the window, the nearer the homogeneous medium)."""
+    w = field_window(name)
+    if w is None:
+        return COLORS.get(name, "gray")
+    from matplotlib import colormaps
+
+    return colormaps["Oranges"](min(0.95, 0.45 + 0.12 * math.log2(max(w, 1.0) / 2.0)))
+
 
 # "classical": the reduced Cosserat medium with a vanishing couple modulus, α = 1e-9 G
 CLASSICAL_ALPHA = 1e-9
@@ -59,8 +91,11 @@ def material(medium: str, rec, fit=None):
     moduli``); ``fit``: the fit (medium "cosserat-fit")."""
     from cosserat.material import make_material
 
-    if medium not in MEDIA:
+    if medium not in MEDIA and field_window(medium) is None:
         raise InputError(f"continuum medium must be one of {', '.join(MEDIA)}, got {medium!r}")
+    if medium == FIELD or field_window(medium) is not None:
+        # the homogeneous medium the field varies about (its constants β, γ; the sample's C_p, C_s)
+        medium = "cosserat-static"
     if medium == "cosserat-fit":
         if fit is None:
             raise InputError("continuum medium 'cosserat-fit' needs the fit (compare fit, or the study's fit stage)")

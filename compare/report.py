@@ -527,13 +527,19 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
                 if ext == ".png":
                     figs[f"contrast_{stem}"] = os.path.join(figdir, f"contrast_{f}")
 
+    # ---- the field medium (compare.report_field: the seed's hypothesis)
+    from .report_field import field_results
+
+    field_res, field_figs = field_results(scene, pl, figdir, fmts)
+    figs.update(field_figs)
+
     # ---- timings (compute time of every entry, from the cache) and versions
     timings = {}
-    for st in ("packing", "moduli", "waves", "dispersion", "fit", "continuum", "contrast"):
+    for st in ("packing", "moduli", "waves", "dispersion", "fit", "continuum", "grid", "field", "contrast"):
         timings[st] = float(sum(e.seconds() for e in pl.entries(st)))
     versions = {"powderwaves": package_version(), "python": platform.python_version(),
                 "code": {st: code_version(st) for st in ("packing", "moduli", "waves", "dispersion", "fit", "continuum",
-                                                        "contrast", "report")}}
+                                                        "grid", "field", "contrast", "report")}}
     for mod in ("numpy", "scipy", "numba", "skfem", "h5py", "matplotlib"):
         try:
             versions[mod] = __import__(mod).__version__
@@ -558,7 +564,7 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
                "packing": packing, "moduli": moduli, "materials": {m: v.to_dict() for m, v in materials.items()},
                "material_errors": material_errors,
                "dispersion": dispersion, "waves": {"per_sample": table, "summary": summary},
-               "energy_velocity_drop": drops, "model_choice": model_choice, "cost_accuracy": rows, "fit": fit, "contrast": contrast, "seed_paper": SEED, "ours": ours,
+               "energy_velocity_drop": drops, "model_choice": model_choice, "cost_accuracy": rows, "fit": fit, "contrast": contrast, "field": field_res, "seed_paper": SEED, "ours": ours,
                "timings": timings, "figures": {k: os.path.basename(v) for k, v in figs.items()},
                "units": {"moduli": "K_N", "velocity": "d_max omega*", "omega": "omega*", "length": "d_max",
                          "time": "t0", "rho": "m/d_max^2", "J": "m"}}
@@ -875,6 +881,9 @@ def _html(r, figs) -> str:
         for k in sorted(figs):
             if k.startswith("contrast_"):
                 out.append(_img(figs[k], f"compare.contrast: {k[len('contrast_'):].replace('_', ' ')}"))
+    from .report_field import field_html
+
+    out.append(field_html(r.get("field"), figs, _img))
     out.append(_choices_html(r, figs))
     out.append("<h2 id='timings'>Timings</h2>")
     out.append(_tbl(["stage", "compute time [s]"], [[k, f"{x:.1f}"] for k, x in r["timings"].items()]))

@@ -8,8 +8,13 @@ It extends the packing scenes of ``scenes/*.toml`` (tables ``[contact]``, ``[siz
                   seed, the moduli spreads are over them), ``wall_width`` [d_max], ``records``,
                   ``safety``, ``t_end`` [t0] (0: the default run time of ``dem waves``);
 ``[continuum]``   the continuum media compared with the DEM (``models``: "classical",
-                  "cosserat-static", "cosserat-omega0", "cosserat-fit": compare.media), ``dim``
-                  (1 | 2), ``order`` (1 | 2), ``length`` [d_max] (0: the packing's, L_x − 2 wall_width);
+                  "cosserat-static", "cosserat-omega0", "cosserat-fit", "cosserat-field":
+                  compare.media), ``dim`` (1 | 2), ``order`` (1 | 2), ``length`` [d_max] (0: the
+                  packing's, L_x − 2 wall_width); the field medium (always 2D, beside
+                  "cosserat-static", its homogeneous mean): ``field_window`` [d_max] (a width or a
+                  list: one level per width), ``field_omegas`` and ``field_polarizations`` (the
+                  runs it makes, a subset of the experiment's: 2D runs are dear; [] = all),
+                  ``field_per_slice`` (elements per d_max, 0: cosserat.waves.default_resolution);
 ``[observables]`` ``which`` are compared, their ``tolerance`` (relative), the arrival threshold
                   ``rel`` (× A) of the time of flight (30 %: the bulk of the pulse), the thresholds
                   of the DEM's precursors ``front_rel`` (× A: the earliest front) and
@@ -39,6 +44,7 @@ from dataclasses import asdict, dataclass, field, fields
 
 from powderwaves.errors import InputError
 
+from .media import FIELD  # noqa: E402 - the field medium (moduli fields of the packing)
 from .media import MEDIA as MODELS  # noqa: E402 - the continuum media, named by the origin of alpha
 
 OBSERVABLES = ("tof_velocity", "energy_velocity", "energy_fraction_near_wall", "front_velocity",
@@ -118,9 +124,27 @@ class Continuum:
     dim: int = _f(1, "1: fields uniform across the height; 2: a 2D sample")
     order: int = _f(1, "Lagrange order of u")
     length: float = _f(0.0, "sample length (0: the packing's, L_x - 2 wall_width)", "d_max")
+    field_window: list = _f([8.0], "window widths of the cosserat-field medium's moduli grids (dem moduli --grid)", "d_max")
+    field_omegas: list = _f([], "the drive frequencies the field medium runs ([]: every one of [experiment])", "omega*")
+    field_polarizations: list = _f([], "the polarizations the field medium runs ([]: every one of [experiment])")
+    field_per_slice: int = _f(0, "elements per d_max of the field medium (0: from the drive, as the other media)")
 
     def check(self, w="continuum"):
         self.models = [_choice(f"[{w}] models", m, MODELS) for m in _list(f"[{w}] models", self.models)]
+        if len(set(self.models)) != len(self.models):
+            raise InputError(f"[{w}] models has a repeated entry: {self.models}")
+        fw = self.field_window if isinstance(self.field_window, list) else [self.field_window]
+        self.field_window = [_pos(f"[{w}] field_window", x) for x in _list(f"[{w}] field_window", fw)]
+        if len(set(self.field_window)) != len(self.field_window):
+            raise InputError(f"[{w}] field_window has a repeated width: {self.field_window}")
+        if not isinstance(self.field_omegas, list):
+            raise InputError(f"[{w}] field_omegas must be a list, got {self.field_omegas!r}")
+        self.field_omegas = [_pos(f"[{w}] field_omegas", o) for o in self.field_omegas]
+        if not isinstance(self.field_polarizations, list):
+            raise InputError(f"[{w}] field_polarizations must be a list, got {self.field_polarizations!r}")
+        self.field_polarizations = [_choice(f"[{w}] field_polarizations", str(p).upper() if isinstance(p, str) else p,
+                                            ("P", "S")) for p in self.field_polarizations]
+        self.field_per_slice = _int(f"[{w}] field_per_slice", self.field_per_slice, 0)
         self.dim = int(_choice(f"[{w}] dim", self.dim, (1, 2)))
         self.order = int(_choice(f"[{w}] order", self.order, (1, 2)))
         self.length = _pos(f"[{w}] length", self.length, zero_ok=True)
@@ -254,8 +278,25 @@ class Scene:
 
     @property
     def models(self) -> list:
-        """The continuum models that run: the forced one, or those of ``[continuum] models``."""
-        return [self.study.force_model] if self.study.force_model else list(self.continuum.models)
+        """The homogeneous continuum models that run at ``[continuum] dim``: the forced one, or
+        those of ``[continuum] models``; the field medium (:attr:`field_windows`) apart, beside
+        its homogeneous mean "cosserat-static"."""
+        if self.study.force_model:
+            return ["cosserat-static"] if self.study.force_model == FIELD else [self.study.force_model]
+        return [m for m in self.continuum.models if m != FIELD]
+
+    @property
+    def field_windows(self) -> list:
+        """The window widths [d_max] of the field medium's levels ([] when it does not run)."""
+        on = (self.study.force_model == FIELD) or (not self.study.force_model and FIELD in self.continuum.models)
+        return list(self.continuum.field_window) if on else []
+
+    def field_runs(self) -> list:
+        """The (polarization, ω) the field medium runs: the experiment's, restricted by
+        ``[continuum] field_polarizations`` and ``field_omegas``."""
+        ex, co = self.experiment, self.continuum
+        return [(p, w) for p in ex.polarizations if not co.field_polarizations or p in co.field_polarizations
+                for w in ex.omegas if not co.field_omegas or w in co.field_omegas]
 
     def packing_params(self, seed: int):
         """(ContactParams, SizeParams, AssemblyParams) of the sample of ``seed``."""
@@ -317,6 +358,18 @@ def from_dict(scene: dict, where: str = "scene", overrides: dict | None = None) 
         raise InputError(f"{where}: [sizes] d_max is the length unit and must be 1")
     study = {k: _table(cls, tables[k], k, where) for k, cls in STUDY_TABLES.items()}
     sc = Scene(cp, sp, ap, **study, source=where)
+    co = sc.continuum
+    missing = [w for w in co.field_omegas if w not in sc.experiment.omegas]
+    if missing:
+        raise InputError(f"{where}: [continuum] field_omegas {missing} are not among [experiment] omegas "
+                         f"{sc.experiment.omegas}")
+    missing = [p for p in co.field_polarizations if p not in sc.experiment.polarizations]
+    if missing:
+        raise InputError(f"{where}: [continuum] field_polarizations {missing} are not among [experiment] "
+                         f"polarizations {sc.experiment.polarizations}")
+    if sc.field_windows and "cosserat-static" not in sc.models:
+        raise InputError(f"{where}: [continuum] models 'cosserat-field' needs 'cosserat-static' beside it "
+                         "(its homogeneous mean, the baseline of what the field recovers)")
     if "cosserat-fit" in sc.models and not (sc.dispersion.enabled and sc.fit.enabled):
         raise InputError(f"{where}: [continuum] models 'cosserat-fit' needs [dispersion] enabled = true and "
                          "[fit] enabled = true")

@@ -5,7 +5,9 @@ Stages, in order (each a function of this module)::
     packing (per sample) ─► moduli (per sample) ─► waves (DEM; sample × polarization × ω)
             └─► dispersion (first or every sample) ─► fit (compare.fit, one for all samples)
     moduli (+ fit for "cosserat-fit") ─► continuum (model × sample × polarization × ω)
-    waves + moduli + fit ─► contrast (compare.contrast, per sample)
+    packing ─► grid (sample × window w: the moduli fields, dem.fields)
+    moduli + grid ─► field (w × sample × the field runs' polarization × ω: the 2D field medium)
+    waves + continuum + field ─► contrast (compare.contrast, per sample)
     all of them ─► report (DIR/report.html, DIR/results.json, DIR/figures/)
 
 Cache. Every stage result lives in ``DIR/cache/<stage>-<key>/``; ``key`` is a hash of the
@@ -26,13 +28,14 @@ from __future__ import annotations
 import os
 import shutil
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
+from dataclasses import field as _field
 
 from powderwaves.errors import InputError, Unconverged
 
 from .cache import Entry, code_version, package_version  # noqa: F401 - the study's cache API
 
-STAGES = ("packing", "moduli", "waves", "dispersion", "fit", "continuum", "contrast", "report")
+STAGES = ("packing", "moduli", "waves", "dispersion", "fit", "continuum", "grid", "field", "contrast", "report")
 
 
 def run_items(fn, items, desc: str = "items"):
@@ -90,18 +93,27 @@ def continuum_item(item: dict) -> dict:
     return _cached(Entry(**item["entry"]), lambda e: compute_continuum(e, item["moduli"], item.get("fit")))
 
 
+def field_item(item: dict) -> dict:
+    """One run of the field medium (window, sample, polarization, ω) into its cache entry."""
+    from .stages.field import compute_field
+
+    return _cached(Entry(**item["entry"]), lambda e: compute_field(e, item["moduli"], item["grid"]))
+
+
 # ------------------------------------------------------------------------------ the study
 @dataclass
 class Plan:
     """The entries of a study (keys from the parameters only, so a dry run knows them all)."""
 
-    packing: dict = field(default_factory=dict)  # seed -> Entry
-    moduli: dict = field(default_factory=dict)  # seed -> Entry
-    waves: dict = field(default_factory=dict)  # (seed, pol, ω) -> Entry
-    continuum: dict = field(default_factory=dict)  # (model, seed, pol, ω) -> Entry
-    dispersion: dict = field(default_factory=dict)  # seed -> Entry
-    fit: dict = field(default_factory=dict)  # "all" -> Entry (one fit to every sample's dispersion)
-    contrast: dict = field(default_factory=dict)  # seed -> Entry
+    packing: dict = _field(default_factory=dict)  # seed -> Entry
+    moduli: dict = _field(default_factory=dict)  # seed -> Entry
+    waves: dict = _field(default_factory=dict)  # (seed, pol, ω) -> Entry
+    continuum: dict = _field(default_factory=dict)  # (model, seed, pol, ω) -> Entry
+    dispersion: dict = _field(default_factory=dict)  # seed -> Entry
+    fit: dict = _field(default_factory=dict)  # "all" -> Entry (one fit to every sample's dispersion)
+    grid: dict = _field(default_factory=dict)  # (seed, window) -> Entry (the moduli fields)
+    field: dict = _field(default_factory=dict)  # (label, seed, pol, ω) -> Entry (the field medium's runs)
+    contrast: dict = _field(default_factory=dict)  # seed -> Entry
     report: Entry | None = None
 
     def entries(self, stage: str) -> list:
@@ -109,6 +121,8 @@ class Plan:
 
 
 def plan(scene, out: str) -> Plan:
+    from .media import field_label
+
     root = os.path.join(os.path.abspath(out), "cache")
     ex, co = scene.experiment, scene.continuum
     pl = Plan()
@@ -138,10 +152,20 @@ def plan(scene, out: str) -> Plan:
                                       "polarization": pol, "omega": w, "amplitude": ex.amplitude,
                                       "wall_width": ex.wall_width, "t_end": ex.t_end, "records": ex.records},
                         [me.key] + (fit_keys if m == "cosserat-fit" else []), root)
+        for win in scene.field_windows:
+            ge = Entry("grid", {"window": win, "overlap": False}, [pe.key], root)
+            pl.grid[(seed, win)] = ge
+            for pol, w in scene.field_runs():
+                pl.field[(field_label(win), seed, pol, w)] = Entry(
+                    "field", {"window": win, "dim": 2, "order": co.order, "length": co.length,
+                              "per_slice": co.field_per_slice, "polarization": pol, "omega": w,
+                              "amplitude": ex.amplitude, "wall_width": ex.wall_width, "t_end": ex.t_end,
+                              "records": ex.records}, [me.key, ge.key], root)
         if scene.contrast.enabled:
             # the contrast reads the DEM and the continuum stages' runs: it solves nothing again
             wk = [pl.waves[(seed, p, w)].key for p in ex.polarizations for w in ex.omegas]
             ck = [pl.continuum[(m, seed, p, w)].key for m in scene.models for p in ex.polarizations for w in ex.omegas]
+            ck += [e.key for k, e in pl.field.items() if k[1] == seed]
             cp_ = {"near_wall": scene.observables.near_wall, "skip": scene.observables.skip, "order": co.order}
             pl.contrast[seed] = Entry("contrast", cp_, wk + ck + [me.key], root)
     deps = [e.key for s in STAGES[:-1] for e in pl.entries(s)]
@@ -233,10 +257,24 @@ def run_study(scene, out: str, runner=None, dry_run: bool = False, progress_disa
         citems = [{"entry": _spec(e), "moduli": mfile[k[1]], "fit": fit_file,
                    "label": f"{k[0]} sample {k[1]} {k[2]} ω={k[3]:g}"} for k, e in pl.continuum.items()]
         stage("continuum", lambda: runner(continuum_item, citems, desc="continuum"))
+        from .stages.grid import compute_grid
+
+        stage("grid", lambda: {k: _cached(e, lambda en, k=k: compute_grid(en, pfile[k[0]])) for k, e in pl.grid.items()})
+        fitems = [{"entry": _spec(e), "moduli": mfile[k[1]], "grid": pl.grid[(k[1], pl.field[k].params["window"])].path("grid.h5"),
+                   "label": f"{k[0]} sample {k[1]} {k[2]} ω={k[3]:g}"} for k, e in pl.field.items()]
+        stage("field", lambda: runner(field_item, fitems, desc="field medium"))
+
+        def given(s):
+            g = {m: [pl.continuum[(m, s, p, w)].path("waves.h5") for p in ex.polarizations for w in ex.omegas]
+                 for m in scene.models}
+            for (m, s_, p, w), e in pl.field.items():  # the field levels run a subset: the contrast takes what is there
+                if s_ == s:
+                    g.setdefault(m, []).append(e.path("waves.h5"))
+            return g
+
         stage("contrast", lambda: {s: _cached(e, lambda en, s=s: compute_contrast(
             en, [pl.waves[(s, p, w)].path("waves.h5") for p in ex.polarizations for w in ex.omegas], mfile[s],
-            {m: [pl.continuum[(m, s, p, w)].path("waves.h5") for p in ex.polarizations for w in ex.omegas]
-             for m in scene.models})) for s, e in pl.contrast.items()})
+            given(s))) for s, e in pl.contrast.items()})
 
         def report():
             from compare.report import build_report

@@ -166,3 +166,45 @@ def energy_tensor(c: dict) -> np.ndarray:
              + np.ravel(c["beta"])[None, None] * (o(dv, psi) + o(psi, dv))[:, :, None]
              + np.ravel(c["gamma"])[None, None] * (o(e[5], e[5]) + o(e[6], e[6]))[:, :, None])
     return D
+
+
+class ThetaSpread:
+    """The continuum's incoherent rotation: the spread of θ across the height at the same x.
+    Per recorded state and slice s,
+
+        θ_inc,s = √(∫_s ρ (θ − θ̄(x))² dA / ∫_s ρ dA) [rad],
+
+    θ̄(x) the mass-weighted mean of θ over the points with the same x (and the same position in
+    the mesh's row, so that for the periodic mesh θ̄ is exact: every row of elements is a
+    y-translate of the others). Measured about θ̄(x) rather than the slice mean so that the
+    wave's own gradient across the width of a slice does not count: a plane wave in a uniform
+    medium has none (tested, round-off), whatever the wavelength. The DEM's ``theta_rms`` is
+    the spread over a slice's grains, whose share from the gradient is of order (d/λ)², small
+    beside the grain-to-grain spread. A callable ``(t, u)`` for ``run_waves(frames=...)``;
+    :meth:`array` is (n_frames, n_slices)."""
+
+    def __init__(self, model):
+        rec = model.recorder(lumped=False)
+        n = rec.n_qp
+        self.Qt = rec.Qv[2 * n:].tocsr()
+        self.S = rec.S
+        self.rho = rec.dens[:n]  # mass weights, as the DEM's grain masses
+        self.w = self.rho * rec.dx  # ρ dA at the points
+        self.mass = rec.mass_s
+        X = model.bt.mapping.F(model.bt.X)  # the points of the recorder's θ operator, in its order
+        x, y = X[0].ravel(), X[1].ravel()
+        h = model.height / model.ny
+        key = np.stack([np.round(x / h * 1e6), np.round(np.mod(y, h) / h * 1e6) % 1e6], axis=1)
+        _, self.group = np.unique(key, axis=0, return_inverse=True)
+        self.group = self.group.ravel()
+        self.gmass = np.bincount(self.group, weights=self.w)
+        self.rows: list = []
+
+    def __call__(self, t, u) -> None:
+        th = self.Qt @ u
+        mean = np.bincount(self.group, weights=self.w * th, minlength=self.gmass.size) / self.gmass
+        d = th - mean[self.group]
+        self.rows.append(np.sqrt(np.maximum((self.S @ (self.rho * d * d)) / self.mass, 0.0)))
+
+    def array(self) -> np.ndarray:
+        return np.array(self.rows)

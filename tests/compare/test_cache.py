@@ -59,9 +59,10 @@ def test_code_version_follows_the_stage_sources_only(tmp_path, monkeypatch):
     files = {"dem/a.py": "x = 1\n", "dem/plot.py": "style = 1\n", "powderwaves/b.py": "y = 1\n",
              "powderwaves/style.py": "z = 1\n", "cosserat/c.py": "w = 1\n", "compare/fit.py": "f = 1\n",
              "compare/dispersion.py": "d = 1\n", "dem/dispersion.py": "dd = 1\n",
-             "compare/contrast.py": "c = 1\n", "compare/study.py": "s = 1\n", "compare/media.py": "m = 1\n"}
+             "compare/contrast.py": "c = 1\n", "compare/study.py": "s = 1\n", "compare/media.py": "m = 1\n",
+             "compare/field.py": "fm = 1\n"}
     files.update({f"compare/stages/{st}.py": f"{st} = 1\n"
-                  for st in ("packing", "moduli", "waves", "continuum", "dispersion", "fit", "contrast")})
+                  for st in ("packing", "moduli", "waves", "continuum", "grid", "field", "dispersion", "fit", "contrast")})
     _tree(str(tmp_path), files)
     monkeypatch.setattr(cache, "_ROOT", str(tmp_path))
 
@@ -82,17 +83,20 @@ def test_code_version_follows_the_stage_sources_only(tmp_path, monkeypatch):
             os.remove(os.path.join(str(tmp_path), rel))
         return {s for s in v if v[s] != v0[s]}
 
-    assert after("cosserat/c.py") == {"continuum", "fit", "contrast", "report"}
-    assert after("dem/a.py") == {"packing", "moduli", "waves", "dispersion", "report"}
+    assert after("cosserat/c.py") == {"continuum", "field", "fit", "contrast", "report"}
+    assert after("dem/a.py") == {"packing", "moduli", "waves", "grid", "dispersion", "report"}
     # a figure module changes only the stages that draw
     assert after("dem/plot.py") == {"report"}
     assert after("powderwaves/style.py") == {"contrast", "report"}
-    assert after("dem/dispersion.py") == {"packing", "moduli", "waves", "dispersion", "fit", "report"}
+    assert after("dem/dispersion.py") == {"packing", "moduli", "waves", "grid", "dispersion", "fit", "report"}
     assert after("compare/fit.py") == {"fit", "contrast", "report"}
     # the compare module that runs a stage is part of its code
     assert after("compare/stages/packing.py") == {"packing", "report"}
-    assert after("compare/media.py") == {"continuum", "contrast", "report"}
+    assert after("compare/media.py") == {"continuum", "field", "contrast", "report"}
+    # the field medium's runs and their reading: its stage and the contrast, not the 1D media
+    assert after("compare/field.py") == {"field", "contrast", "report"}
+    assert after("compare/stages/grid.py") == {"grid", "report"}
     # a new source file in a package counts; a non-source file does not
-    assert after("cosserat/new.py") == {"continuum", "fit", "contrast", "report"}
+    assert after("cosserat/new.py") == {"continuum", "field", "fit", "contrast", "report"}
     assert after("cosserat/notes.txt") == set()
     assert versions() == v0

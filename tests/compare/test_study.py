@@ -325,9 +325,10 @@ def test_a_changed_compare_module_changes_the_key_of_the_stage_it_runs(tmp_path,
 
     fns = {"packing": st.compute_packing, "moduli": st.compute_moduli, "dispersion": st.compute_dispersion,
            "fit": st.compute_fit, "contrast": st.compute_contrast}
-    from compare.stages import continuum, waves
+    from compare.stages import continuum, field, grid, waves
 
-    fns.update(waves=waves.compute_wave, continuum=continuum.compute_continuum)
+    fns.update(waves=waves.compute_wave, continuum=continuum.compute_continuum, grid=grid.compute_grid,
+               field=field.compute_field)
     base = versions()
     for stage, fn in fns.items():
         rel = os.path.relpath(inspect.getsourcefile(fn), root).replace(os.sep, "/")
@@ -338,5 +339,41 @@ def test_a_changed_compare_module_changes_the_key_of_the_stage_it_runs(tmp_path,
         changed = {s for s, v in versions().items() if v != base[s]}
         f.write_text(text)
         assert stage in changed and "report" in changed, (stage, changed)
-        assert changed <= {stage, "report"} | ({"continuum", "contrast"} if rel == "compare/media.py" else set())
+        assert changed <= {stage, "report"} | ({"continuum", "field", "contrast"} if rel == "compare/media.py" else set())
     cache._code_cache.clear()
+
+
+def test_field_level_runs_its_subset_and_the_contrast_and_report_read_it(study, tmp_path):
+    """[continuum] models "cosserat-field": one grid per (sample, w), one 2D run per field
+    question (here P only), nothing of the DEM or of the 1D media recomputed; the contrast
+    holds the field level where it ran (and only there) with what it recovers; the report has
+    its section; the field run carries the continuum's incoherent rotation and conserves energy
+    after the drive."""
+    import numpy as np
+
+    from compare.scene import load_scene
+    from compare.study import run_study
+    from powderwaves.observables import energy_drift
+    from powderwaves.wavefile import read_waves
+
+    out = tmp_path / "out"
+    shutil.copytree(study["dir"] / "out" / "cache", out / "cache")
+    (tmp_path / "f.toml").write_text(TINY + '\n[continuum]\nmodels = ["classical", "cosserat-static", '
+                                     '"cosserat-field"]\nfield_window = 4\nfield_polarizations = ["P"]\n')
+    sc = load_scene(tmp_path / "f.toml")
+    res = run_study(sc, out, progress_disable=True)["stages"]
+    assert {s for s, v in res.items() if v["misses"]} == {"grid", "field", "contrast", "report"}, res
+    assert res["grid"]["entries"] == 1 and res["field"]["entries"] == 1
+    con = json.loads(next((out / "cache").glob("contrast-*/contrast.json")).read_text())
+    byp = {r["polarization"]: r for r in con["runs"]}
+    assert "cosserat-field-w4" in byp["P"]["models"] and "cosserat-field-w4" not in byp["S"]["models"]
+    f = byp["P"]["field"]["cosserat-field-w4"]
+    assert np.isfinite(f["area_dem"]) and np.isfinite(f["localization"]) and np.isfinite(f["incoherent"])
+    assert "field" not in byp["S"]
+    r = json.loads((out / "results.json").read_text())["field"]
+    assert [t["window"] for t in r["table"]] == [4.0] and r["grids"][0]["mean_deviation_tensor"] < 1e-9
+    assert "id='field'" in (out / "report.html").read_text()
+    attrs, runs = read_waves(next((out / "cache").glob("field-*/waves.h5")))
+    assert attrs["model"] == "cosserat-field-w4-2d" and runs[0].theta_rms is not None
+    assert np.max(runs[0].theta_rms) > 0  # the heterogeneous medium turns across its height
+    assert energy_drift(runs[0]) < 1e-2

@@ -140,3 +140,63 @@ def test_not_positive_definite_refused_in_one_line():
         Model2D(MAT, 2.0, 1.0, n_per_slice=2, ny=2, grid=g)
     with pytest.raises(InputError, match="alpha=-"):
         validate_grid(aniso_grid(x, y, c, alpha=-0.1))
+
+
+def test_theta_spread_is_the_spread_across_the_height_of_the_rotation_field():
+    """The continuum's incoherent rotation (ThetaSpread, the spread of θ across the height at
+    the same x): zero for a uniform medium (a plane wave, S drive: θ varies along x only),
+    non-zero for a medium layered across the height (P drive), and there equal to the
+    mass-weighted spread about the mean over the same x computed independently from the θ
+    basis's own interpolation at the quadrature points (the spread about the slice mean
+    bounds it from above)."""
+    L, H = 12.0, 4.0
+    iso = field.isotropic(MAT.C11, MAT.G)
+    uni = Model2D(MAT, L, H, n_per_slice=2, ny=8, grid=aniso_grid([0.5, L - 0.5], [1.0, 3.0], iso))
+    sp = field.ThetaSpread(uni)
+    r, _ = run_waves(uni, "S", 0.3, amplitude=1e-3, t_end=20.0, frames=sp)
+    th = sp.array()
+    assert th.shape == r.theta.shape and np.max(np.abs(r.theta)) > 1e-5
+    assert np.max(th) <= 1e-9 * np.max(np.abs(r.theta))
+    # two layers across the height, stiffer and with another α above
+    lay = {k: np.array([[v, 3 * v]] * 2) for k, v in iso.items()}
+    g = aniso_grid([0.5, L - 0.5], [1.0, 3.0], lay, alpha=np.array([[MAT.alpha, 4 * MAT.alpha]] * 2),
+                   rho=np.array([[MAT.rho, 1.5 * MAT.rho]] * 2))
+    m = Model2D(MAT, L, H, n_per_slice=2, ny=8, grid=g)
+    sp = field.ThetaSpread(m)
+    states = []
+
+    def frames(t, u):
+        sp(t, u)
+        states.append(u)
+
+    r, _ = run_waves(m, "P", 0.3, amplitude=1e-3, t_end=20.0, frames=frames)
+    th = sp.array()
+    assert th.shape == r.theta.shape and np.max(th) > 1e-3 * 1e-3  # a layered medium turns its layers apart
+    # independent: θ at the quadrature points from the basis, weights ρ dx, slice by centroid;
+    # the mean over the same x from the layered medium's symmetry: the qp of an element and
+    # of its y-translates share x, so the mean at x is over the elements of the same column
+    bt = m.bt
+    rho = m.coef["rho"]
+    X = bt.mapping.F(bt.X)
+    xc = m.mesh.p[0, m.mesh.t].mean(axis=0)
+    es = np.minimum((xc // 1.0).astype(int), m.n_slices - 1)
+    k = len(states) // 2
+    full = m.T @ states[k]
+    q = np.asarray(bt.interpolate(full[m.bu.N:]))  # (nel, nqp)
+    w = rho * bt.dx
+    h = H / 8
+    for s in (0, 3, 7):
+        sel = es == s
+        xs, ys, qs, ws = X[0][sel], X[1][sel], q[sel], w[sel]
+        dev2 = 0.0
+        for i in range(xs.shape[0]):
+            for j in range(xs.shape[1]):
+                same = (np.abs(xs - xs[i, j]) < 1e-9) & (np.abs(np.mod(ys - ys[i, j] + 0.5 * h, h) - 0.5 * h) < 1e-9)
+                mean_x = np.sum(ws[same] * qs[same]) / np.sum(ws[same])
+                dev2 += ws[i, j] * (qs[i, j] - mean_x) ** 2
+        ref = np.sqrt(dev2 / np.sum(ws))
+        mean = np.sum(ws * qs) / np.sum(ws)
+        about_slice = np.sqrt(np.sum(ws * (qs - mean) ** 2) / np.sum(ws))
+        assert abs(mean - r.theta[k, s]) <= 1e-9 * max(abs(mean), 1e-12) + 1e-15
+        assert abs(th[k, s] - ref) <= 1e-9 * ref + 1e-15, (s, th[k, s], ref)
+        assert th[k, s] <= about_slice * (1 + 1e-12)
