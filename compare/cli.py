@@ -118,6 +118,9 @@ def _add_fit_contrast(sub):
     c.add_argument("--thresholds", default="0.01,0.02,0.05,0.1,0.3,0.5",
                    help="arrival thresholds, fractions of the drive amplitude (default 0.01,0.02,0.05,0.1,0.3,0.5)")
     c.add_argument("--width", type=float, default=10.0, help="near-wall width [d_max] (default 10)")
+    c.add_argument("--field", action="append", default=[], metavar="W=GRID",
+                   help="add the field medium cosserat-field-wW on the moduli grid GRID (dem moduli PACK --grid W "
+                        "--out GRID), solved in 2D on the packing's sample; repeatable")
     c.add_argument("--out", required=True, help="output folder (contrast.json, figures PNG + PDF; created if missing, its parent must exist)")
     c.add_argument("--json", action="store_true", help="print one JSON object as the last line")
 
@@ -189,8 +192,21 @@ def _contrast(args) -> int:
     expect(args.moduli, "moduli-json", option="--moduli")
     if args.fit:
         expect(args.fit, "text", option="--fit")
+    from powderwaves.errors import InputError
+
+    grids = {}
+    for f in args.field:
+        w, sep, g = f.partition("=")
+        try:
+            wv = float(w)
+        except ValueError:
+            wv = float("nan")
+        if not sep or not g or not wv > 0:
+            raise InputError(f"--field must be W=GRID with a positive window width W [d_max], got {f!r}")
+        expect(g, "moduli-grid", option="--field")
+        grids[wv] = g
     con = Contrast(thresholds=float_list(args.thresholds, "--thresholds"), width=args.width)
-    con.compute(args.waves, args.moduli, fit=args.fit)
+    con.compute(args.waves, args.moduli, fit=args.fit, grids=grids)
     make_folder(args.out)
     figs = con.save_figures(args.out)
     out = con.as_dict()
