@@ -10,7 +10,10 @@ Definitions (all documented so DEM and continuum are measured identically):
   (default rel = 0.01). Slices never reached get NaN.
 * **Time-of-flight velocity** [d_max ω*]: least-squares slope of slice position
   against arrival time, over reached slices at least ``skip`` d_max from the driven
-  wall (seed Fig. 14).
+  wall (seed Fig. 14) whose arrival precedes the far wall's reflection
+  (:func:`before_reflection`: a slice near the fixed far wall, where the incident pulse and
+  its inverted reflection cancel, may reach the threshold only much later, or never, and
+  would then time the reflection, not the pulse).
 * **Energy arrival** at a slice: first time its energy (kinetic + elastic) exceeds
   ``rel_energy`` × the largest slice energy seen anywhere in the run; the
   **energy velocity** is the slope of position against that time (seed Fig. 15).
@@ -74,10 +77,38 @@ def _window(run, skip: float, x_max: float | None):
     return sel
 
 
-def tof_velocity(run, rel: float = 0.01, skip: float = 5.0, x_max: float | None = None) -> float:
-    """Time-of-flight velocity of the first displacement arrival [d_max ω*]."""
+def before_reflection(run, ta, front_rel: float = 0.01) -> np.ndarray:
+    """Slices whose arrival time ``ta`` [t0] comes before the far wall's reflection can reach them.
+
+    The front (the first time |u along the drive| exceeds ``front_rel`` × the drive amplitude,
+    t_f) reaches the slice nearest the far wall at t_f(L) (the farthest slice centre within the
+    run's free ``length`` of the driven wall); its reflection comes back to a
+    slice at x no earlier than t_f(L) + (t_f(L) − t_f(x)) = 2 t_f(L) − t_f(x), the front taking
+    the same time back as out. A slice is kept when ``ta`` ≤ 2 t_f(L) − t_f(x), or when the
+    front never reached the far slice (no reflection in the record). Model-free: the DEM and
+    every continuum are cut by their own front."""
+    ta = np.asarray(ta, float)
+    tf = arrival_times(run.time, drive_component(run), front_rel * abs(run.amplitude))
+    d = _distance(run)
+    length = float(getattr(run, "length", float("nan")))
+    inside = d <= length if np.isfinite(length) and np.any(d <= length) else np.ones(d.shape, bool)
+    far = int(np.flatnonzero(inside)[np.argmax(d[inside])])
+    if not np.isfinite(tf[far]):
+        return np.ones(ta.shape, bool)
+    with np.errstate(invalid="ignore"):
+        return ~(ta > 2.0 * tf[far] - tf)
+
+
+def tof_velocity(run, rel: float = 0.01, skip: float = 5.0, x_max: float | None = None,
+                 reflection_cut: bool = True) -> float:
+    """Time-of-flight velocity of the displacement arrival at ``rel`` of the amplitude
+    [d_max ω*], over the slices from ``skip`` [d_max] (to ``x_max``) and, with
+    ``reflection_cut``, whose arrival precedes the far wall's reflection
+    (:func:`before_reflection`)."""
     ta = arrival_times(run.time, drive_component(run), rel * abs(run.amplitude))
     sel = _window(run, skip, x_max)
+    if reflection_cut:
+        sel &= before_reflection(run, ta)
     return slope_fit(ta[sel], _distance(run)[sel])
 
 
