@@ -2,7 +2,8 @@
 
 An entry is the folder ``DIR/cache/<stage>-<key>/``; ``key`` hashes the stage's resolved
 parameters, the keys of the entries it reads and :func:`code_version` (the package version
-and a hash of the source files of the packages the stage runs). It is complete when its
+and a hash of the source files of the packages the stage runs, their docstrings, comments and
+command-line modules left out). It is complete when its
 ``entry.json`` exists (written atomically, after the entry's own files).
 """
 from __future__ import annotations
@@ -52,13 +53,43 @@ def code_version(stage: str) -> str:
         files = [p] if p.endswith(".py") else sorted(
             os.path.join(d, f) for d, _, fs in os.walk(p) for f in fs if f.endswith(".py"))
         for f in files:
-            if stage in NO_FIGURES and os.path.relpath(f, _ROOT).replace(os.sep, "/") in PLOT_ONLY:
+            rel = os.path.relpath(f, _ROOT).replace(os.sep, "/")
+            if (stage in NO_FIGURES and rel in PLOT_ONLY) or _command_line(rel):
                 continue
-            h.update(os.path.relpath(f, _ROOT).encode())
-            with open(f, "rb") as fh:
-                h.update(hashlib.sha256(fh.read()).digest())
+            h.update(rel.encode())
+            h.update(_source_digest(f))
     _code_cache[stage] = f"{__version__}+{h.hexdigest()[:12]}"
     return _code_cache[stage]
+
+
+def _command_line(rel: str) -> bool:
+    """Whether a source file is command-line code (a package's ``commands/``, ``cli.py`` or
+    ``__main__.py``): no stage runs it, because no library module may import it (the
+    import-linter ``forbidden`` contract in pyproject.toml), so it is not part of any stage's
+    code version and an edit of a command's options recomputes nothing."""
+    parts = rel.split("/")
+    return "commands" in parts[:-1] or parts[-1] in ("cli.py", "__main__.py")
+
+
+def _source_digest(path: str) -> bytes:
+    """Digest of what a source file computes: its syntax tree without docstrings (comments
+    are not in the tree), so that an edit of the documentation alone recomputes no stage; the
+    raw bytes for a file that does not parse."""
+    import ast
+
+    with open(path, "rb") as fh:
+        raw = fh.read()
+    try:
+        tree = ast.parse(raw)
+    except (SyntaxError, ValueError):
+        return hashlib.sha256(raw).digest()
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and body
+                and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+                and isinstance(body[0].value.value, str)):
+            node.body = body[1:] or [ast.Pass()]
+    return hashlib.sha256(ast.dump(tree).encode()).digest()
 
 
 def package_version() -> str:

@@ -75,7 +75,7 @@ def test_code_version_follows_the_stage_sources_only(tmp_path, monkeypatch):
     # stages whose packages differ have different versions
     assert v0["packing"] != v0["continuum"] and v0["fit"] != v0["dispersion"]
 
-    def after(rel, text="# edited\n"):
+    def after(rel, text="edited = 1\n"):
         _tree(str(tmp_path), {rel: files[rel] + text} if rel in files else {rel: text})
         v = versions()
         _tree(str(tmp_path), {rel: files[rel]} if rel in files else {})
@@ -99,4 +99,11 @@ def test_code_version_follows_the_stage_sources_only(tmp_path, monkeypatch):
     # a new source file in a package counts; a non-source file does not
     assert after("cosserat/new.py") == {"continuum", "field", "fit", "contrast", "report"}
     assert after("cosserat/notes.txt") == set()
+    # what a stage computes, not its documentation: a comment or a docstring changes nothing
+    assert after("cosserat/c.py", "# a comment\n") == set()
+    assert after("dem/a.py", "def g():\n    \"\"\"A docstring.\"\"\"\n    return 1\n") == after(
+        "dem/a.py", "def g():\n    return 1\n") == {"packing", "moduli", "waves", "dispersion", "report"}
+    # command-line modules run no stage (no library module may import them)
+    assert after("dem/commands/pack.py") == set()
+    assert after("compare/cli.py") == set()
     assert versions() == v0
