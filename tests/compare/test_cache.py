@@ -102,7 +102,7 @@ def test_code_version_follows_the_stage_sources_only(tmp_path, monkeypatch):
     # what a stage computes, not its documentation: a comment or a docstring changes nothing
     assert after("cosserat/c.py", "# a comment\n") == set()
     assert after("dem/a.py", "def g():\n    \"\"\"A docstring.\"\"\"\n    return 1\n") == after(
-        "dem/a.py", "def g():\n    return 1\n") == {"packing", "moduli", "waves", "dispersion", "report"}
+        "dem/a.py", "def g():\n    return 1\n") == {"packing", "moduli", "waves", "grid", "dispersion", "report"}
     # command-line modules run no stage (no library module may import them)
     assert after("dem/commands/pack.py") == set()
     assert after("compare/cli.py") == set()
