@@ -229,6 +229,14 @@ def test_paper_and_quick_scenes_validate():
     q = load_scene(scenes / "quick.toml")
     assert 300 <= q.assembly.n <= 400 and q.continuum.dim == 1 and len(q.experiment.samples) == 1
     assert math.isclose(q.assembly.pressures[-1], 1.0)
+    # the field study's packings and DEM waves are the paper study's: the same keys
+    from compare.study import plan
+
+    f = load_scene(scenes / "paper_field.toml")
+    assert f.field_windows == [4.0, 8.0, 16.0, 100.0] and f.models == ["cosserat-static"]
+    a, b = plan(p, "/nonexistent/a"), plan(f, "/nonexistent/a")
+    assert [e.key for e in a.packing.values()] == [e.key for e in b.packing.values()]
+    assert all(b.waves[k].key == a.waves[k].key for k in b.waves)
 
 
 def test_interrupted_packing_resumes_from_its_checkpoint(study, tmp_path, monkeypatch):
