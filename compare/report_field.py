@@ -173,11 +173,11 @@ def _n(v, digits=3):
 def _m(d, digits=3, pct=False):
     if not d or d.get("mean") is None:
         return "—"
-    f = 100.0 if pct else 1.0
-    s = f"{f * d['mean']:.{digits}g}"
-    if d.get("n", 0) > 1:
-        s += f" ± {f * d['std']:.2g}"
-    return s + (" %" if pct else "")
+    if pct:
+        s = f"{100 * d['mean']:.1f}"
+        return s + (f" ± {100 * d['std']:.1f}" if d.get("n", 0) > 1 else "") + " %"
+    s = f"{d['mean']:.{digits}g}"
+    return s + (f" ± {d['std']:.2g}" if d.get("n", 0) > 1 else "")
 
 
 def _tbl(head, rows):
