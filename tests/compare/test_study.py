@@ -391,6 +391,6 @@ def test_contrast_command_refuses_a_bad_field_in_one_line(study, run_cli):
     out = study["dir"] / "out" / "cache"
     waves = next(out.glob("waves-*/waves.h5"))
     mod = next(out.glob("moduli-*/moduli.json"))
-    for bad in ("x=g.h5", "4", "-4=g.h5", f"4={study['dir'] / 'none.h5'}"):
+    for bad in ("x=g.h5", "4", "0=g.h5", f"4={study['dir'] / 'none.h5'}"):
         r = run_cli("compare", "contrast", waves, "--moduli", mod, "--field", bad, "--out", study["dir"] / "ct")
         assert r.returncode == 2 and r.stderr.strip().count("\n") == 0 and "--field" in r.stderr, (bad, r.stderr)
