@@ -33,7 +33,12 @@ def build_report(scene, pl, outdir: str, continuum_material) -> dict:
     os.makedirs(figdir, exist_ok=True)
     numbers = collect(scene, pl, continuum_material)
     figs = draw(scene, pl, numbers, figdir)
-    results = {**numbers.results, "figures": {k: os.path.basename(v) for k, v in figs.items()}, "units": UNITS}
+    # the field medium's section (the seed's hypothesis), when the scene runs cosserat-field
+    from ..report_field import field_results
+
+    field, field_figs = field_results(scene, pl, figdir, scene.report.formats)
+    figs.update(field_figs)
+    results = {**numbers.results, "field": field, "figures": {k: os.path.basename(v) for k, v in figs.items()}, "units": UNITS}
     write_text_atomic(os.path.join(outdir, "results.json"), dumps(results) + "\n")
     write_text_atomic(os.path.join(outdir, "report.html"), page(results, figs))
     return {"files": ["report.html", "results.json", "figures"], "figures": sorted(results["figures"].values())}

@@ -63,6 +63,9 @@ def page(r, figs) -> str:
            f"<p class='note'>{html.escape(r['note'])}</p>"]
     for section in (_scene, _packing, _moduli, _dispersion, _waves, _velocities, _fits, _contrast):
         out += section(r, figs)
+    from ..report_field import field_html
+
+    out.append(field_html(r.get("field"), figs, _img))
     out.append(_choices_html(r, figs))
     out.append("<h2 id='timings'>Timings</h2>")
     out.append(_tbl(["stage", "compute time [s]"], [[k, f"{x:.1f}"] for k, x in r["timings"].items()]))

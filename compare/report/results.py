@@ -281,7 +281,7 @@ PACKING_KEYS = ("n", "phi", "z", "z_nonrattler", "rattler_fraction", "pressure",
                 "steps", "seconds", "lengths", "stress_xx", "stress_yy", "shear_stress_ratio", "shear_strain")
 OBSERVABLES = ("tof_velocity", "front_velocity", "energy_velocity", "first_signal_velocity",
                "energy_fraction_near_wall")
-STAGES = ("packing", "moduli", "waves", "dispersion", "fit", "continuum", "contrast")
+STAGES = ("packing", "moduli", "waves", "dispersion", "fit", "continuum", "grid", "field", "contrast")
 UNITS = {"moduli": "K_N", "velocity": "d_max omega*", "omega": "omega*", "length": "d_max", "time": "t0",
          "rho": "m/d_max^2", "J": "m"}
 
