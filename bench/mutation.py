@@ -4,6 +4,7 @@
     python bench/mutation.py --all --budget-min 240 --out mutation-out
     python bench/mutation.py --summary DIR          # the score table of finished runs
     python bench/mutation.py MODULE --recheck DIR --out DIR2   # DIR's survivors against today's tests
+    python bench/mutation.py --all --sample 15 --seed 1 --budget-min 10 --out DIR   # a sample
 
 Each mutant is one small change of the module's syntax tree (below), written into a scratch
 copy of the repository; the module's test subset (``SUBSETS``) runs there with ``pytest -x``;
@@ -20,6 +21,18 @@ minus dropped; ``and`` ↔ ``or``; ``not x`` → x; numeric constants c → c + 
 c → 2c (non-zero floats), 0.0 → 1.0; ``min`` ↔ ``max``; ``abs(x)`` → x. Docstrings and string
 constants are not mutated, nor are the lines of ``raise`` statements (error messages) or the
 unit tables.
+
+Sampling (``--sample K --seed S``): a full run of every module (~1900 mutants) takes hours on two
+cores, so K mutants per module are drawn, reproducibly, with ``numpy.random.default_rng(S)``,
+stratified by operator family (arithmetic, comparison, unary, boolean, constant, call): every
+family present gets at least one mutant, the rest of K is shared in proportion to the families'
+sizes (largest remainder), and each family's mutants are drawn without replacement. The same
+K, S and module source give the same sample (recorded in ``DIR/<module>.sample``), so a run
+resumes and a ``--recheck`` reruns exactly its survivors. ``--summary`` then reports the
+sampled score as such: killed/(killed + survived) of the n mutants run out of the module's
+total, with its exact (Clopper–Pearson) 95 % binomial interval, and beside it the family-
+weighted estimate Σ_f (N_f/N)·score_f (the allocation is nearly proportional, so the two
+agree to within a few %).
 
 Why not mutmut (installed): mutmut 3 does not mutate decorated functions (its trampolines
 cannot wrap them), which leaves every ``@njit`` kernel — the contact law itself — unmutated.
@@ -43,27 +56,33 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
-# module → (test subset, whether it holds Numba kernels that must run interpreted, the
-# functions mutated: None for all; otherwise the physics functions the subset is meant to
-# guard — plotting, file and table output are left to other tests)
+# module → (test subset: pytest arguments, node ids and -k allowed; whether the tests must run
+# with the JIT off because the module holds Numba kernels; the functions mutated: None for all,
+# otherwise the physics functions the subset is meant to guard — plotting, file and table output
+# are left to other tests). Each subset is the fastest set of tests that still checks the
+# module's physics: the CLI round trips, the second parametrization of a slow test and the
+# packings of hundreds of grains are left to the full suite (subset times in BENCHMARKS.md).
 SUBSETS = {
-    "powderwaves/observables.py": (["tests/powderwaves/test_observables.py", "tests/compare/test_contrast_signed.py"],
-                                   False, None),
+    "powderwaves/observables.py": (["tests/powderwaves/test_observables.py"], False, None),
     "compare/contrast.py": (["tests/compare/test_contrast_signed.py"], False,
                             ("measure", "_rel", "_l2", "compute", "_summarize")),
     "dem/contact.py": (["tests/dem/test_contact_reference.py", "tests/dem/test_contact_rolling.py",
                         "tests/dem/test_contact.py"], True,
                        ("normal_force", "contact_energy", "pair_law", "pair_mass_factor", "contact_table")),
     "dem/moduli.py": (["tests/dem/test_static_solver.py", "tests/dem/test_bloch_long_wave.py",
-                       "tests/dem/test_moduli_lattice.py"], False,
+                       "tests/dem/test_moduli_lattice.py", "-k", "not 11 and not 1.0-"], False,
                       ("stiffness_tensor", "tensor_summary", "couple_modulus", "affine_couple_modulus")),
     "dem/linear.py": (["tests/dem/test_static_solver.py", "tests/dem/test_bloch_long_wave.py",
-                       "tests/dem/test_linear_network.py"], False,
+                       "tests/dem/test_linear_network.py", "-k", "not 11"], False,
                       ("StaticSolver", "deformation_operator", "contact_matrices", "stiffness", "strain_operator")),
     "cosserat/dispersion.py": (["tests/cosserat/test_dispersion.py"], False, None),
-    "compare/fit.py": (["tests/compare/test_fit.py"], False, None),
-    "cosserat/timestep.py": (["tests/cosserat/test_timestep.py"], True, None),
-    "dem/waves.py": (["tests/dem/test_waves_integrator.py"], True, None),
+    "compare/fit.py": (["tests/compare/test_fit.py", "tests/compare/test_fit_lattice.py", "-k", "not cli"], False,
+                       None),
+    # timestep.py holds no kernel (cosserat/kernels.py does): the JIT stays on, its cache kept
+    "cosserat/timestep.py": (["tests/cosserat/test_timestep.py", "-k", "not dense_eigenvalues[2]"], False, None),
+    "dem/waves.py": (["tests/dem/test_waves_integrator.py", "-k",
+                      "kernels or energy_conserved or tof_matches or batched_recording_same_bits_as_per_interval_calls[P"],
+                     True, None),
 }
 
 SWAP_BIN = {ast.Add: ast.Sub, ast.Sub: ast.Add, ast.Mult: ast.Div, ast.Div: ast.Mult, ast.Pow: ast.Mult}
@@ -189,12 +208,78 @@ def mutants(source: str, functions=None):
         yield idx, node.lineno, desc, text
 
 
+FAMILIES = ("arith", "cmp", "unary", "bool", "const", "call")
+
+
+def family(desc: str) -> str:
+    """The operator family of a mutant's description (module doc)."""
+    head = desc.split(" -> ")[0]
+    if desc.startswith("drop abs") or head in ("min", "max"):
+        return "call"
+    if desc.startswith("drop "):
+        return "unary"
+    if head in ("Add", "Sub", "Mult", "Div", "Pow"):
+        return "arith"
+    if head in ("Lt", "LtE", "Gt", "GtE", "Eq", "NotEq"):
+        return "cmp"
+    if head in ("And", "Or"):
+        return "bool"
+    return "const"
+
+
+def sample(allm, k: int, seed: int):
+    """K mutants of ``allm`` (the list of :func:`mutants`), stratified by family (module doc), in
+    the order of ``allm``. Every family present gets one; K smaller than the number of families
+    present gives one per family."""
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    groups = {}
+    for i, m in enumerate(allm):
+        groups.setdefault(family(m[2]), []).append(i)
+    fams = [f for f in FAMILIES if f in groups]
+    n = len(allm)
+    if k >= n:
+        return list(allm)
+    alloc = {f: 1 for f in fams}
+    rest = k - len(fams)
+    if rest > 0:
+        # the remaining K − (families) shared in proportion to the sizes left after the first
+        left = {f: len(groups[f]) - 1 for f in fams}
+        tot = sum(left.values())
+        quota = {f: rest * left[f] / tot for f in fams}
+        for f in fams:
+            alloc[f] += int(quota[f])
+        short = rest - sum(int(quota[f]) for f in fams)
+        for f in sorted(fams, key=lambda f: -(quota[f] - int(quota[f])))[:short]:
+            alloc[f] += 1
+    pick = []
+    for f in fams:
+        g = groups[f]
+        pick.extend(int(x) for x in rng.choice(g, size=min(alloc[f], len(g)), replace=False))
+    return [allm[i] for i in sorted(pick)]
+
+
+def clopper_pearson(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
+    """Exact binomial interval of a proportion k/n."""
+    from scipy.stats import beta
+
+    if n == 0:
+        return (0.0, 1.0)
+    a = (1 - level) / 2
+    lo = 0.0 if k == 0 else float(beta.ppf(a, k, n - k + 1))
+    hi = 1.0 if k == n else float(beta.ppf(1 - a, k + 1, n - k))
+    return lo, hi
+
+
 def _run_tests(tree_dir, tests, jit_off, timeout):
     env = dict(os.environ, PYTHONPATH=tree_dir, MPLBACKEND="Agg", NUMBA_NUM_THREADS="1")
     if jit_off:
         env["NUMBA_DISABLE_JIT"] = "1"
     else:
-        env["NUMBA_CACHE_DIR"] = os.path.join(tree_dir, ".numba_cache")
+        # outside the scratch tree, so that a resumed run reuses the kernels compiled before
+        # (copytree keeps the sources' times, so the cache stays valid)
+        env["NUMBA_CACHE_DIR"] = os.path.join(os.path.dirname(tree_dir), "numba_cache")
     cmd = [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", "-p", "no:randomly", *tests]
     t = time.monotonic()
     try:
@@ -214,56 +299,64 @@ def _records(out_dir, module):
         return [json.loads(x) for x in f if x.strip()]
 
 
-def run_module(module, out_dir, budget_end, timeout, recheck=None):
+def run_module(module, out_dir, budget_end, timeout, recheck=None, k=None, seed=0):
     tests, jit_off, functions = SUBSETS[module]
+    with open(os.path.join(ROOT, module)) as f:
+        src = f.read()
+    stem = os.path.join(out_dir, module.replace("/", "__"))
+    log = stem + ".jsonl"
+    allm = list(mutants(src, functions))
+    if not recheck:
+        with open(stem + ".count", "w") as f:
+            f.write(str(len(allm)))
+    if k is not None:
+        allm = sample(allm, k, seed)
+        with open(stem + ".sample", "w") as f:
+            json.dump({"k": k, "seed": seed, "ids": [f"{m[0]}:{m[1]}:{m[2]}" for m in allm]}, f)
+    if recheck:
+        # only the survivors of an earlier run, against today's tests
+        ids = {r["id"] for r in _records(recheck, module) if r["outcome"] == "survived"}
+        allm = [m for m in allm if f"{m[0]}:{m[1]}:{m[2]}" in ids]
+    done = {r["id"] for r in _records(out_dir, module)}
+    todo = [m for m in allm if f"{m[0]}:{m[1]}:{m[2]}" not in done]
+    if not todo:
+        print(f"{module}: nothing left to run ({len(allm)} recorded)", flush=True)
+        return
+    if time.time() > budget_end:
+        print(f"{module}: budget spent", flush=True)
+        return
     scratch = os.path.join(out_dir, "scratch")
     if os.path.exists(scratch):
         shutil.rmtree(scratch)
     shutil.copytree(ROOT, scratch, ignore=shutil.ignore_patterns(".git", "__pycache__", "*.egg-info", "mutation_results",
                                                                   "mutants", ".numba_cache"))
     path = os.path.join(scratch, module)
-    with open(path) as f:
-        src = f.read()
-    log = os.path.join(out_dir, module.replace("/", "__") + ".jsonl")
-    done = set()
-    if os.path.exists(log):
-        with open(log) as f:
-            done = {json.loads(x)["id"] for x in f if x.strip()}
     rc, tail, secs = _run_tests(scratch, tests, jit_off, max(timeout, 1200))
     if rc != 0:
         print(f"{module}: the unmutated subset fails ({tail}); not scored", flush=True)
         return
     per = min(timeout, max(60.0, 3 * secs))
-    print(f"{module}: baseline {secs:.0f} s, per-mutant timeout {per:.0f} s", flush=True)
-    allm = list(mutants(src, functions))
-    if recheck:
-        # only the survivors of an earlier run, against today's tests
-        ids = {r["id"] for r in _records(recheck, module) if r["outcome"] == "survived"}
-        allm = [m for m in allm if f"{m[0]}:{m[1]}:{m[2]}" in ids]
-    if not recheck:
-        with open(os.path.join(out_dir, module.replace("/", "__") + ".count"), "w") as f:
-            f.write(str(len(allm)))
-    for idx, line, desc, text in allm:
-        mid = f"{idx}:{line}:{desc}"
-        if mid in done:
-            continue
+    print(f"{module}: baseline {secs:.0f} s, per-mutant timeout {per:.0f} s, {len(todo)} mutants to run", flush=True)
+    for idx, line, desc, text in todo:
         if time.time() > budget_end:
             print(f"{module}: budget spent", flush=True)
-            return
+            break
         with open(path, "w") as f:
             f.write(text)
         rc, tail, secs = _run_tests(scratch, tests, jit_off, per)
         outcome = "timeout" if rc is None else ("survived" if rc == 0 else "killed")
-        rec = {"id": mid, "line": line, "mutation": desc, "outcome": outcome, "seconds": round(secs, 1),
-               "tests": tail}
+        rec = {"id": f"{idx}:{line}:{desc}", "line": line, "mutation": desc, "family": family(desc),
+               "outcome": outcome, "seconds": round(secs, 1), "tests": tail}
         with open(log, "a") as f:
             f.write(json.dumps(rec) + "\n")
-        print(f"{module}:{line} {desc}: {outcome}", flush=True)
+        print(f"{module}:{line} {desc}: {outcome} ({secs:.0f} s)", flush=True)
     with open(path, "w") as f:
         f.write(src)
 
 
 def summary(out_dir):
+    """The score table of DIR: per module the mutants run out of the total, the outcomes and the
+    score with its 95 % Clopper–Pearson interval (and, for a sample, the family-weighted score)."""
     rows = []
     for module in SUBSETS:
         stem = os.path.join(out_dir, module.replace("/", "__"))
@@ -272,17 +365,41 @@ def summary(out_dir):
         with open(stem + ".jsonl") as f:
             recs = [json.loads(x) for x in f if x.strip()]
         total = int(open(stem + ".count").read()) if os.path.exists(stem + ".count") else len(recs)
+        sampled = os.path.exists(stem + ".sample")
+        if sampled:
+            with open(stem + ".sample") as f:
+                meta = json.load(f)
+            ids = set(meta["ids"])
+            recs = [r for r in recs if r["id"] in ids]
         k = sum(r["outcome"] == "killed" for r in recs)
         to = sum(r["outcome"] == "timeout" for r in recs)
         s = sum(r["outcome"] == "survived" for r in recs)
-        rows.append((module, len(recs), total, k, to, s, k / max(k + s, 1)))
+        lo, hi = clopper_pearson(k, k + s)
+        weighted = ""
+        if sampled:
+            with open(os.path.join(ROOT, module)) as f:
+                sizes = {}
+                for m in mutants(f.read(), SUBSETS[module][2]):
+                    sizes[family(m[2])] = sizes.get(family(m[2]), 0) + 1
+            num = den = 0.0
+            for fam, size in sizes.items():
+                kf = sum(r["outcome"] == "killed" and family(r["mutation"]) == fam for r in recs)
+                sf = sum(r["outcome"] == "survived" and family(r["mutation"]) == fam for r in recs)
+                if kf + sf:
+                    num += size * kf / (kf + sf)
+                    den += size
+            weighted = f"{100 * num / den:.0f} %" if den else "–"
+        how = f"sample K={meta['k']} seed={meta['seed']}" if sampled else "all"
+        rows.append((module, how, len(recs), total, k, to, s, k / max(k + s, 1), lo, hi, weighted))
         for r in recs:
             if r["outcome"] == "survived":
                 print(f"  survived {module}:{r['line']} {r['mutation']}")
-    print("| module | mutants run / generated | killed | timeout | survived | score killed/(killed + survived) |")
-    print("|---|---|---|---|---|---|")
-    for m, n, tot, k, to, s, sc in rows:
-        print(f"| {m} | {n} / {tot} | {k} | {to} | {s} | {100 * sc:.0f} % |")
+    print("| module | mutants | run / generated | killed | timeout | survived | score killed/(killed + survived) "
+          "[95 % interval] | family-weighted |")
+    print("|---|---|---|---|---|---|---|---|")
+    for m, how, n, tot, k, to, s, sc, lo, hi, w in rows:
+        print(f"| {m} | {how} | {n} / {tot} | {k} | {to} | {s} | {100 * sc:.0f} % [{100 * lo:.0f}–{100 * hi:.0f} %] "
+              f"| {w or '–'} |")
 
 
 def main():
@@ -296,6 +413,8 @@ def main():
     ap.add_argument("--summary", metavar="DIR")
     ap.add_argument("--list", action="store_true", help="print the mutants of the modules and exit")
     ap.add_argument("--recheck", metavar="DIR", help="run only the mutants that survived in DIR (after new tests)")
+    ap.add_argument("--sample", type=int, metavar="K", help="K mutants per module, stratified by family (module doc)")
+    ap.add_argument("--seed", type=int, default=0, help="numpy Generator seed of --sample")
     a = ap.parse_args()
     if a.summary:
         summary(a.summary)
@@ -305,16 +424,20 @@ def main():
     if bad or not mods:
         print(f"error: modules must be among {', '.join(SUBSETS)}", file=sys.stderr)
         sys.exit(2)
+    if a.sample is not None and a.sample < 1:
+        print("error: --sample must be a positive number of mutants", file=sys.stderr)
+        sys.exit(2)
     if a.list:
         for m in mods:
             with open(os.path.join(ROOT, m)) as f:
-                for idx, line, desc, _ in mutants(f.read(), SUBSETS[m][2]):
-                    print(f"{m}:{line} {desc}")
+                allm = list(mutants(f.read(), SUBSETS[m][2]))
+            for idx, line, desc, _ in (sample(allm, a.sample, a.seed) if a.sample else allm):
+                print(f"{m}:{line} {desc} [{family(desc)}]")
         return
     os.makedirs(a.out, exist_ok=True)
     end = time.time() + 60 * a.budget_min
     for m in mods:
-        run_module(m, a.out, end, a.timeout, a.recheck)
+        run_module(m, a.out, end, a.timeout, a.recheck, a.sample, a.seed)
     summary(a.out)
 
 
