@@ -239,3 +239,64 @@ def test_the_window_includes_a_slice_exactly_skip_from_the_wall():
     # and x_max bounds it inclusively too
     assert obs.tof_velocity(run, skip=0.0, x_max=2.5) == pytest.approx(0.5, rel=1e-3)
     assert math.isnan(obs.tof_velocity(run, skip=0.0, x_max=2.4))
+
+
+# ---- the default conventions ----------------------------------------------------------------
+# The defaults are the definitions of the module doc, shared by the DEM and the continuum and
+# behind every velocity the comparison reports: arrival at 1 % (of the drive amplitude, of a
+# slice's own maximum, of the run's largest slice energy), slices from 5 d_max of the wall on,
+# the near-wall strip 10 d_max wide. A strongly spreading pulse (w0/D = 2) makes the timed
+# velocity depend on the level at 1 %: 1/(1/v + 0.02) against 1/(1/v + 0.04) at 2 %.
+
+def test_default_levels_time_the_documented_one_percent():
+    run = make_run(v=0.5, w0=10.0, D=5.0)
+    at1, at2 = timed(0.5, 0.01, 10.0, 5.0), timed(0.5, 0.02, 10.0, 5.0)
+    assert abs(at2 / at1 - 1) > 5e-3  # the two levels are told apart at the tolerance below
+    assert obs.tof_velocity(run) == pytest.approx(at1, rel=2e-4)
+    assert obs.first_signal_velocity(run) == pytest.approx(at1, rel=2e-4)
+    assert obs.summarize(run)["tof_velocity"] == pytest.approx(at1, rel=2e-4)
+    # energy = u²: 1 % of the largest energy is the level √0.01 = 0.1 of the pulse
+    e1 = timed(0.5, 0.1, 10.0, 5.0)
+    assert obs.energy_velocity(run) == pytest.approx(e1, rel=2e-4)
+    assert obs.summarize(run)["energy_velocity"] == pytest.approx(e1, rel=2e-4)
+    d = run.x - run.wall_x
+    np.testing.assert_allclose(obs.energy_arrival_times(run), d / 0.5 + 0.1 * 10.0 * (1 + d / 5.0), atol=2e-3)
+    # the first signal at 1 % of each slice's own maximum, on an attenuated pulse
+    run = make_run(v=0.5, w0=10.0, D=5.0, atten=8.0)
+    assert obs.first_signal_velocity(run) == pytest.approx(at1, rel=2e-4)
+
+
+def test_default_window_starts_five_d_max_from_the_wall():
+    # slices at d = 0.5 … 7.5: three are ≥ 5 d_max from the wall, enough for a slope …
+    run = make_run(v=0.5, n_slices=8)
+    for f in (obs.tof_velocity, obs.first_signal_velocity, obs.energy_velocity):
+        assert f(run) == pytest.approx(0.5, rel=1e-3), f
+    assert obs.summarize(run)["tof_velocity"] == pytest.approx(0.5, rel=1e-3)
+    # … and the five within 5 d_max are left out: arriving at t = 0 they do not bend the slope
+    near = (run.x - run.wall_x) < 5
+    run.ux[:, near] = run.amplitude
+    run.kinetic[:, near] = run.elastic[:, near] = 0.5 * run.amplitude**2
+    for f in (obs.tof_velocity, obs.first_signal_velocity, obs.energy_velocity):
+        assert f(run) == pytest.approx(0.5, rel=1e-3), f
+    assert obs.summarize(run)["energy_velocity"] == pytest.approx(0.5, rel=1e-3)
+
+
+def test_default_floor_of_the_first_signal_is_1e_9_of_the_amplitude():
+    # three slices beyond 5 d_max; the last one's signal at 1.5e-9 of the amplitude is above the
+    # floor (timed: a slope), at 0.5e-9 below it (two slices left: no slope)
+    run = make_run(v=0.5, n_slices=8)
+    run.ux[:, -1] *= 1.5e-9
+    assert obs.first_signal_velocity(run) == pytest.approx(0.5, rel=1e-3)
+    run.ux[:, -1] *= 0.5 / 1.5
+    assert math.isnan(obs.first_signal_velocity(run))
+
+
+def test_default_near_wall_strip_is_ten_d_max():
+    n, lam = 40, 6.0
+    q = math.exp(-1 / lam)
+    e = np.exp(-(np.arange(n) + 0.5) / lam)[None, :].repeat(3, axis=0)
+    run = make_run(n_slices=n, energy=e, t_end=0.002)
+    np.testing.assert_allclose(obs.energy_fraction_near_wall(run), (1 - q**10) / (1 - q**n), rtol=1e-12)
+    s = obs.summarize(run)["energy_fraction_near_wall"]
+    assert s["width"] == 10.0
+    np.testing.assert_allclose(s["fraction"], (1 - q**10) / (1 - q**n), rtol=1e-12)
