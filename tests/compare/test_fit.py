@@ -170,3 +170,44 @@ def test_reads_the_moduli_record(tmp_path):
     assert m["area"] == 200.0 and m["J"] == mat.J and m["z"] == 3.1
     fit = CosseratFit(n_boot=0).compute(_synthetic(mat), str(p))
     assert abs(fit.params["alpha"] / mat.alpha - 1) < 0.01
+
+
+def test_stderr_does_not_depend_on_the_scale_of_the_stated_widths():
+    # the covariance is (JᵀWJ)⁻¹ scaled by χ²/(n − p): multiplying every σ by c scales JᵀWJ by
+    # 1/c² and χ² by 1/c², so the parameters and their standard errors are unchanged (a fit
+    # whose widths are all 3× too large reports the same uncertainty), while χ²_red is 1/c²
+    mat = _material()
+    d = _synthetic(mat, rel_noise=0.02, rng=np.random.default_rng(21))
+    d3 = json.loads(json.dumps(d))
+    for key in ("L", "T", "R"):
+        d3[key]["width"] = [3 * s for s in d3[key]["width"]]
+    a = CosseratFit(n_boot=0, floor=0.0).compute(d, _moduli(mat))
+    b = CosseratFit(n_boot=0, floor=0.0).compute(d3, _moduli(mat))
+    assert b.chi2_red == pytest.approx(a.chi2_red / 9, rel=1e-6)
+    for p in ("alpha", "J", "beta"):
+        assert b.params[p] == pytest.approx(a.params[p], rel=1e-6)
+        assert b.stderr[p] == pytest.approx(a.stderr[p], rel=1e-4), p
+        assert 0 < a.stderr[p] < 0.2 * a.params[p]
+
+
+def test_alpha_closest_to_the_fit_is_nearest_in_ratio_either_way():
+    # fitted α (≈ 0.158) is 0.95× the static α given and 1/3 of the affine: the static is the
+    # closest, in either direction of the ratio
+    mat = _material()
+    mod = {**_moduli(mat), "alpha": 0.158 / 0.95, "alpha_affine": 3 * 0.158}
+    mod.pop("omega0")
+    fit = CosseratFit(n_boot=0).compute(_synthetic(mat), mod)
+    assert fit.alphas["closest_to_fitted"] == "static"
+    mod.update(alpha=0.158 * 3, alpha_affine=0.158 / 0.95)
+    fit = CosseratFit(n_boot=0).compute(_synthetic(mat), mod)
+    assert fit.alphas["closest_to_fitted"] == "affine"
+
+
+def test_as_dict_is_plain_json_with_the_bootstrap_spread():
+    mat = _material()
+    fit = CosseratFit(n_boot=8, seed=1).compute(_synthetic(mat, rel_noise=0.01, rng=np.random.default_rng(2)),
+                                                 _moduli(mat))
+    d = json.loads(json.dumps(fit.as_dict()))
+    assert d["bootstrap"]["method"] == "points" and d["bootstrap"]["n"] == 8
+    assert set(d["bootstrap"]["std"]) == {"alpha", "J", "beta"} and "samples" not in d["bootstrap"]
+    assert d["params"]["alpha"] == pytest.approx(fit.params["alpha"])
