@@ -96,7 +96,10 @@ def tensor_summary(C: np.ndarray) -> dict:
         "Cxxxx": cxxxx, "Cyyyy": cyyyy, "Cxxxy": c("xx", "xy"), "Cyyxy": c("yy", "xy"),
         "B": B, "G": G, "lambda": lam,
         "anisotropy": aniso, "anisotropy_axes": (cxxxx - cyyyy) / (cxxxx + cyyyy),
-        "minor_symmetry_defect": float(np.abs(C - C[[0, 2, 1, 3]][:, [0, 2, 1, 3]]).max() / np.abs(C).max()),
+        # C_abcd against C_bacd and C_abdc, each pair swapped alone: swapping both at once
+        # (C_badc) would not see a Cosserat part s(δ_ac δ_bd − δ_ad δ_bc), which is even under it
+        "minor_symmetry_defect": float(max(np.abs(C - C[[0, 2, 1, 3]]).max(),
+                                           np.abs(C - C[:, [0, 2, 1, 3]]).max()) / np.abs(C).max()),
         "C_tensor": C.tolist(),
         "C_tensor_order": list(VEC),
     }
