@@ -82,3 +82,37 @@ def test_energy_fraction_error_is_the_rms_difference_of_the_curves(contrast):
     f_ref = obs.energy_fraction_near_wall(ref[0], 10.0)
     assert c.rows[0]["errors"]["silent"]["energy_fraction"] == pytest.approx(
         math.sqrt(np.mean((1 / 3 - f_ref) ** 2)), rel=1e-6)
+
+
+def test_relative_error_is_defined_only_against_a_finite_nonzero_reference():
+    from compare.contrast import _rel
+
+    assert _rel(0.6, 0.5) == pytest.approx(0.2) and _rel(0.4, 0.5) == pytest.approx(-0.2)
+    for a, b in ((1.0, 0.0), (math.nan, 0.5), (0.5, math.nan), (math.inf, 0.5), (0.5, -math.inf)):
+        assert math.isnan(_rel(a, b)), (a, b)
+
+
+def test_energy_fraction_error_needs_two_finite_points_and_interpolates_between_them():
+    from compare.contrast import _l2
+
+    t = np.array([0.0, 1.0, 2.0])
+    f_ref = np.array([0.2, np.nan, 0.6])
+    # the model is known at two times only: linear interpolation, exact for a straight line
+    f = np.array([0.0, np.nan, 1.0])
+    assert _l2(t, f_ref, t, f) == pytest.approx(math.sqrt((0.2**2 + 0.4**2) / 2))
+    assert math.isnan(_l2(t, f_ref, t, np.array([0.0, np.nan, np.nan])))
+    assert math.isnan(_l2(t, np.array([0.2, np.nan, np.nan]), t, f))
+
+
+def test_static_velocities_come_from_the_moduli_unless_given():
+    ref = [pulse(0.5, "P", 0.2), pulse(0.3, "S", 0.2)]
+    mod = {"C11": 0.5, "G": 0.18, "rho": 2.0, "J": 0.1, "alpha": 0.1}
+    c = Contrast(thresholds=THRESHOLDS).compute(ref, moduli=mod, models={"same": ref})
+    assert c.Cp == pytest.approx(0.5) and c.Cs == pytest.approx(0.3)  # √(C11/ρ), √(G/ρ)
+    rows = {r["polarization"]: r for r in c.rows}
+    assert rows["P"]["C"] == pytest.approx(0.5) and rows["S"]["C"] == pytest.approx(0.3)
+    # a record's own C_p, C_s (e.g. Christoffel velocities) are used as given
+    c = Contrast(thresholds=THRESHOLDS).compute(ref, moduli={**mod, "Cp": 0.55, "Cs": 0.31}, models={"same": ref})
+    assert (c.Cp, c.Cs) == (0.55, 0.31)
+    # a model identical to the reference has no error
+    assert c.errors["same"]["all"]["arrival_0.3"]["rms_relative_error"] == pytest.approx(0.0, abs=1e-12)

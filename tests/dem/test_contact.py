@@ -214,3 +214,33 @@ def test_normal_damping_restitution_along_any_direction(ang):
     e = float((out.velocity[1] - out.velocity[0]) @ n) / v
     assert out.n_contacts == 0
     assert e == pytest.approx(math.exp(-math.pi * zeta / math.sqrt(1 - zeta**2)), rel=0.02)
+
+
+@pytest.mark.parametrize("ang", [0.4, 2.3])
+def test_contact_table_geometry_of_an_oblique_pair(ang):
+    # the table's normal is the unit vector from i to j, its overlap R_i + R_j − d, its force
+    # the law's, and the elastic energy the reference U(h) of that overlap (h = 5 F0/K_n:
+    # N = 4 F0, U = 7.5e-5 F0 d_max)
+    h = 5e-5
+    n = np.array([math.cos(ang), math.sin(ang)])
+    r = (0.5, 0.4)
+    p = dict(Kn=KN, Kt=KN, mu=0.3, F0=1.0, D0=0.0)
+    x0 = np.array([8.0, 8.0])
+    pk = Packing(lengths=[20, 20], position=[x0, x0 + (r[0] + r[1] - h) * n], radius=list(r), params=p)
+    pk.ci, pk.cj = np.array([0]), np.array([1])
+    pk.normal, pk.overlap = n[None, :].copy(), np.array([h])
+    pk.normal_force = contact.normal_force([h], KN, 1.0, 0.0)
+    pk.tangential_force = np.zeros(1)
+    pk.tangential_spring = np.zeros(1)
+    sim = Sim.from_packing(pk)
+    c = sim.contact_arrays()
+    assert len(c["i"]) == 1
+    i, j = int(c["i"][0]), int(c["j"][0])
+    d = sim.pos[j] - sim.pos[i]
+    np.testing.assert_allclose(c["normal"][0], d / np.linalg.norm(d), rtol=0, atol=1e-12)
+    assert abs(abs(c["normal"][0] @ n) - 1) < 1e-12
+    assert c["overlap"][0] == pytest.approx(h, rel=1e-6)
+    assert c["normal_force"][0] == pytest.approx(KN * h - 1.0, rel=1e-6)
+    U = contact.contact_energy(np.array([h]), 0.0, 0.0, KN, KN, 0.0, 1.0, 0.0)
+    assert float(U[0]) == pytest.approx(0.5 * KN * h * h - h, rel=1e-12)
+    assert sim.elastic_energy() == pytest.approx(float(U[0]), rel=1e-6)

@@ -171,3 +171,30 @@ def test_empty_network_is_bad_input(tmp_path):
         r = subprocess.run([sys.executable, "-m", "dem", *cmd], capture_output=True, text=True)
         assert r.returncode == 2
         assert r.stderr.count("\n") == 1 and "no contacts" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_geometric_term_with_a_tangential_force_is_the_symmetric_part_of_the_turning_force():
+    """Module doc: a contact force of fixed magnitudes (force on j = N n − T t) turning with the
+    branch has the Jacobian −G, G = −(N/ℓ) t⊗t − (T/ℓ) n⊗t; the stiffness keeps its symmetric
+    part. The Jacobian here is taken by finite differences of the turned force itself."""
+    pk = _two_disks()
+    Nf, Tf = 0.7, 0.3  # [F0]
+    pk.normal_force = np.array([Nf])
+    pk.tangential_force = np.array([Tf])
+    net = linear.network_from_packing(pk)
+    Kn = pk.params["Kn"]
+    dK = (linear.stiffness(net, geometric=True) - linear.stiffness(net)).toarray() * Kn
+    n0, t0 = net.normal[0], net.tangent[0]
+    r0 = pk.position[1] - pk.position[0]
+    turn = 1.0 if n0[0] * t0[1] - n0[1] * t0[0] > 0 else -1.0  # t = n turned by ±90°, as the network's
+
+    def f_j(d):
+        n = (r0 + d) / np.linalg.norm(r0 + d)
+        return Nf * n - Tf * turn * np.array([-n[1], n[0]])
+
+    h = 1e-6
+    G = -np.stack([(f_j(e) - f_j(-e)) / (2 * h) for e in np.eye(2) * h], axis=1)
+    sym = 0.5 * (G + G.T)
+    assert abs(Tf / np.linalg.norm(r0)) > 0.1 * np.abs(sym).max()  # the tangential part matters
+    for blk, s in (((slice(3, 5), slice(3, 5)), 1), ((slice(0, 2), slice(0, 2)), 1), ((slice(0, 2), slice(3, 5)), -1)):
+        np.testing.assert_allclose(dK[blk], s * sym, rtol=1e-6, atol=1e-9)

@@ -1,4 +1,5 @@
-"""dem.moduli.tensor_summary on tensors built by hand, whose invariants are known.
+"""dem.moduli's closed forms on input built by hand: tensor_summary on tensors whose invariants
+are known, and the affine couple modulus against the energy of a uniform rotation.
 
 C is 4×4 over vec(E) = (xx, xy, yx, yy), W = ½ E_ab C_abcd E_cd. The isotropic tensor
 C_abcd = λ δ_ab δ_cd + μ (δ_ac δ_bd + δ_ad δ_bc) has B = λ + μ, G = μ, C11 = λ + 2μ and no
@@ -80,3 +81,28 @@ def test_minor_symmetry_defect_sees_any_asymmetry_of_a_pair(kind):
         C[XY, XX] += e
         want = e / np.abs(C).max()
     assert moduli.tensor_summary(C)["minor_symmetry_defect"] == pytest.approx(want, rel=1e-12)
+
+
+def test_minor_symmetry_defect_of_a_tensor_asymmetric_in_its_second_pair_only():
+    # not major-symmetric: C_xxxy ≠ C_xxyx with the rows xy and yx equal, so only swapping the
+    # second pair sees it
+    C = isotropic(0.3, 0.7)
+    C[XX, XY] += 0.04
+    assert np.array_equal(C[XY], C[YX])
+    assert moduli.tensor_summary(C)["minor_symmetry_defect"] == pytest.approx(0.04 / np.abs(C).max(), rel=1e-12)
+
+
+@pytest.mark.parametrize("lever", ["radius", "contact"])
+def test_affine_couple_modulus_is_the_energy_of_a_uniform_rotation(lever):
+    # two independent expressions: the closed form Σ_c K_t (l_i + l_j)²/(4A) and the network's
+    # stiffness matrix applied to a uniform rotation θ = 1 of every grain, centres held
+    # (W/A = 2 α_aff θ²); unequal radii, so the levers differ from contact to contact
+    from dem import linear
+
+    pk = linear.disordered_test_packing(4, 4, np.random.default_rng(3))
+    net = linear.network_from_packing(pk, lever=lever)
+    assert np.ptp(net.lever_i + net.lever_j) > 0.05
+    u = np.zeros(3 * net.n)
+    u[2::3] = 1.0
+    W = 0.5 * u @ (linear.stiffness(net) @ u)
+    assert moduli.affine_couple_modulus(net) == pytest.approx(W / (2 * net.area), rel=1e-12)

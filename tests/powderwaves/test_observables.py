@@ -289,6 +289,11 @@ def test_default_floor_of_the_first_signal_is_1e_9_of_the_amplitude():
     assert obs.first_signal_velocity(run) == pytest.approx(0.5, rel=1e-3)
     run.ux[:, -1] *= 0.5 / 1.5
     assert math.isnan(obs.first_signal_velocity(run))
+    # the floor is relative to the size of the drive, whatever its sign
+    run.amplitude = -run.amplitude
+    assert math.isnan(obs.first_signal_velocity(run))
+    run.ux[:, -1] *= 3.0
+    assert obs.first_signal_velocity(run) == pytest.approx(0.5, rel=1e-3)
 
 
 def test_default_near_wall_strip_is_ten_d_max():
