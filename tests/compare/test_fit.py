@@ -211,3 +211,15 @@ def test_as_dict_is_plain_json_with_the_bootstrap_spread():
     assert d["bootstrap"]["method"] == "points" and d["bootstrap"]["n"] == 8
     assert set(d["bootstrap"]["std"]) == {"alpha", "J", "beta"} and "samples" not in d["bootstrap"]
     assert d["params"]["alpha"] == pytest.approx(fit.params["alpha"])
+
+
+def test_static_material_is_the_moduli_medium():
+    # the dashed reference of the plot: the medium of the moduli's own α; without an α the
+    # moduli make no Cosserat medium (α = 0 is not positive definite)
+    mat = _material()
+    fit = CosseratFit(n_boot=0).compute(_synthetic(mat), _moduli(mat))
+    sm = fit.static_material
+    assert (sm.C11, sm.G, sm.alpha, sm.rho, sm.J) == (mat.C11, mat.G, 0.05, mat.rho, mat.J)
+    mod = _moduli(mat)
+    mod.pop("alpha")
+    assert CosseratFit(n_boot=0).compute(_synthetic(mat), mod).static_material is None

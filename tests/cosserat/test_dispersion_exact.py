@@ -73,3 +73,34 @@ def test_half_space_S_response_is_causal_and_slow_pulses_travel_at_Cs():
     # (the acoustic branch bends below C_s k; measured 3.6 % later at x = 10), never earlier
     tp = t[np.argmax(u[:, 2])]
     assert x[2] / MAT.Cs <= tp - TC < 1.06 * x[2] / MAT.Cs
+
+
+def test_the_closed_forms_refuse_a_coupled_medium():
+    # k(Ω) in closed form and the half-space synthesis hold for β = γ = 0 only
+    for extra in ({"beta": 0.1}, {"gamma": 0.01}):
+        with pytest.raises(ValueError):
+            D.semi_infinite_response(seed_material(**extra), "S", drive, [1.0], 10.0)
+
+
+@pytest.mark.parametrize("n", [1500, 1234, 777])
+def test_scanned_gap_edges_do_not_depend_on_the_scan_grid(n):
+    # the scan brackets each edge between two grid frequencies and bisects: the edges are the
+    # closed form to round-off on any grid (by default ω0 falls on a grid node, which hides an
+    # edge bracketed one interval off)
+    lo, hi = D.scan_band_gap(MAT, n=n)
+    assert lo == pytest.approx(MAT.band_gap[0], rel=1e-9) and hi == pytest.approx(MAT.band_gap[1], rel=1e-9)
+
+
+@pytest.mark.parametrize("w_frac", [0.3, 0.5, 0.8])
+def test_coupled_wavenumbers_solve_the_determinant_and_decay_forward(w_frac):
+    # β ≠ 0 and γ > 0: the roots in k² are complex inside the shifted gap; every returned k
+    # solves det(K(k) − ω²M) = 0 and has Im k ≥ 0 (a wave decaying towards +x)
+    m = seed_material(beta=0.12, gamma=0.004)
+    g = D.scan_band_gap(m)
+    w = g[0] + w_frac * (g[1] - g[0]) if g else w_frac * m.omega0
+    ks = D.wavenumbers(m, w)
+    assert ks.size == 3
+    for kk in ks:
+        assert kk.imag >= 0
+        assert abs(D._det_polynomial(m, w)(kk)) < 1e-10 * abs(D.determinant_scale(m, abs(kk), w))
+    assert np.any(ks.imag > 0)
