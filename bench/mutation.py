@@ -80,7 +80,8 @@ SUBSETS = {
     "compare/fit.py": (["tests/compare/test_fit.py", "tests/compare/test_fit_lattice.py", "-k", "not cli"], False,
                        None),
     # timestep.py holds no kernel (cosserat/kernels.py does): the JIT stays on, its cache kept
-    "cosserat/timestep.py": (["tests/cosserat/test_timestep.py", "-k", "not dense_eigenvalues[2]"], False, None),
+    "cosserat/timestep.py": (["tests/cosserat/test_timestep.py", "tests/cosserat/test_drive_envelope.py", "-k",
+                              "not dense_eigenvalues[2]"], False, None),
     "dem/waves.py": (["tests/dem/test_waves_integrator.py", "-k",
                       "kernels or energy_conserved or tof_matches or batched_recording_same_bits_as_per_interval_calls[P"],
                      True, None),
