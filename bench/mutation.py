@@ -82,9 +82,14 @@ SUBSETS = {
     # timestep.py holds no kernel (cosserat/kernels.py does): the JIT stays on, its cache kept
     "cosserat/timestep.py": (["tests/cosserat/test_timestep.py", "tests/cosserat/test_drive_envelope.py", "-k",
                               "not dense_eigenvalues[2]"], False, None),
+    # the nonlinear cross-check (compare_nonlinear and its helpers) is left to
+    # tests/dem/test_linear_nonlinear.py: it runs the nonlinear DEM, too slow with the JIT off
     "dem/waves.py": (["tests/dem/test_waves_integrator.py", "-k",
-                      "kernels or energy_conserved or tof_matches or batched_recording_same_bits_as_per_interval_calls[P"],
-                     True, None),
+                      "kernels or free_run or energy_conserved or tof_matches or "
+                      "batched_recording_same_bits_as_per_interval_calls[P"], True,
+                     ("_leapfrog", "_leapfrog_serial", "_leapfrog_snapshots", "_leapfrog_snapshots_serial",
+                      "_leapfrog_record", "_leapfrog_record_serial", "triad", "omega_max_gershgorin",
+                      "omega_max_lanczos", "LinearSystem", "WaveSetup", "run_wave", "_record_one", "_run_wave")),
 }
 
 SWAP_BIN = {ast.Add: ast.Sub, ast.Sub: ast.Add, ast.Mult: ast.Div, ast.Div: ast.Mult, ast.Pow: ast.Mult}

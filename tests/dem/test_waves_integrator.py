@@ -45,6 +45,30 @@ def test_kernels_match_numpy_reference(setup):
     sysm._parallel = None
 
 
+def test_free_run_records_the_weighted_sum_of_the_numpy_leapfrog(setup):
+    # the recording kernel (ω0 of dem moduli is measured from it) against the same leapfrog in
+    # numpy: v_{-1/2} = (dt/2) M⁻¹K q0, then v −= dt M⁻¹K q, q += dt v, recording Σ w q
+    pk, s = setup
+    sysm = s.system("S")
+    rng = np.random.default_rng(5)
+    q0 = rng.normal(0.0, 1e-6, sysm.n)
+    w = rng.uniform(0.0, 1.0, sysm.n)
+    dt, nsteps = 0.5 * sysm.dt_stable, 23
+    q = q0.copy()
+    v = 0.5 * dt * sysm.minv * (sysm.K @ q)
+    ref = [float(w @ q0)]
+    for _ in range(nsteps):
+        v = v - dt * sysm.minv * (sysm.K @ q)
+        q = q + dt * v
+        ref.append(float(w @ q))
+    for par in (False, True):
+        sysm._parallel = par
+        t, series = sysm.free_run(q0, dt, nsteps, w)
+        np.testing.assert_allclose(t, dt * np.arange(nsteps + 1), rtol=1e-15)
+        np.testing.assert_allclose(series, ref, rtol=1e-10, atol=1e-12 * np.abs(ref).max())
+    sysm._parallel = None
+
+
 def test_energy_conserved_after_drive(setup):
     """Stated tolerances: the leapfrog shadow energy is conserved to 1e-10 (round-off); the
     physical energy ½vᵀMv + ½qᵀKq oscillates by less than 1e-2 at the default step (0.5 × 2/ω_max)."""

@@ -305,3 +305,14 @@ def test_default_near_wall_strip_is_ten_d_max():
     s = obs.summarize(run)["energy_fraction_near_wall"]
     assert s["width"] == 10.0
     np.testing.assert_allclose(s["fraction"], (1 - q**10) / (1 - q**n), rtol=1e-12)
+
+
+def test_energy_drift_leaves_out_the_sample_at_the_end_of_the_drive():
+    # a record exactly at t = 2π/ω (the drive ends on a step) still holds the driven state:
+    # "after the drive" is strictly later (module doc: t > 2π/ω)
+    run = make_run(n_slices=4, energy=np.zeros((2, 4)), t_end=0.001, omega=1.0)
+    T = run.drive_duration
+    run.time = np.concatenate([np.linspace(0, T, 11), T + np.linspace(0.5, 5.0, 10)])
+    assert run.time[10] == T
+    run.total = np.where(run.time <= T, 50.0, 10.0)
+    assert obs.energy_drift(run) == 0.0
