@@ -69,6 +69,62 @@ def test_free_run_records_the_weighted_sum_of_the_numpy_leapfrog(setup):
     sysm._parallel = None
 
 
+def test_kernels_are_linear_in_the_drive_amplitude(setup):
+    # the linear system driven at amplitude 1 is 10⁶ × the one driven at 1e-6 (serial and
+    # parallel kernels, stepping and snapshot variants)
+    pk, s = setup
+    sysm = s.system("P")
+    dt, om, nsteps = 0.5 * sysm.dt_stable, 0.9, 31
+    for par in (False, True):
+        sysm._parallel = par
+        out = {}
+        for amp in (1e-6, 1.0):
+            q, qn, v = np.zeros(sysm.n), np.zeros(sysm.n), np.zeros(sysm.n)
+            q, qn = sysm.step(q, qn, v, dt, nsteps, t0=0.0, amp=amp, omega=om)
+            qs, vs = np.zeros((2, sysm.n)), np.zeros((2, sysm.n))
+            q2, qn2, v2 = np.zeros(sysm.n), np.zeros(sysm.n), np.zeros(sysm.n)
+            sysm.step_records(q2, qn2, v2, dt, 0, [nsteps // 2, nsteps], qs, vs, amp=amp, omega=om)
+            out[amp] = (q, v, qs)
+        assert np.abs(out[1.0][0]).max() > 0
+        for a, b in zip(out[1.0], out[1e-6]):
+            np.testing.assert_allclose(a, 1e6 * b, rtol=1e-9, atol=1e-12 * np.abs(a).max())
+    sysm._parallel = None
+
+
+def test_snapshots_stop_at_a_blowup_of_either_sign(setup):
+    # |q| ≥ limit stops the stepping after that record, whichever the sign of q
+    pk, s = setup
+    sysm = s.system("S")
+    dt = 0.5 * sysm.dt_stable
+    for par in (False, True):
+        sysm._parallel = par
+        for sign in (1.0, -1.0):
+            q, qn, v = np.zeros(sysm.n), np.zeros(sysm.n), np.zeros(sysm.n)
+            q[5] = sign * 10.0
+            qs, vs = np.zeros((3, sysm.n)), np.zeros((3, sysm.n))
+            done, q, qn = sysm.step_records(q, qn, v, dt, 0, [1, 2, 3], qs, vs, limit=1.0)
+            assert done == 1, (par, sign)
+        q, qn, v = np.zeros(sysm.n), np.zeros(sysm.n), np.zeros(sysm.n)
+        q[5] = 1e-3
+        done, q, qn = sysm.step_records(q, qn, v, dt, 0, [1, 2, 3], qs, vs, limit=1.0)
+        assert done == 3
+    sysm._parallel = None
+
+
+def test_a_shear_run_is_timed_by_the_shear_velocity(setup):
+    # drive.run_length with C_s for S (a front at C_s must cross the free length), C_p for P
+    from powderwaves import drive
+
+    pk, s = setup
+    free = s.Lx - 2 * s.wall_width
+    cp, cs, om = 0.6, 0.35, 2.0  # short periods: the front's crossing sets the length
+    assert s.default_t_end(om, cp, cs, "S") == pytest.approx(drive.run_length(free, cs, om))
+    assert s.default_t_end(om, cp, cs, "P") == pytest.approx(drive.run_length(free, cp, om))
+    assert s.default_t_end(om, cp, cs, "S") == pytest.approx(free / cs)
+    with pytest.raises(InputError):
+        s.default_t_end(om, cp, None, "S")
+
+
 def test_energy_conserved_after_drive(setup):
     """Stated tolerances: the leapfrog shadow energy is conserved to 1e-10 (round-off); the
     physical energy ½vᵀMv + ½qᵀKq oscillates by less than 1e-2 at the default step (0.5 × 2/ω_max)."""
