@@ -92,10 +92,11 @@ def test_kernels_are_linear_in_the_drive_amplitude(setup):
 
 
 def test_snapshots_stop_at_a_blowup_of_either_sign(setup):
-    # |q| ≥ limit stops the stepping after that record, whichever the sign of q
+    # |q| ≥ limit stops the stepping after that record, whichever the sign of q (a step so
+    # short that the displaced dof stays near ±10 and its neighbours far below the limit)
     pk, s = setup
     sysm = s.system("S")
-    dt = 0.5 * sysm.dt_stable
+    dt = 1e-3 * sysm.dt_stable
     for par in (False, True):
         sysm._parallel = par
         for sign in (1.0, -1.0):
