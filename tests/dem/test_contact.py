@@ -244,3 +244,27 @@ def test_contact_table_geometry_of_an_oblique_pair(ang):
     U = contact.contact_energy(np.array([h]), 0.0, 0.0, KN, KN, 0.0, 1.0, 0.0)
     assert float(U[0]) == pytest.approx(0.5 * KN * h * h - h, rel=1e-12)
     assert sim.elastic_energy() == pytest.approx(float(U[0]), rel=1e-6)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_coulomb_cap_holds_for_either_direction_of_sliding(sign):
+    # a tangential spring stretched far beyond the cap (K_t ξ = 100 F0 ≫ μ N_e) gives a
+    # tangential force of magnitude μ N_e = μ K_n h with the spring's sign, either way
+    h = 3e-5  # N_e = K_n h = 3 F0: cap 0.9 F0 at μ = 0.3
+    pk = two_disks(h)
+    pk.tangential_spring = np.array([sign * 100.0 / KN])
+    pk.tangential_force = np.array([sign * 100.0])
+    out = evaluate(pk)
+    free = evaluate(two_disks(h))
+    ft = out.force[0, 1] - free.force[0, 1]  # the contact is along x: y is tangential
+    assert abs(ft) == pytest.approx(0.3 * KN * h, rel=1e-9)
+    # the same direction as the force of a spring stretched below the cap (0.1 F0)
+    below = evaluate(_stretched(h, sign * 0.1 / KN)).force[0, 1] - free.force[0, 1]
+    assert abs(below) == pytest.approx(0.1, rel=1e-6) and np.sign(ft) == np.sign(below)
+
+
+def _stretched(h, xi):
+    pk = two_disks(h)
+    pk.tangential_spring = np.array([xi])
+    pk.tangential_force = np.array([KN * xi])
+    return pk
