@@ -116,3 +116,11 @@ def test_static_velocities_come_from_the_moduli_unless_given():
     assert (c.Cp, c.Cs) == (0.55, 0.31)
     # a model identical to the reference has no error
     assert c.errors["same"]["all"]["arrival_0.3"]["rms_relative_error"] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_energy_fraction_summary_is_the_rms_over_runs(contrast):
+    c, _, _ = contrast
+    per = [r["errors"]["fast"]["energy_fraction"] for r in c.rows]
+    s = c.errors["fast"]
+    assert s["all"]["energy_fraction"]["rms_l2"] == pytest.approx(math.sqrt(np.mean(np.square(per))), rel=1e-12)
+    assert s["all"]["energy_fraction"]["n"] == 2 and s["P"]["energy_fraction"]["rms_l2"] == pytest.approx(per[0])
