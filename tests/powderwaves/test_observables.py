@@ -316,3 +316,11 @@ def test_energy_drift_leaves_out_the_sample_at_the_end_of_the_drive():
     assert run.time[10] == T
     run.total = np.where(run.time <= T, 50.0, 10.0)
     assert obs.energy_drift(run) == 0.0
+
+
+def test_a_drive_of_negative_sign_is_timed_like_its_mirror():
+    # u → −u with the amplitude's sign: the same |u|, the same arrivals and velocity
+    run = make_run(v=0.5, w0=4.0, D=20.0)
+    run.amplitude = -run.amplitude
+    run.ux = -run.ux
+    assert obs.tof_velocity(run, rel=0.1) == pytest.approx(timed(0.5, 0.1, 4.0, 20.0), rel=2e-4)
