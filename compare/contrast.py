@@ -150,19 +150,7 @@ class Contrast:
             from .fit import load_moduli
 
             mod = load_moduli(moduli)
-        if models is None:
-            if mod is None:
-                raise InputError("moduli are needed to build the continuum models")
-            if mod.get("alpha") is None:
-                raise InputError("moduli lack the static couple modulus 'alpha'")
-            models = {"classical": medium_material("classical", mod),
-                      "cosserat-static": medium_material("cosserat-static", mod)}
-            if mod.get("omega0"):
-                models["cosserat-omega0"] = medium_material("cosserat-omega0", mod)
-            if fit is not None:
-                models["cosserat-fit"] = fitted_material(fit)
-        elif fit is not None:
-            models = {**models, "cosserat-fit": fitted_material(fit)}
+        models = _media(mod, fit, models)
         grid_files = {}
         for w, g in (grids or {}).items():
             if mod is None:
@@ -203,16 +191,7 @@ class Contrast:
                 self.runs[name].append(run)
                 o = measure(run, self.thresholds, self.width, self.skip)
                 row["models"][name] = o
-                d = row["dem"]
-                e = {f"arrival_{r}": _rel(o["arrival"][r], d["arrival"][r]) for r in o["arrival"]}
-                e["first_signal"] = _rel(o["first_signal"], d["first_signal"])
-                e["energy_velocity"] = _rel(o["energy_velocity"], d["energy_velocity"])
-                e["energy_fraction"] = _l2(d["fraction_time"], d["fraction"], o["fraction_time"], o["fraction"])
-                e["_missing"] = {q: (math.isfinite(o[q]) != math.isfinite(d[q])) for q in ("first_signal",
-                                                                                      "energy_velocity")}
-                e["_missing"].update({f"arrival_{r}": (math.isfinite(o["arrival"][r]) != math.isfinite(d["arrival"][r]))
-                                      for r in o["arrival"]})
-                row["errors"][name] = e
+                row["errors"][name] = _errors(o, row["dem"])
             if any(field_window(n) is not None for n in row["models"]):
                 from .field import recovery
 
@@ -400,3 +379,35 @@ class Contrast:
                 cells.append(f"{a:7.3f} {b:8.3f} ")
             lines.append(f"{r['polarization']:>3} {r['omega']:6.3g} | " + " | ".join(f"{c:>17}" for c in cells))
         return "\n".join(lines)
+
+
+def _media(mod, fit, models) -> dict:
+    """The continuum media to solve: ``models`` as given (plus the fitted medium of ``fit``), or
+    by default the classical, static, ω0 (when the moduli have it) and fitted media of ``mod``."""
+    if models is not None:
+        return {**models, "cosserat-fit": fitted_material(fit)} if fit is not None else models
+    if mod is None:
+        raise InputError("moduli are needed to build the continuum models")
+    if mod.get("alpha") is None:
+        raise InputError("moduli lack the static couple modulus 'alpha'")
+    models = {"classical": medium_material("classical", mod),
+              "cosserat-static": medium_material("cosserat-static", mod)}
+    if mod.get("omega0"):
+        models["cosserat-omega0"] = medium_material("cosserat-omega0", mod)
+    if fit is not None:
+        models["cosserat-fit"] = fitted_material(fit)
+    return models
+
+
+def _errors(o: dict, d: dict) -> dict:
+    """A medium's observables ``o`` against the DEM's ``d``: the relative errors of the arrivals,
+    the first signal and the energy velocity, the L2 distance of the near-wall fraction curves,
+    and which of them one side measured and the other did not (``_missing``)."""
+    e = {f"arrival_{r}": _rel(o["arrival"][r], d["arrival"][r]) for r in o["arrival"]}
+    e["first_signal"] = _rel(o["first_signal"], d["first_signal"])
+    e["energy_velocity"] = _rel(o["energy_velocity"], d["energy_velocity"])
+    e["energy_fraction"] = _l2(d["fraction_time"], d["fraction"], o["fraction_time"], o["fraction"])
+    e["_missing"] = {q: (math.isfinite(o[q]) != math.isfinite(d[q])) for q in ("first_signal", "energy_velocity")}
+    e["_missing"].update({f"arrival_{r}": (math.isfinite(o["arrival"][r]) != math.isfinite(d["arrival"][r]))
+                          for r in o["arrival"]})
+    return e
