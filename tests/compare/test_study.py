@@ -343,7 +343,7 @@ def test_a_changed_compare_module_changes_the_key_of_the_stage_it_runs(tmp_path,
         assert rel in cache.STAGE_CODE[stage], (stage, rel)
         f = tmp_path / rel
         text = f.read_text()
-        f.write_text(text + "\n# an edit\n")
+        f.write_text(text + "\nedited_by_the_test = 1\n")  # code: a comment no longer moves a key
         changed = {s for s, v in versions().items() if v != base[s]}
         f.write_text(text)
         assert stage in changed and "report" in changed, (stage, changed)
