@@ -26,23 +26,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _add_dispersion(sub) -> None:
     d = sub.add_parser("dispersion", help="spectral functions S_L, S_T, S_R(k, omega) of a packing's linear network")
-    d.add_argument("packing", help="packing HDF5 file (dem pack)")
-    d.add_argument("--direction", choices=("x", "y"), default="x", help="wave vector direction (default x)")
-    d.add_argument("--kmax", type=float, default=2.0, help="largest wave number [1/d_max] (default 2)")
-    d.add_argument("--method", choices=("modes", "time"), default="modes",
-                   help="modes: eigenmodes projected on plane waves; time: standing waves integrated in time")
-    d.add_argument("--broadening", type=float, default=0.02,
-                   help="Lorentzian half width eta_k = broadening * k [d_max omega*] (default 0.02)")
-    d.add_argument("--network", choices=("contacts", "backbone"), default="contacts",
-                   help="grains with a contact (default) or the peeled backbone only")
-    d.add_argument("--omega-window", type=float, default=None,
-                   help="modes method above 3000 grains: eigenpairs up to this omega [omega*] (default 1.6 c k_max)")
-    d.add_argument("--moduli", help="moduli record (dem moduli --out) or the dem moduli --json line: draw the reduced Cosserat branches, "
-                                    "compare phase velocities with C_p, C_s")
-    d.add_argument("--omega-plot", type=float, default=None, help="top of the map's omega axis [omega*] (default: all)")
-    d.add_argument("--out", required=True, help="output folder: dispersion.json, dispersion_map.png/.pdf "
-                                                "(created if missing; its parent must exist)")
-    d.add_argument("--json", action="store_true", help="print one JSON object as the last line")
+    # the same options as ``dem dispersion`` (one definition), with the figure's
+    from dem.commands.dispersion import add_arguments
+
+    add_arguments(d, draws=True)
 
 
 def _dispersion(args) -> int:

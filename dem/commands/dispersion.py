@@ -4,7 +4,9 @@ dispersion`` computes the same and draws it, with the continuum's branches."""
 from __future__ import annotations
 
 
-def add_arguments(p):
+def add_arguments(p, draws: bool = False):
+    """The options of ``dem dispersion``; ``draws``: those of ``compare dispersion``, which also
+    draws the map with the continuum's branches (``--omega-plot``, and the figures in --out)."""
     p.add_argument("packing", help="packing HDF5 file (dem pack)")
     p.add_argument("--direction", choices=("x", "y"), default="x", help="wave vector direction (default x)")
     p.add_argument("--kmax", type=float, default=2.0, help="largest wave number [1/d_max] (default 2)")
@@ -16,9 +18,13 @@ def add_arguments(p):
                    help="grains with a contact (default) or the peeled backbone only")
     p.add_argument("--omega-window", type=float, default=None,
                    help="modes method above 3000 grains: eigenpairs up to this omega [omega*] (default 1.6 c k_max)")
-    p.add_argument("--moduli", help="moduli record (dem moduli --out) or the dem moduli --json line: compare the "
-                                    "phase velocities with its C_p, C_s (departure_5pct)")
-    p.add_argument("--out", required=True, help="output folder: dispersion.json (created if missing; its parent must exist)")
+    p.add_argument("--moduli", help="moduli record (dem moduli --out) or the dem moduli --json line: "
+                                    + ("draw the reduced Cosserat branches, compare phase velocities with C_p, C_s"
+                                       if draws else "compare the phase velocities with its C_p, C_s (departure_5pct)"))
+    if draws:
+        p.add_argument("--omega-plot", type=float, default=None, help="top of the map's omega axis [omega*] (default: all)")
+    p.add_argument("--out", required=True, help="output folder: dispersion.json" + (", dispersion_map.png/.pdf" if draws else "")
+                   + " (created if missing; its parent must exist)")
     p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
 
 
