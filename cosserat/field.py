@@ -130,20 +130,16 @@ def stiffness_form():
     with the isotropic medium."""
     import skfem as fe
 
+    from .fem2d import couple_uu
+
     def strain(u):
         return (u.grad[0][0], u.grad[1][1], u.grad[0][1] + u.grad[1][0])
-
-    def curl(u):
-        return u.grad[1][0] - u.grad[0][1]
-
-    def div(u):
-        return u.grad[0][0] + u.grad[1][1]
 
     @fe.BilinearForm
     def k_uu(u, v, w):
         C = [[w.Cxxxx, w.Cxxyy, w.Cxxxy], [w.Cxxyy, w.Cyyyy, w.Cyyxy], [w.Cxxxy, w.Cyyxy, w.Cxyxy]]
         eu, ev = strain(u), strain(v)
-        out = w.alpha * curl(u) * curl(v) - 0.5 * w.beta * (div(u) * curl(v) + div(v) * curl(u))
+        out = couple_uu(u, v, w)
         for a in range(3):
             for b in range(3):
                 out = out + C[a][b] * eu[b] * ev[a]
