@@ -157,21 +157,6 @@ def _tensor_mesh(length: float, height: float, h: float, ny: int, shape: str, or
     return mesh, eu, et
 
 
-def _curl(u):
-    return u.grad[1][0] - u.grad[0][1]
-
-
-def _div(u):
-    return u.grad[0][0] + u.grad[1][1]
-
-
-def couple_uu(u, v, w):
-    """The displacement-block terms of the couple modulus α and of β, which the isotropic and the
-    anisotropic (:func:`cosserat.field.stiffness_form`) media share: α curl u curl v
-    − β/2 (div u curl v + div v curl u)."""
-    return w.alpha * _curl(u) * _curl(v) - 0.5 * w.beta * (_div(u) * _curl(v) + _div(v) * _curl(u))
-
-
 def _assemble(bu, bt, c: dict, theta: str, k_uu_form=None, names=None):
     """(K, M) of (u, θ) on the full (not yet periodic) dofs, u first: the energy of
     :mod:`cosserat.material` with the coefficients ``c`` at the quadrature points. ``k_uu_form``
@@ -181,7 +166,7 @@ def _assemble(bu, bt, c: dict, theta: str, k_uu_form=None, names=None):
     import skfem as fe
     from skfem.helpers import ddot, sym_grad
 
-    curl, div = _curl, _div
+    from .forms2d import couple_uu, curl, div
 
     @fe.BilinearForm
     def k_uu(u, v, w):

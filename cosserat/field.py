@@ -130,7 +130,7 @@ def stiffness_form():
     with the isotropic medium."""
     import skfem as fe
 
-    from .fem2d import couple_uu
+    from .forms2d import couple_uu
 
     def strain(u):
         return (u.grad[0][0], u.grad[1][1], u.grad[0][1] + u.grad[1][0])

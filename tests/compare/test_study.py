@@ -372,7 +372,11 @@ def test_field_level_runs_its_subset_and_the_contrast_and_report_read_it(study, 
     res = run_study(sc, out, progress_disable=True)["stages"]
     assert {s for s, v in res.items() if v["misses"]} == {"grid", "field", "contrast", "report"}, res
     assert res["grid"]["entries"] == 1 and res["field"]["entries"] == 1
-    con = json.loads(next((out / "cache").glob("contrast-*/contrast.json")).read_text())
+    # the copied cache holds the fixture's own contrast: read the one this run made
+    before = {p.name for p in (study["dir"] / "out" / "cache").glob("contrast-*")}
+    made = [p for p in (out / "cache").glob("contrast-*") if p.name not in before]
+    assert len(made) == 1, made
+    con = json.loads((made[0] / "contrast.json").read_text())
     byp = {r["polarization"]: r for r in con["runs"]}
     assert "cosserat-field-w4" in byp["P"]["models"] and "cosserat-field-w4" not in byp["S"]["models"]
     f = byp["P"]["field"]["cosserat-field-w4"]
