@@ -233,7 +233,7 @@ def test_paper_and_quick_scenes_validate():
     from compare.study import plan
 
     f = load_scene(scenes / "paper_field.toml")
-    assert f.field_windows == [4.0, 8.0, 16.0, 100.0] and f.models == ["cosserat-static"] and f.continuum.field_per_slice == 4
+    assert f.field_windows == [2.0, 3.0, 4.0, 8.0, 16.0, 100.0] and f.models == ["cosserat-static"] and f.continuum.field_per_slice == 4
     a, b = plan(p, "/nonexistent/a"), plan(f, "/nonexistent/a")
     assert [e.key for e in a.packing.values()] == [e.key for e in b.packing.values()]
     assert all(b.waves[k].key == a.waves[k].key for k in b.waves)
