@@ -182,3 +182,126 @@ def explicit_steps(n0, n1, every, dt, G, free, drive_dofs, dvals, u_prev, u, u_n
         u = u_next
         u_next = tmp
     return n1, False, u_prev, u, u_next
+
+
+
+#: frames evaluated together by :func:`banded_steps`: their states fit in the L2 cache
+FRAME_BLOCK = 32
+
+
+@njit(cache=True)
+def _linear_block(ptr, idx, dat, X, nb, out, f0):
+    """out[f0 + f, r] = (B x_f)_r for the nb frames held as columns of X (rows: dofs), the
+    inner loops over frames (contiguous, SIMD)."""
+    nr = ptr.size - 1
+    acc = np.zeros((nr, nb))
+    for r in range(nr):
+        for k in range(ptr[r], ptr[r + 1]):
+            a = dat[k]
+            j = idx[k]
+            for f in range(nb):
+                acc[r, f] += a * X[j, f]
+    for f in range(nb):
+        for r in range(nr):
+            out[f0 + f, r] = acc[r, f]
+
+
+@njit(cache=True)
+def _quad_block(ptr, idx, dat, row_pos, row_slice, X, nb, out, f0):
+    """out[f0 + f, s] += ½ Σ_{rows r of slice s} x_f[row_pos[r]] (B x_f)_r, as :func:`_quad_ser`
+    for the nb frames held as columns of X."""
+    ns = out.shape[1]
+    acc = np.zeros((ns, nb))
+    y = np.empty(nb)
+    for r in range(ptr.size - 1):
+        for f in range(nb):
+            y[f] = 0.0
+        for k in range(ptr[r], ptr[r + 1]):
+            a = dat[k]
+            j = idx[k]
+            for f in range(nb):
+                y[f] += a * X[j, f]
+        i = row_pos[r]
+        s = row_slice[r]
+        for f in range(nb):
+            acc[s, f] += X[i, f] * y[f]
+    for f in range(nb):
+        for s in range(ns):
+            out[f0 + f, s] += 0.5 * acc[s, f]
+
+
+@njit(cache=True)
+def _frames_block(UT, VT, nb, f0, F, Ek, Ee, fields, kin, ela):
+    _linear_block(F[0], F[1], F[2], UT, nb, fields, f0)
+    _quad_block(Ek[0], Ek[1], Ek[2], Ek[3], Ek[4], VT, nb, kin, f0)
+    _quad_block(Ee[0], Ee[1], Ee[2], Ee[3], Ee[4], UT, nb, ela, f0)
+
+
+@njit(cache=True)
+def banded_steps(n0, n1, every, dt, D, b, drive_pos, dvals, u_prev, u, u_next, gu, UT, VT, mdiag, F, Ek, Ee,
+                 row_slice, row_w, fields, kin, ela, kin_inv, blowup_limit):
+    """The central-difference steps of :func:`explicit_steps` on a banded step matrix (a 1D mesh
+    whose stepped dofs, reordered by reverse Cuthill–McKee, couple only within ``b`` places):
+    G held by diagonals, ``D[k, r]`` the entry (r, r + k − b), and the state vectors padded by
+    ``b`` zeros at each end, so that G u is 2b + 1 contiguous multiply–adds over all rows (SIMD)
+    instead of a short indexed loop per row. Only the driven and free dofs are held (the others
+    stay 0); ``drive_pos``: the driven ones' rows, whose D rows are 0. A frame (n % every == 0)
+    stores u^n and the centred v^n as a column of ``UT``, ``VT`` (rows × FRAME_BLOCK) and the
+    kinetic part of the scheme's invariant into ``kin_inv`` (diagonal mass ``mdiag``); each full
+    block of frames (and the last, partial one) is evaluated at once by the recorder's forms on
+    these rows (``F``: CSR; ``Ek``, ``Ee``: CSR, the row of each form row and its slice), the inner
+    loops over frames. The elastic energy of the rows whose stiffness lies in one slice
+    (``row_slice`` ≥ 0) comes from the step's own G u, ½ u_r w_r (G u)_r with w_r = m_r/Δt²
+    (``Ee`` holds the other rows), as in :func:`explicit_steps`. Blow-up as in :func:`explicit_steps`. Returns (last step done + 1 or the
+    blow-up step, blew_up, u_prev, u, u_next)."""
+    nd, m = D.shape
+    nb_max = UT.shape[1]
+    c = 0.5 / dt
+    nb = 0
+    fb = -(-n0 // every)  # the first frame of the block being filled
+    for n in range(n0, n1):
+        for r in range(m):
+            gu[r] = D[0, r] * u[r]
+        for k in range(1, nd):
+            for r in range(m):
+                gu[r] += D[k, r] * u[r + k]
+        for r in range(m):
+            u_next[r + b] = 2.0 * u[r + b] - u_prev[r + b] - gu[r]
+        val = dvals[n]
+        for j in range(drive_pos.size):
+            u_next[b + drive_pos[j]] = val
+        if n % every == 0:
+            mx = 0.0
+            finite = True
+            ki = 0.0
+            for r in range(m):
+                i = r + b
+                VT[r, nb] = (u_next[i] - u_prev[i]) * c
+                UT[r, nb] = u[i]
+                ki += mdiag[r] * (u_next[i] - u[i]) * (u[i] - u_prev[i])
+                a = abs(u[i])
+                if not np.isfinite(a):
+                    finite = False
+                elif a > mx:
+                    mx = a
+            f = n // every
+            kin_inv[f] = ki * 0.5 / (dt * dt)
+            for r in range(m):
+                sl = row_slice[r]
+                if sl >= 0:
+                    ela[f, sl] += 0.5 * u[r + b] * row_w[r] * gu[r]
+            nb += 1
+            blew = (not finite) or mx > blowup_limit
+            if nb == nb_max or blew:
+                _frames_block(UT, VT, nb, fb, F, Ek, Ee, fields, kin, ela)
+                fb += nb
+                nb = 0
+            if blew:
+                return n, True, u_prev, u, u_next
+        tmp = u_prev
+        u_prev = u
+        u = u_next
+        u_next = tmp
+    if nb:
+        _frames_block(UT, VT, nb, fb, F, Ek, Ee, fields, kin, ela)
+    return n1, False, u_prev, u, u_next

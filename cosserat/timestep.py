@@ -146,9 +146,9 @@ def omega_max(K_II: sp.spmatrix, Minv_II: sp.spmatrix, max_band: int = 400) -> f
     """Largest frequency √λ_max(M_l⁻¹ K_II) [ω*] of the lumped-mass free system.
 
     A = Fᵀ K F (F Fᵀ = M_l⁻¹) is symmetric; reordered by reverse Cuthill–McKee it is
-    banded in 1D (bandwidth ~ 10), where LAPACK's banded solver returns λ_max exactly in
-    O(n); otherwise (2D) ARPACK (slow: the top of the spectrum is nearly degenerate)."""
-    from scipy.linalg import eigvals_banded
+    banded in 1D (bandwidth ~ 10), where λ_max is found by bisection on the banded Cholesky
+    factorization of σI − A (:func:`_top_eigenvalue_banded`, O(n) a try); otherwise (2D) ARPACK
+    (slow: the top of the spectrum is nearly degenerate)."""
     from scipy.sparse.csgraph import reverse_cuthill_mckee
 
     n = K_II.shape[0]
@@ -164,10 +164,33 @@ def omega_max(K_II: sp.spmatrix, Minv_II: sp.spmatrix, max_band: int = 400) -> f
         ab = np.zeros((band + 1, n))
         up = Ap.col >= Ap.row
         ab[band + Ap.row[up] - Ap.col[up], Ap.col[up]] = Ap.data[up]
-        lam = eigvals_banded(ab, lower=False, select="i", select_range=(n - 1, n - 1))[0]
+        lam = _top_eigenvalue_banded(ab, float(np.max(np.asarray(abs(Ap).sum(axis=1)).ravel())),
+                                     float(np.max(Ap.diagonal())))
     else:
         lam = spla.eigsh(A, k=1, which="LA", tol=1e-10, return_eigenvectors=False, ncv=min(n, 40))[0]
     return math.sqrt(max(float(lam), 0.0))
+
+
+def _top_eigenvalue_banded(ab, hi: float, lo: float, rtol: float = 1e-13) -> float:
+    """λ_max of the symmetric banded matrix ``ab`` (LAPACK upper band storage) to ``rtol``:
+    σI − A is positive definite (its banded Cholesky factorization, ``dpbtrf``, succeeds) iff
+    σ > λ_max; bisection between a lower (``lo``: the largest diagonal entry) and an upper bound
+    (``hi``: Gershgorin's). Returns the upper end of the final bracket (a step from it is on the
+    stable side). Each try costs O(n b²), against the O(n² b) of a tridiagonal reduction."""
+    from scipy.linalg.lapack import dpbtrf
+
+    band = ab.shape[0] - 1
+    neg = -ab
+    hi = max(hi, lo) * (1 + 1e-12) + 1e-300
+    while hi - lo > rtol * hi:
+        sig = 0.5 * (lo + hi)
+        m = neg.copy()
+        m[band] += sig
+        if dpbtrf(m, lower=0, overwrite_ab=1)[1] == 0:
+            hi = sig
+        else:
+            lo = sig
+    return hi
 
 
 def cfl_limit(K: sp.spmatrix, Minv: sp.spmatrix, free: np.ndarray) -> float:
@@ -365,6 +388,51 @@ def _fused_elastic(Ee, Minv, free, N: int, n_slices: int, dt: float):
     return left, (row_slice, row_w, np.zeros(free.size), 1.0 / np.asarray(Minv.diagonal(), float))
 
 
+#: widest band (places either side of the diagonal) stepped by diagonals (:func:`cosserat.kernels.banded_steps`)
+BAND_MAX = 12
+
+
+def _banded(G, free, dd, N: int):
+    """The step matrix on the free and driven dofs as diagonals (:func:`cosserat.kernels.banded_steps`),
+    or None when its reverse Cuthill–McKee band is wider than BAND_MAX or than pays against the
+    row loop (2b + 1 > 2 × nonzeros per row + 3): 1D meshes only, in practice. Returns (D, b, perm)
+    with perm[r] the dof of row r."""
+    from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+    act = np.union1d(free, dd)
+    if act.size > 200_000:
+        return None
+    pos = np.full(N, -1, np.int64)
+    pos[act] = np.arange(act.size)
+    Gc = G.tocoo()
+    keep = pos[Gc.col] >= 0  # the columns of dofs held at zero add nothing
+    r, c, v = pos[free[Gc.row[keep]]], pos[Gc.col[keep]], Gc.data[keep]
+    A = sp.csr_matrix((np.ones(r.size), (r, c)), shape=(act.size, act.size))
+    perm = reverse_cuthill_mckee((A + A.T).tocsr(), symmetric_mode=True)
+    inv = np.empty(act.size, np.int64)
+    inv[perm] = np.arange(act.size)
+    r, c = inv[r], inv[c]
+    b = int(np.max(np.abs(c - r))) if r.size else 0
+    if b > BAND_MAX or 2 * b + 1 > 2 * G.nnz / max(1, free.size) + 3:
+        return None
+    D = np.zeros((2 * b + 1, act.size))
+    np.add.at(D, (c - r + b, r), v)
+    return D, b, act[perm]
+
+
+def _row_ops(F, Ek, Ee, rows, N: int, n_slices: int):
+    """The recorder's forms (pruned, full dof columns) for :func:`cosserat.kernels.banded_steps`:
+    their columns, and the dofs of the quadratic forms' rows, mapped to the stepped rows ``rows``
+    (rows[r] = dof), with the slice of each quadratic row."""
+    pos = np.full(N, -1, np.int64)
+    pos[rows] = np.arange(rows.size)
+    ptr, idx, dat = F
+    out = [(ptr, pos[idx], dat)]
+    for ptr, idx, dat, row_dof, slice_ptr in (Ek, Ee):
+        out.append((ptr, pos[idx], dat, pos[row_dof], np.repeat(np.arange(n_slices), np.diff(slice_ptr))))
+    return tuple(out)
+
+
 def central_difference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float, t_end: float, recorder,
                        record_every: int = 1, dt_crit: float | None = None, force: bool = False, progress=None,
                        frames=None, parallel: bool | None = None) -> tuple[RunResult, Recorded]:
@@ -402,6 +470,12 @@ def central_difference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float,
     active = np.union1d(free, dd).astype(np.int64)
     F, Ek, Ee = _prune(F, active, N, None), _prune(Ek, active, N, recorder.n_slices), \
         _prune(Ee, active, N, recorder.n_slices)
+    diag = sp.triu(Minv, 1).nnz == 0 and sp.tril(Minv, -1).nnz == 0
+    band = _banded(G, free, dd, N) if diag else None
+    if band is not None:
+        Ee, Ef = _fused_elastic(Ee, Minv, free, N, recorder.n_slices, dt)
+        return _banded_run(band, (F, Ek, Ee), Ef[:2], Minv, free, dd, N, recorder.n_slices, dt, n_steps,
+                           int(record_every), dvals, drive, frames, progress)
     Ee, Ef = _fused_elastic(Ee, Minv, free, N, recorder.n_slices, dt)
     Ef = Ef + (active,)
     ns = recorder.n_slices
@@ -441,6 +515,65 @@ def central_difference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float,
     t = np.arange(nf) * every * dt
     rec = Recorded(time=t, ux=fields[:nf, :ns], uy=fields[:nf, ns:2 * ns], theta=fields[:nf, 2 * ns:],
                    kinetic=kin[:nf], elastic=ela[:nf], total=tot[:nf])
+    return res, rec
+
+
+def _banded_run(band, forms, fused, Minv, free, dd, N, ns, dt, n_steps, every, dvals, drive, frames, progress):
+    """:func:`central_difference` on a banded step matrix (:func:`cosserat.kernels.banded_steps`):
+    the same steps, frames, invariant and blow-up report."""
+    import time as _time
+
+    from . import kernels
+
+    D, b, rows = band
+    m = rows.size
+    pos = np.full(N, -1, np.int64)
+    pos[rows] = np.arange(m)
+    drive_pos = pos[dd]
+    mdiag = 1.0 / np.asarray(Minv.diagonal(), float)[rows]
+    F, Ek, Ee = _row_ops(*forms, rows, N, ns)
+    # the fused elastic rows (:func:`_fused_elastic`, by free dof) on the stepped rows
+    fpos = np.full(N, -1, np.int64)
+    fpos[free] = np.arange(free.size)
+    on = fpos[rows] >= 0
+    row_slice, row_w = np.full(m, -1, np.int64), np.zeros(m)
+    row_slice[on], row_w[on] = fused[0][fpos[rows[on]]], fused[1][fpos[rows[on]]]
+    n_frames = (n_steps + every - 1) // every
+    fields = np.zeros((n_frames, 3 * ns))
+    kin = np.zeros((n_frames, ns))
+    ela = np.zeros((n_frames, ns))
+    kin_inv = np.zeros(n_frames)
+    u_prev, u, u_next = (np.zeros(m + 2 * b) for _ in range(3))
+    gu = np.zeros(m)
+    UT, VT = np.zeros((m, kernels.FRAME_BLOCK)), np.zeros((m, kernels.FRAME_BLOCK))
+    limit = 1e4 * max(abs(drive.amplitude), 1e-300)
+    res = RunResult(steps=0, dt=dt)
+    # at most 50 kernel calls (progress, interrupts), each of at least ~2e6 dof-steps
+    per = max(-(-n_steps // 50), -(-2_000_000 // max(1, m)))
+    chunk = every if frames is not None else every * max(1, -(-per // every))
+    t0, c0 = _time.perf_counter(), _time.process_time()
+    n = 0
+    while n < n_steps:
+        if frames is not None:
+            full = np.zeros(N)
+            full[rows] = u[b:b + m]
+            frames(n * dt, full)
+        n1 = min(n + chunk, n_steps)
+        done, blew, u_prev, u, u_next = kernels.banded_steps(n, n1, every, dt, D, b, drive_pos, dvals, u_prev, u,
+                                                             u_next, gu, UT, VT, mdiag, F, Ek, Ee, row_slice, row_w,
+                                                             fields, kin, ela, kin_inv, limit)
+        if progress is not None:
+            progress.update(done - n)
+        n = done
+        if blew:
+            res.blew_up, res.blowup_time = True, n * dt
+            break
+    res.steps = n
+    res.wall_s, res.cpu_s = _time.perf_counter() - t0, _time.process_time() - c0
+    nf = (n // every + 1) if res.blew_up else n_frames
+    t = np.arange(nf) * every * dt
+    rec = Recorded(time=t, ux=fields[:nf, :ns], uy=fields[:nf, ns:2 * ns], theta=fields[:nf, 2 * ns:],
+                   kinetic=kin[:nf], elastic=ela[:nf], total=kin_inv[:nf] + ela[:nf].sum(axis=1))
     return res, rec
 
 
