@@ -53,6 +53,7 @@ this equals row-sum lumping (P2: Simpson weights h/6, 2h/3, h/6).
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -229,6 +230,21 @@ def _cell_scaled(mat: Material, order: int, theta: str):
     return A, pairs, parts
 
 
+@functools.lru_cache(maxsize=32)
+def _bloch_cell(mat: Material, order: int, theta: str, mass: str) -> dict:
+    """The unit Bloch cell of :func:`bloch_dispersion` (its matrices split by powers of h, the
+    mass, the quadrature-point operators), assembled once per medium and element (read only)."""
+    from .slices import qp_operator
+
+    A1, pairs, (Km, K0, Kp) = _cell_scaled(mat, order, theta)
+    M1 = A1.lumped().toarray() if mass == "lumped" else A1.M.toarray()
+    Q = [qp_operator(A1.bu, A1.off["ux"], A1.N).toarray(), qp_operator(A1.bu, A1.off["uy"], A1.N).toarray(),
+         qp_operator(A1.bt, A1.off["theta"], A1.N).toarray()]
+    x1 = A1.bu.mapping.F(A1.bu.X)[0].ravel()
+    dx1 = A1.bu.dx.ravel()
+    return {"A": A1, "pairs": pairs, "K": (Km, K0, Kp), "M": M1, "Q": Q, "x": x1, "dx": dx1}
+
+
 def _cell(mat: Material, h: float, order: int, theta: str, n_cell: int = 1):
     import skfem as fe
 
@@ -278,15 +294,7 @@ def bloch_dispersion(mat: Material, k, order: int = 1, elements_per_wavelength: 
     for n, kk in enumerate(k):
         hh = float(hs[n]) if hs is not None else 2 * math.pi / (abs(kk) * elements_per_wavelength)
         if not cache:
-            from .slices import qp_operator
-
-            A1, pairs, (Km, K0, Kp) = _cell_scaled(mat, order, theta)
-            M1 = A1.lumped().toarray() if mass == "lumped" else A1.M.toarray()
-            Q = [qp_operator(A1.bu, A1.off["ux"], A1.N).toarray(), qp_operator(A1.bu, A1.off["uy"], A1.N).toarray(),
-                 qp_operator(A1.bt, A1.off["theta"], A1.N).toarray()]
-            x1 = A1.bu.mapping.F(A1.bu.X)[0].ravel()
-            dx1 = A1.bu.dx.ravel()
-            cache = {"A": A1, "pairs": pairs, "K": (Km, K0, Kp), "M": M1, "Q": Q, "x": x1, "dx": dx1}
+            cache = _bloch_cell(mat, order, theta, mass)
         A, pairs, Q = cache["A"], cache["pairs"], cache["Q"]
         Km, K0, Kp = cache["K"]
         Kd = Km / hh + K0 + Kp * hh

@@ -223,17 +223,14 @@ def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, s
     if t_end is None:
         t_end = default_t_end(mat, model.length, omega, pol) if cycles == 1 else model.length / mat.front_speed
     Tdrive = drive.duration / cycles
-    dd = model.drive_dofs[pol]
-    fixed = np.concatenate([model.drive_dofs["S" if pol == "P" else "P"], model.fixed_dofs])
-    fixed = np.concatenate([fixed, inert_dofs(model.K, dd, fixed)])
-    free = np.setdiff1d(np.arange(model.N), np.concatenate([dd, fixed]))
+    dd, fixed, free = _memo(model, ("dofs", pol), lambda: _dofs(model, pol))
     t_setup = time.perf_counter()
     dt, info = _time_step(model, pol, scheme, free, drive, dt, force, cfl_safety, Tdrive)
     if dt_out is None:
         dt_out = max(min(0.5, Tdrive / 40), t_end / 4000)
     every = max(1, int(round(dt_out / dt)))
     info.update(mass=mass, stepped_dofs=int(free.size))
-    rec = model.recorder(lumped=(mass == "lumped"))
+    rec = _memo(model, ("recorder", mass), lambda: _Recorder(model.recorder(lumped=(mass == "lumped"))))
     info["setup_s"] = time.perf_counter() - t_setup
     res, a = _integrate(model, scheme, mass, dd, fixed, drive, dt, t_end, rec, every, info, force, frames, pol,
                         omega)
@@ -249,6 +246,42 @@ def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, s
                   extra={"scheme": scheme, "dt": dt, "dt_crit": dt_crit if dt_crit is not None else float("nan"),
                          "dt_crit_bound": info["dt_crit_bound"], "cycles": float(cycles)})
     return run, info
+
+
+def _memo(model, key, make):
+    """``make()``, kept on ``model`` under ``key``: a model run at several ω and polarizations
+    (a study, the bench) sets its dof split, CFL limits and recorder up once. The model's
+    matrices are never changed after it is built."""
+    cache = model.__dict__.setdefault("_run_cache", {})
+    if key not in cache:
+        cache[key] = make()
+    return cache[key]
+
+
+def _dofs(model, pol):
+    """(driven, held at zero, stepped) dofs of a ``pol`` drive: the other wall component and
+    the far wall are held, and so are the dofs the drive cannot reach (:func:`inert_dofs`)."""
+    dd = model.drive_dofs[pol]
+    fixed = np.concatenate([model.drive_dofs["S" if pol == "P" else "P"], model.fixed_dofs])
+    fixed = np.concatenate([fixed, inert_dofs(model.K, dd, fixed)])
+    return dd, fixed, np.setdiff1d(np.arange(model.N), np.concatenate([dd, fixed]))
+
+
+class _Recorder:
+    """A model's slice recorder with its compiled operators made once (they depend on the
+    model only)."""
+
+    def __init__(self, rec):
+        self._rec = rec
+        self._ops = None
+
+    def __getattr__(self, name):
+        return getattr(self._rec, name)
+
+    def compiled_ops(self):
+        if self._ops is None:
+            self._ops = self._rec.compiled_ops()
+        return self._ops
 
 
 def courant_step(model, free) -> float | None:
@@ -275,9 +308,10 @@ def _time_step(model, pol, scheme, free, drive, dt, force, cfl_safety, Tdrive):
     end of the drive."""
     from powderwaves.errors import InputError
 
-    dt_bound = cfl_bound(model.K, model.M_lumped_inv, free)
+    key = (pol, free.size, hash(free.tobytes()))
+    dt_bound = _memo(model, ("cfl_bound",) + key, lambda: cfl_bound(model.K, model.M_lumped_inv, free))
     need_exact = model.dim == 1 or (dt is not None and scheme == "explicit" and dt > dt_bound)
-    dt_crit = cfl_limit(model.K, model.M_lumped_inv, free) if need_exact else None
+    dt_crit = _memo(model, ("cfl",) + key, lambda: cfl_limit(model.K, model.M_lumped_inv, free)) if need_exact else None
     info = {"scheme": scheme, "dt_crit": dt_crit, "dt_crit_bound": dt_bound, "cfl_safety": cfl_safety,
             "courant_exact": False}
     limit = dt_crit if dt_crit is not None else dt_bound

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 
 def compute_continuum(e, moduli_file: str, fit_file: str | None) -> dict:
-    from cosserat.waves import build_model, run_waves, sample_size
+    from cosserat.waves import run_waves, sample_size
     from powderwaves.drive import driven_velocity, run_length
     from powderwaves.moduli import ModuliRecord
     from powderwaves.wavefile import write_waves
@@ -16,7 +16,7 @@ def compute_continuum(e, moduli_file: str, fit_file: str | None) -> dict:
     rec = ModuliRecord.read(moduli_file)
     mat = material(p["model"], rec, fit_file)
     L, H, _ = sample_size(rec, p["length"] or None, None, p["wall_width"])
-    model = build_model(mat, L, H, p["omega"], dim=p["dim"], order=p["order"])
+    model = _model(mat, L, H, p["omega"], p["dim"], p["order"])
     # the DEM's duration and records: the packing's static velocity, not the medium's
     t_end = p["t_end"] or run_length(L, driven_velocity(p["polarization"], rec.Cp, rec.Cs), p["omega"])
     dt_out = t_end / max(p["records"] - 1, 1)
@@ -28,3 +28,24 @@ def compute_continuum(e, moduli_file: str, fit_file: str | None) -> dict:
                 source=moduli_file)
     return {"file": "waves.h5", "material": mat.to_dict(), "length": L, "height": H,
             "solver": {k: info[k] for k in ("dt", "steps", "blew_up", "t_end", "integrate_s") if k in info}}
+
+
+_models: dict = {}
+
+
+def _model(mat, L: float, H: float, omega: float, dim: int, order: int):
+    """The finite-element sample of ``cosserat.waves.build_model`` at its default resolution,
+    kept for the next runs on the same medium and mesh (1D: a few hundred kB; a study's runs of
+    one medium share a handful of meshes over its ω and both polarizations)."""
+    from cosserat.waves import build_model, default_resolution
+
+    nps = default_resolution(mat, omega, order, dim=dim)
+    key = (mat, L, H, dim, order, nps)
+    if key not in _models:
+        if dim != 1 or len(_models) >= 64:
+            _models.clear()
+        model = build_model(mat, L, H, omega, dim=dim, order=order, n_per_slice=nps)
+        if dim != 1:
+            return model
+        _models[key] = model
+    return _models[key]
