@@ -280,10 +280,11 @@ class Contrast:
             # entry for all (save_figures)
             mark_missing(ax, th, v, label="_nolegend_", color=c, marker="v", edge=0.03 + 0.05 * i)
         ax.set_xscale("log")
+        _plain_log_ticks(ax, th)
         ax.set_xlabel(r"threshold / drive amplitude")
         lab = r"$C_p$" if row["polarization"] == "P" else r"$C_s$"
         ax.set_ylabel(r"$v_{\rm arrival}$ / " + lab if row["C"] else r"$v_{\rm arrival}$ [$d_{\max}\omega^*$]")
-        ax.set_title(rf"{row['polarization']}, $\omega = {row['omega']:g}\,\omega^*$", fontsize=9)
+        ax.set_title(_panel_title(row["polarization"], row["omega"]), fontsize=9)
 
     def save_figures(self, outdir) -> list[str]:
         """arrival_{P,S}, velocities, energy_fraction_{P,S} (PNG and PDF) in ``outdir``."""
@@ -292,6 +293,10 @@ class Contrast:
         files = []
         os.makedirs(outdir, exist_ok=True)
         with figure_style() as plt:
+            # numbers as text, not mathtext: every distinct tick label of the grids would be a
+            # mathtext parse (~10 ms each, per output format)
+            plt.rcParams["axes.formatter.use_mathtext"] = False
+
             def save(fig, stem):
                 files.extend(save_formats(fig, outdir, stem))
                 plt.close(fig)
@@ -306,8 +311,7 @@ class Contrast:
                 fig, axs = plt.subplots(nr, nc, figsize=(3.6 * nc, 3.0 * nr), squeeze=False)
                 for a, r in zip(axs.flat, rows):
                     self._plot_arrival(a, r)
-                for a in list(axs.flat)[n:]:
-                    a.axis("off")
+                _outer_labels(axs, n, nc)
                 axs.flat[0].plot([], [], "kv", mfc="none", label="no arrival (NaN)")
                 axs.flat[0].legend(fontsize=7)
                 fig.tight_layout()
@@ -319,10 +323,9 @@ class Contrast:
                         a.plot(o["fraction_time"], o["fraction"], color=color(name), lw=1, label=name)
                     a.set_xlabel(r"$t$ [$t_0$]")
                     a.set_ylabel(rf"$E(x < {self.width:g}\,d_{{\max}})/E$")
-                    a.set_title(rf"{pol}, $\omega = {r['omega']:g}\,\omega^*$", fontsize=9)
+                    a.set_title(_panel_title(pol, r["omega"]), fontsize=9)
                     a.set_ylim(-0.02, 1.02)
-                for a in list(axs.flat)[n:]:
-                    a.axis("off")
+                _outer_labels(axs, n, nc)
                 axs.flat[0].legend(fontsize=7)
                 fig.tight_layout()
                 save(fig, f"energy_fraction_{pol}")
@@ -379,6 +382,36 @@ class Contrast:
                 cells.append(f"{a:7.3f} {b:8.3f} ")
             lines.append(f"{r['polarization']:>3} {r['omega']:6.3g} | " + " | ".join(f"{c:>17}" for c in cells))
         return "\n".join(lines)
+
+
+def _panel_title(pol: str, omega: float) -> str:
+    # plain text: a grid of panels lays out each title, and mathtext costs a parse per string
+    return f"{pol}, ω = {omega:g} ω*"
+
+
+def _plain_log_ticks(ax, at) -> None:
+    """Major ticks of a log axis at ``at``, labelled as numbers; no minor ticks (fewer labels
+    to lay out than the 10ⁿ mathtext of the default formatter)."""
+    from matplotlib.ticker import FixedFormatter, FixedLocator, NullFormatter, NullLocator
+
+    at = sorted(set(float(x) for x in at))
+    ax.xaxis.set_major_locator(FixedLocator(at))
+    ax.xaxis.set_major_formatter(FixedFormatter([f"{x:g}" for x in at]))
+    ax.xaxis.set_minor_locator(NullLocator())
+    ax.xaxis.set_minor_formatter(NullFormatter())
+
+
+def _outer_labels(axs, n: int, nc: int) -> None:
+    """A grid of ``n`` panels in ``nc`` columns: axis labels on the left column and the bottom
+    panel of each column only; the unused panels switched off."""
+    flat = list(axs.flat)
+    for i, a in enumerate(flat[:n]):
+        if i % nc:
+            a.set_ylabel("")
+        if i + nc < n:
+            a.set_xlabel("")
+    for a in flat[n:]:
+        a.axis("off")
 
 
 def _media(mod, fit, models) -> dict:

@@ -181,7 +181,9 @@ def plan(scene, out: str) -> Plan:
             wk = [pl.waves[(seed, p, w)].key for p in ex.polarizations for w in ex.omegas]
             ck = [pl.continuum[(m, seed, p, w)].key for m in scene.models for p in ex.polarizations for w in ex.omegas]
             ck += [e.key for k, e in pl.field.items() if k[1] == seed]
-            cp_ = {"near_wall": scene.observables.near_wall, "skip": scene.observables.skip, "order": co.order}
+            # figures of the first sample only: the report shows that one
+            cp_ = {"near_wall": scene.observables.near_wall, "skip": scene.observables.skip, "order": co.order,
+                   "figures": seed == ex.samples[0]}
             pl.contrast[seed] = Entry("contrast", cp_, wk + ck + [me.key], root)
     deps = [e.key for s in STAGES[:-1] for e in pl.entries(s)]
     rp = {"report": asdict(scene.report), "observables": asdict(scene.observables), "scene": scene.as_dict()}

@@ -15,5 +15,6 @@ def compute_contrast(entry, waves_files: list, moduli_file: str, continuum_files
     c = Contrast(width=p["near_wall"], skip=p["skip"], order=p["order"]).compute(runs, moduli_file, models=given)
     d = c.as_dict()
     write_text_atomic(entry.path("contrast.json"), dumps(d) + "\n")
-    c.save_figures(entry.path("figures"))
+    if p.get("figures", True):
+        c.save_figures(entry.path("figures"))
     return {"file": "contrast.json", "errors": d["errors"]}
