@@ -37,6 +37,7 @@ from .material import Material
 from .timestep import Drive, aligned_step, central_difference, cfl_bound, cfl_limit, newmark
 
 
+@functools.lru_cache(maxsize=1024)
 def shortest_wavelength(mat: Material, omega: float, propagating: bool = True) -> float:
     """Shortest length scale 2π/|k| [d_max] at ω: of the propagating waves (real k), or
     with ``propagating=False`` of the evanescent ones (2π/Im k); inf if there is none."""
@@ -120,6 +121,7 @@ def courant_exact(mat: Material, polarization: str | None, dim: int, order: int)
             and mat.beta == 0 and mat.gamma == 0)
 
 
+@functools.lru_cache(maxsize=1024)
 def default_resolution(mat: Material, omega: float, order: int, per_wavelength: float | None = None,
                        lo: int = 4, hi: int = 32, accuracy: float = ACCURACY,
                        fraction: float = ENERGY_FRACTION, polarization: str | None = None, dim: int = 1) -> int:
