@@ -63,7 +63,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # module's physics: the CLI round trips, the second parametrization of a slow test and the
 # packings of hundreds of grains are left to the full suite (subset times in BENCHMARKS.md).
 SUBSETS = {
-    "powderwaves/observables.py": (["tests/powderwaves/test_observables.py"], False, None),
+    "powderwaves/observables.py": (["tests/powderwaves/test_observables.py", "tests/powderwaves/test_reflection_cut.py"],
+                                   False, None),
     "compare/contrast.py": (["tests/compare/test_contrast_signed.py"], False,
                             ("measure", "_rel", "_l2", "compute", "_summarize")),
     "dem/contact.py": (["tests/dem/test_contact_reference.py", "tests/dem/test_contact_rolling.py",
