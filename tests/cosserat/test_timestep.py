@@ -181,3 +181,70 @@ def test_compiled_stepping_equals_python_loop_2d(order, shape):
     m2 = Model2D(seed_material(), 6.0, 2.0, order=order, n_per_slice=2, ny=3, shape=shape)
     _compare_compiled(m2, "S", every=2, t_end=20.0)
     _compare_compiled(m2, "P", every=1, t_end=10.0)
+
+
+def _chain(n=10, h=1.0, c=1.0):
+    """A P1 bar of n elements: stiffness c²/h tridiag(−1, 2, −1), consistent mass h/6 tridiag(1, 4, 1)
+    (dof 0 the driven wall, dof n fixed)."""
+    import scipy.sparse as sp
+
+    main = np.full(n + 1, 2.0)
+    main[[0, -1]] = 1.0
+    off = np.ones(n)
+    K = sp.diags([-off, main, -off], [-1, 0, 1]) * (c * c / h)
+    M = sp.diags([off, 2 * main, off], [-1, 0, 1]) * (h / 6)
+    return K.tocsr(), M.tocsr()
+
+
+def _consistent_newmark_error(drive, steps_per_drive):
+    """Largest error of Newmark's free displacements (and velocities) on :func:`_chain` against
+    ``solve_ivp`` of the same semi-discrete system in w = u_I + B u_D (the test below)."""
+    from scipy.integrate import solve_ivp
+
+    K, M = _chain()
+    n = K.shape[0] - 1
+    free = np.arange(1, n)
+    dt = drive.duration / steps_per_drive  # the wall stops on a step
+    ts, us, vs = [], [], []
+    newmark(K, M, np.array([0]), np.array([n]), drive, dt, 1.6 * drive.duration,
+            lambda t, u, v: (ts.append(t), us.append(u.copy()), vs.append(v.copy())),
+            record_every=steps_per_drive // 100)
+    ts, us, vs = np.array(ts), np.array(us)[:, free], np.array(vs)[:, free]
+    Kd, Md = K.toarray(), M.toarray()
+    MII, KII = Md[np.ix_(free, free)], Kd[np.ix_(free, free)]
+    B = np.linalg.solve(MII, Md[free, 0])
+    A_w = np.linalg.solve(MII, KII)
+    b_w = np.linalg.solve(MII, KII @ B - Kd[free, 0])  # ẅ = −M_II⁻¹K_II w + M_II⁻¹(K_II B − K_ID) u_D
+    m = free.size
+
+    def rhs(t, y):
+        return np.concatenate([y[m:], -A_w @ y[:m] + b_w * float(drive.value(t))])
+
+    T = drive.duration
+    s1 = solve_ivp(rhs, (0, T), np.zeros(2 * m), rtol=1e-11, atol=1e-13, dense_output=True, method="DOP853")
+    s2 = solve_ivp(rhs, (T, ts[-1]), s1.y[:, -1], rtol=1e-11, atol=1e-13, dense_output=True, method="DOP853")
+    y = np.array([s1.sol(t) if t <= T else s2.sol(t) for t in ts])
+    u_ref = y[:, :m] - B[None, :] * drive.value(ts)[:, None]
+    v_ref = y[:, m:] - B[None, :] * drive.velocity(ts)[:, None]
+    away = np.abs(ts - T) > 1.5 * dt  # the velocity jumps at the wall's stop
+    return np.max(np.abs(us - u_ref)), np.max(np.abs(vs[away] - v_ref[away])), np.max(np.abs(u_ref))
+
+
+@pytest.mark.parametrize("omega, cycles", [(0.5, 1.0), (0.8, 1.5)])
+def test_newmark_with_a_consistent_mass_moves_the_free_dofs_with_the_walls_inertia(omega, cycles):
+    """Newmark with a consistent mass (M_ID ≠ 0: the wall's own acceleration pushes its
+    neighbour, and its velocity jumps at the start and the end of the drive are impulses) against
+    an independent integration of the same semi-discrete system M_II ü_I = −K_II u_I − K_ID u_D −
+    M_ID ü_D. In w = u_I + B u_D, B = M_II⁻¹ M_ID, it reads M_II ẅ = −K_II u_I − K_ID u_D: no ü_D
+    and no impulse, w starts from rest (u_D(0) = 0, and the impulse makes ẇ(0⁺) = 0) and stays C¹
+    through the wall's stop; ``solve_ivp`` (rtol 1e-11) integrates it. Newmark's error is then
+    second order in Δt (the period error (ωΔt)²/12 accumulated by the mesh's highest modes):
+    measured 6.3e-5 and 1.6e-5 of the amplitude at 2000 and 4000 steps per drive (ω = 0.5; 1.0e-4
+    and 2.5e-5 at ω = 0.8).
+    Leaving out M_ID (the wall's inertia) moves the first free dof by ~B·A ≈ A/4."""
+    drive = Drive(omega=omega, amplitude=1.0, cycles=cycles)
+    e1, ev1, size = _consistent_newmark_error(drive, 2000)
+    e2, ev2, _ = _consistent_newmark_error(drive, 4000)
+    assert size > 0.3  # the pulse crossed the bar
+    assert e2 < 5e-5 and ev2 < 5e-5 * omega * 4, (e2, ev2)
+    assert e1 / e2 == pytest.approx(4.0, rel=0.15), (e1, e2)
