@@ -54,3 +54,63 @@ def test_the_first_front_is_never_cut():
     run = _run()
     ta = ob.arrival_times(run.time, run.ux, 0.01 * run.amplitude)
     assert ob.before_reflection(run, ta).all()
+
+
+def _fine_run(A=1e-6, c=0.74, omega=0.05, L=38.9, dt=0.02, far_slices=True, length=None):
+    """The d'Alembert field of the module doc on a finer time grid, up to the reflection's return
+    to the driven wall; without ``far_slices`` the slices stop at the last centre inside L."""
+    d = np.arange(-1.5, 41.0 if far_slices else L, 1.0)
+    t = np.arange(0.0, 2 * L / c + 5.0, dt)
+    T = 2 * np.pi / omega
+
+    def f(s):
+        return np.where((s >= 0) & (s < T), A * np.sin(omega * s), 0.0)
+
+    dd = np.clip(d, 0.0, L)[None, :]
+    u = sum(f(t[:, None] - (2 * n * L + dd) / c) - f(t[:, None] - (2 * (n + 1) * L - dd) / c) for n in range(2))
+    u[:, d > L] = 0.0
+    z = np.zeros_like(u)
+    return WaveRun(polarization="P", omega=omega, amplitude=A, x=d + 2.0, time=t, ux=u, uy=z, theta=z,
+                   kinetic=z, elastic=z, wall_x=2.0, length=L if length is None else length), d
+
+
+def test_the_cut_is_the_round_trip_of_the_one_percent_front():
+    """By hand: before its reflection the slice at x (clipped to the sample, 0 ≤ x ≤ L) moves as
+    A sin(ω(t − x/c)), so the 1 % front reaches it at t_f(x) = x/c + asin(0.01)/ω; the farthest
+    slice inside L is at x_L = 38.5, and the cut keeps an arrival ta iff ta ≤ 2 t_f(x_L) − t_f(x)
+    = (2 x_L − x)/c + asin(0.01)/ω. Arrivals 0.1 t0 inside and outside that line (the record's
+    step of 0.02 t0 moves the line by less than 0.04 t0; a 2 % front would move it by 0.2 t0)."""
+    c, omega = 0.74, 0.05
+    run, d = _fine_run(c=c, omega=omega)
+    x = np.clip(d, 0.0, 38.9)
+    line = (2 * 38.5 - x) / c + np.arcsin(0.01) / omega
+    inside = d <= 38.5
+    assert ob.before_reflection(run, line - 0.1)[inside].all()
+    assert not ob.before_reflection(run, line + 0.1)[inside].any()
+    # past the fixed wall the field is zero: no front there, and nothing is cut
+    assert ob.before_reflection(run, line + 0.1)[~inside].all()
+    # a slice never reached (NaN arrival) is not cut either: the time of flight leaves it out itself
+    assert ob.before_reflection(run, np.full(d.shape, np.nan)).all()
+
+
+def test_a_drive_of_negative_sign_is_cut_like_its_mirror():
+    run, d = _fine_run(A=1e-6)
+    neg, _ = _fine_run(A=-1e-6)
+    assert np.array_equal(neg.ux, -run.ux)
+    ta = ob.arrival_times(run.time, run.ux, 0.3 * run.amplitude)
+    assert not ob.before_reflection(run, ta).all()  # the cut acts on this record
+    assert np.array_equal(ob.before_reflection(neg, ta), ob.before_reflection(run, ta))
+    assert ob.tof_velocity(neg, rel=0.3) == ob.tof_velocity(run, rel=0.3)
+    assert abs(ob.tof_velocity(run, rel=0.3) / 0.74 - 1) < 2e-3
+
+
+def test_without_a_usable_length_the_farthest_slice_is_the_far_wall():
+    """A record with no length (older files: NaN), or a length that leaves no slice inside, is cut
+    at its farthest slice; with the slices ending inside L that is the same slice as with L."""
+    run, d = _fine_run(far_slices=False)
+    ta = ob.arrival_times(run.time, run.ux, 0.3 * run.amplitude)
+    ref = ob.before_reflection(run, ta)
+    assert not ref.all()
+    for length in (float("nan"), -10.0):
+        other, _ = _fine_run(far_slices=False, length=length)
+        assert np.array_equal(ob.before_reflection(other, ta), ref), length
