@@ -124,3 +124,34 @@ def test_energy_fraction_summary_is_the_rms_over_runs(contrast):
     s = c.errors["fast"]
     assert s["all"]["energy_fraction"]["rms_l2"] == pytest.approx(math.sqrt(np.mean(np.square(per))), rel=1e-12)
     assert s["all"]["energy_fraction"]["n"] == 2 and s["P"]["energy_fraction"]["rms_l2"] == pytest.approx(per[0])
+
+
+def test_each_velocity_is_timed_at_its_documented_level_of_a_spreading_pulse():
+    """A triangle pulse widening with distance, w(d) = w0 (1 + d/D), crosses the level r of its
+    peak at t = d/v + r w(d) (tests/powderwaves/test_observables.py): timed at r its velocity is
+    exactly 1/(1/v + r w0/D). The contrast's arrivals are timed at their thresholds of the drive
+    amplitude (the peak here), the first signal at 1 % of each slice's own peak (the same level
+    for this pulse, so it equals the 1 % arrival), the energy (u/A)² at 1 % of its largest value,
+    i.e. the pulse at r = 0.1. With w0 = 4, D = 5 the levels 0.01 and 0.02 differ by 0.4 %; the
+    record's step (1e-3 t0) moves the slopes by < 1e-5."""
+    from compare.contrast import measure
+
+    v, w0, D, amp, dt = 0.5, 4.0, 5.0, 1e-4, 1e-3
+    d = np.arange(30) + 0.5
+    w = w0 * (1 + d / D)
+    time = np.arange(int(round((d[-1] / v + 2 * w[-1] + 1) / dt)) + 1) * dt
+    s = (time[:, None] - d[None, :] / v) / w[None, :]
+    u = amp * np.clip(np.minimum(s, 2 - s), 0, None)
+    z = np.zeros_like(u)
+    e = (u / amp) ** 2
+    run = WaveRun(polarization="P", omega=0.2, amplitude=amp, x=d + 2.0, time=time, ux=u, uy=z, theta=z.copy(),
+                  kinetic=e, elastic=0.0 * e, wall_x=2.0, length=30.0)
+    m = measure(run, thresholds=(0.05, 0.3))
+
+    def timed(r):
+        return 1 / (1 / v + r * w0 / D)
+
+    for r in (0.05, 0.3):
+        assert m["arrival"][f"{r:g}"] == pytest.approx(timed(r), rel=1e-4), r
+    assert m["first_signal"] == pytest.approx(timed(0.01), rel=1e-4)
+    assert m["energy_velocity"] == pytest.approx(timed(0.1), rel=1e-4)
