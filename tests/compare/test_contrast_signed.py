@@ -155,3 +155,15 @@ def test_each_velocity_is_timed_at_its_documented_level_of_a_spreading_pulse():
         assert m["arrival"][f"{r:g}"] == pytest.approx(timed(r), rel=1e-4), r
     assert m["first_signal"] == pytest.approx(timed(0.01), rel=1e-4)
     assert m["energy_velocity"] == pytest.approx(timed(0.1), rel=1e-4)
+
+
+def test_a_models_run_is_found_at_its_frequency_despite_round_off():
+    """A given model's run is matched to the reference run of the same polarization and
+    frequency; the two frequencies come from different computations and may differ in the last
+    bits (1/3 against 1/3·(1 + 1e-15)), so both sides are keyed by the same rounding."""
+    w = 1.0 / 3.0
+    w2 = w * (1 + 1e-15)
+    assert w2 != w
+    ref = [pulse(0.5, "P", w)]
+    c = Contrast(thresholds=THRESHOLDS).compute(ref, models={"fast": [pulse(0.625, "P", w2)]})
+    assert c.rows[0]["errors"]["fast"]["arrival_0.3"] == pytest.approx(0.25, abs=2e-3)
