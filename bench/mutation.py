@@ -288,7 +288,11 @@ def _run_tests(tree_dir, tests, jit_off, timeout):
         # outside the scratch tree, so that a resumed run reuses the kernels compiled before
         # (copytree keeps the sources' times, so the cache stays valid)
         env["NUMBA_CACHE_DIR"] = os.path.join(os.path.dirname(tree_dir), "numba_cache")
-    cmd = [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", "-p", "no:randomly", *tests]
+    # a fixed Hypothesis seed and no example database carried from one mutant to the next: a
+    # failing example saved by one mutant would otherwise be replayed on every later one
+    shutil.rmtree(os.path.join(tree_dir, ".hypothesis"), ignore_errors=True)
+    cmd = [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", "-p", "no:randomly",
+           "--hypothesis-seed=0", *tests]
     t = time.monotonic()
     try:
         r = subprocess.run(cmd, cwd=tree_dir, env=env, capture_output=True, text=True, timeout=timeout)

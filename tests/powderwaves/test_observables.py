@@ -94,7 +94,10 @@ def test_shear_polarization_times_uy_and_a_signal_below_threshold_is_not_reached
 def test_tof_recovers_the_exact_slope_for_any_pulse(v, w0, D, rel, wall):
     dt = 1e-2
     run = make_run(v=v, w0=w0, D=D, wall_x=wall, n_slices=30, dt=dt)
-    got = obs.tof_velocity(run, rel=rel)
+    # this pulse meets no far wall, but a wide one timed high (v = 3, w0 = 10, D = 5, rel = 0.9)
+    # arrives after the round trip a wall at its length would give: the reflection cut, which
+    # assumes that wall (tests/powderwaves/test_reflection_cut.py), is off here
+    got = obs.tof_velocity(run, rel=rel, reflection_cut=False)
     exact = timed(v, rel, w0, D)
     # arrivals are late by less than one step dt: |δ(1/v)| ≲ dt/std(d) (std(d) ≈ 7.2 for
     # the 25 slices beyond skip = 5), with margin for the cross term
