@@ -327,3 +327,34 @@ def test_a_drive_of_negative_sign_is_timed_like_its_mirror():
     run.amplitude = -run.amplitude
     run.ux = -run.ux
     assert obs.tof_velocity(run, rel=0.1) == pytest.approx(timed(0.5, 0.1, 4.0, 20.0), rel=2e-4)
+
+
+def test_energy_drift_is_defined_from_two_samples_after_the_drive():
+    # two records after the drive, totals 4 and 6: (6 − 4)/5 = 0.4; one record: undefined
+    run = make_run(n_slices=4, energy=np.zeros((2, 4)), t_end=0.001, omega=1.0)
+    T = run.drive_duration
+    run.time = np.array([0.0, 0.5 * T, T, T + 1.0, T + 2.0])
+    run.total = np.array([0.0, 9.0, 9.0, 4.0, 6.0])
+    assert obs.energy_drift(run) == pytest.approx(0.4, rel=1e-12)
+    run.time, run.total = run.time[:4], run.total[:4]
+    assert math.isnan(obs.energy_drift(run))
+
+
+@pytest.mark.parametrize("scale", [1e-12, 1e6])
+def test_energy_ratios_do_not_depend_on_the_size_of_the_energy(scale):
+    """The near-wall fraction and the drift are ratios of energies: a linear wave of amplitude
+    A carries energy ∝ A², and a drive of 1e-6 d_max gives energies of ~1e-12 K_N d_max², so
+    both must be the same at any scale of the energy."""
+    n, lam = 40, 6.0
+    e = np.exp(-(np.arange(n) + 0.5) / lam)[None, :] * np.array([1.0, 2.0, 3.0])[:, None]
+    run = make_run(n_slices=n, energy=e, t_end=0.002)
+    small = make_run(n_slices=n, energy=scale * e, t_end=0.002)
+    f = obs.energy_fraction_near_wall(run)
+    assert np.all(np.isfinite(f))
+    np.testing.assert_allclose(obs.energy_fraction_near_wall(small), f, rtol=1e-12)
+    for r, k in ((run, 1.0), (small, scale)):
+        T = r.drive_duration
+        r.time = np.array([0.0, T + 1.0, T + 2.0, T + 3.0])
+        r.total = k * np.array([5.0, 10.0, 10.5, 9.5])
+    assert obs.energy_drift(small) == pytest.approx(obs.energy_drift(run), rel=1e-12)
+    assert obs.energy_drift(run) == pytest.approx(0.1, rel=1e-12)
