@@ -248,3 +248,53 @@ def test_newmark_with_a_consistent_mass_moves_the_free_dofs_with_the_walls_inert
     assert size > 0.3  # the pulse crossed the bar
     assert e2 < 5e-5 and ev2 < 5e-5 * omega * 4, (e2, ev2)
     assert e1 / e2 == pytest.approx(4.0, rel=0.15), (e1, e2)
+
+
+def test_compiled_blowup_is_reported_at_the_step_the_reference_reports():
+    """A forced step 5 % above the CFL limit grows the highest mode by |z| ≈ 1.9 per step
+    (module doc: z² − (2 − ω²Δt²) z + 1 = 0 at ωΔt = 2.1). Both implementations stop at the
+    first recorded state with max|u| > 10⁴ × the drive amplitude: the same step, and the state
+    before it is still below that bound."""
+    from cosserat.timestep import central_difference, central_difference_reference
+
+    model = Model1D(seed_material(), 15.0, order=1, n_per_slice=4, height=2.0)
+    dd = model.drive_dofs["P"]
+    fixed = np.concatenate([model.drive_dofs["S"], model.fixed_dofs])
+    free = np.setdiff1d(np.arange(model.N), np.concatenate([dd, fixed]))
+    dtc = cfl_limit(model.K, model.M_lumped_inv, free)
+    drive = Drive(0.5, 1e-3)
+    umax = []
+    r0 = central_difference_reference(model.K, model.M_lumped_inv, dd, fixed, drive, 1.05 * dtc, 400.0,
+                                      lambda t, u, v, E: umax.append(np.max(np.abs(u))), dt_crit=dtc, force=True)
+    r1, _ = central_difference(model.K, model.M_lumped_inv, dd, fixed, drive, 1.05 * dtc, 400.0,
+                               model.recorder(lumped=True), dt_crit=dtc, force=True, parallel=False)
+    assert r0.blew_up and r1.blew_up
+    assert r1.steps == r0.steps and r1.blowup_time == r0.blowup_time
+    assert umax[-1] > 1e4 * 1e-3 >= umax[-2]
+
+
+class _Count:
+    def __init__(self):
+        self.n = 0
+
+    def update(self, k):
+        self.n += k
+
+
+def test_step_count_and_progress_match_the_steps_taken():
+    """Each step advances the progress report by one; a run that ends at t = 0 takes none."""
+    import scipy.sparse as sp
+    from cosserat.timestep import central_difference_reference
+
+    K = sp.csr_matrix([[1.0, -0.5], [-0.5, 4.0]])
+    M = sp.identity(2, format="csr")
+    drive = Drive(omega=1.0, amplitude=1.0)
+    for t_end, n in ((1.0, 10), (0.0, 0)):
+        p = _Count()
+        res = newmark(K, M, np.array([0]), np.array([], int), drive, 0.1, t_end, lambda t, u, v: None,
+                      progress=p)
+        assert res.steps == p.n == n, (t_end, res.steps, p.n)
+        p = _Count()
+        res = central_difference_reference(K, M, np.array([0]), np.array([], int), drive, 0.1, t_end,
+                                           lambda t, u, v, E: None, progress=p)
+        assert res.steps == p.n == n, (t_end, res.steps, p.n)
