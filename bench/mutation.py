@@ -87,7 +87,8 @@ SUBSETS = {
     # tests/dem/test_linear_nonlinear.py: it runs the nonlinear DEM, too slow with the JIT off
     "dem/waves.py": (["tests/dem/test_waves_integrator.py", "-k",
                       "kernels or free_run or blowup_of_either or timed_by or energy_conserved or tof_matches or "
-                      "batched_recording_same_bits_as_per_interval_calls[P"], True,
+                      "batched_recording_same_bits_as_per_interval_calls[P or resolve_dt or lanczos_omega or wall_slices_move or "
+                      "mirror_run or shorter_than or step_time"], True,
                      ("_leapfrog", "_leapfrog_serial", "_leapfrog_snapshots", "_leapfrog_snapshots_serial",
                       "_leapfrog_record", "_leapfrog_record_serial", "triad", "omega_max_gershgorin",
                       "omega_max_lanczos", "LinearSystem", "WaveSetup", "run_wave", "_record_one", "_run_wave")),

@@ -309,3 +309,75 @@ def test_batched_recording_same_bits_as_per_interval_calls(setup, pol, omega):
                     np.testing.assert_array_equal(getattr(r, k), ref[k])
     finally:
         sysm._parallel, waves.SNAPSHOT_BYTES = None, old
+
+
+def test_resolve_dt_refuses_a_step_at_or_above_the_stable_limit_unless_forced(setup):
+    # the leapfrog is stable iff ω_max Δt < 2: Δt ≥ 2/ω_max is refused, or taken with force
+    pk, s = setup
+    sysm = s.system("P")
+    lim = sysm.dt_stable
+    for f in (1.0, 1.02):
+        with pytest.raises(InputError, match="stable limit"):
+            sysm.resolve_dt(f * lim)
+        assert sysm.resolve_dt(f * lim, force=True) == f * lim
+    assert sysm.resolve_dt(0.98 * lim) == 0.98 * lim
+
+
+def test_lanczos_omega_max_is_the_largest_eigenvalue():
+    # against the dense spectrum of M^{-1/2} K M^{-1/2} of a random SPD system (distinct eigenvalues)
+    import scipy.sparse as sp
+
+    rng = np.random.default_rng(5)
+    n = 40
+    A = sp.random(n, n, density=0.2, random_state=rng)
+    K = (A @ A.T + sp.identity(n)).tocsr()
+    m = rng.uniform(0.5, 2.0, n)
+    s = 1 / np.sqrt(m)
+    lam = np.linalg.eigvalsh(s[:, None] * K.toarray() * s[None, :])
+    assert lam[-1] - lam[-2] > 1e-3 * lam[-1]
+    assert waves.omega_max_lanczos(K, m) == pytest.approx(np.sqrt(lam[-1]), rel=1e-7)
+
+
+@pytest.mark.parametrize("pol", ["P", "S"])
+def test_the_wall_slices_move_with_the_drive(setup, pol):
+    """The grains of the driven wall follow u(t) = A sin(ωt) along the drive: a slice holding
+    only wall grains records exactly that displacement, and nothing across it."""
+    from powderwaves.drive import sine_drive
+
+    pk, s = setup
+    r = waves.run_wave(s, pol, 1.0, amplitude=1e-6, t_end=3.0, n_records=7)
+    wall = [k for k in range(s.n_slices) if s.smass[k] > 0 and np.all(s.left[s.slice_of == k])]
+    assert wall
+    u = np.array([sine_drive(t, 1e-6, 1.0) for t in r.time])
+    along, across = (r.ux, r.uy) if pol == "P" else (r.uy, r.ux)
+    for k in wall:
+        np.testing.assert_allclose(along[:, k], u, rtol=1e-12, atol=1e-24)
+        assert np.all(across[:, k] == 0) and np.all(r.theta[:, k] == 0)
+
+
+def test_a_drive_of_negative_sign_gives_the_mirror_run(setup):
+    # linear system: u → −u mirrors every displacement; the blow-up bound is |q| < 10⁴ |A|
+    pk, s = setup
+    a = waves.run_wave(s, "P", 1.0, amplitude=1e-6, t_end=3.0, n_records=5)
+    b = waves.run_wave(s, "P", 1.0, amplitude=-1e-6, t_end=3.0, n_records=5)
+    assert not a.extra["blew_up"] and not b.extra["blew_up"]
+    assert len(b.time) == len(a.time) == 5
+    np.testing.assert_allclose(b.ux, -a.ux, rtol=0, atol=1e-12 * np.max(np.abs(a.ux)))
+
+
+def test_a_run_shorter_than_one_time_unit_is_allowed_and_one_of_zero_refused(setup):
+    pk, s = setup
+    r = waves.run_wave(s, "P", 1.0, t_end=0.5, n_records=3)
+    assert r.time[-1] >= 0.5 - 1e-12 and len(r.time) >= 2
+    with pytest.raises(InputError, match="t_end"):
+        waves.run_wave(s, "P", 1.0, t_end=0.0)
+
+
+def test_the_reported_step_time_is_part_of_the_call(setup):
+    import time
+
+    pk, s = setup
+    t0 = time.perf_counter()
+    r = waves.run_wave(s, "P", 1.0, t_end=2.0, n_records=3)
+    elapsed = time.perf_counter() - t0
+    assert 0 < r.extra["step_seconds"] <= elapsed
