@@ -223,3 +223,27 @@ def test_static_material_is_the_moduli_medium():
     mod = _moduli(mat)
     mod.pop("alpha")
     assert CosseratFit(n_boot=0).compute(_synthetic(mat), mod).static_material is None
+
+
+def test_a_branch_without_omega_is_refused():
+    for b in ({"width": [0.1]}, [1.0]):
+        with pytest.raises(InputError, match="branch 'L'"):
+            load_dispersion({"k": [1.0], "L": b})
+
+
+def test_as_many_points_as_free_parameters_are_refused():
+    # n points fix at most n − 1 parameters with an error estimate (χ²/dof needs dof ≥ 1)
+    mat = _material()
+    d = _synthetic(mat)
+    three = {"k": d["k"][:3], "R": {"omega": d["R"]["omega"][:3], "width": d["R"]["width"][:3]}}
+    with pytest.raises(InputError, match="cannot fix"):
+        CosseratFit(free=("alpha", "J", "beta"), n_boot=0).compute(three, _moduli(mat))
+    four = {"k": d["k"][:4], "R": {"omega": d["R"]["omega"][:4], "width": d["R"]["width"][:4]}}
+    CosseratFit(free=("alpha", "J", "beta"), n_boot=0).compute(four, _moduli(mat))
+
+
+def test_no_reference_alpha_has_no_closest():
+    mat = _material()
+    mod = {"C11": mat.C11, "G": mat.G, "rho": mat.rho, "J": mat.J}
+    fit = CosseratFit(n_boot=0).compute(_synthetic(mat), mod)
+    assert fit.alphas["closest_to_fitted"] is None
