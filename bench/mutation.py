@@ -63,7 +63,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # module's physics: the CLI round trips, the second parametrization of a slow test and the
 # packings of hundreds of grains are left to the full suite (subset times in BENCHMARKS.md).
 SUBSETS = {
-    "powderwaves/observables.py": (["tests/powderwaves/test_observables.py"], False, None),
+    "powderwaves/observables.py": (["tests/powderwaves/test_observables.py", "tests/powderwaves/test_reflection_cut.py"],
+                                   False, None),
     "compare/contrast.py": (["tests/compare/test_contrast_signed.py"], False,
                             ("measure", "_rel", "_l2", "compute", "_summarize")),
     "dem/contact.py": (["tests/dem/test_contact_reference.py", "tests/dem/test_contact_rolling.py",
@@ -86,7 +87,8 @@ SUBSETS = {
     # tests/dem/test_linear_nonlinear.py: it runs the nonlinear DEM, too slow with the JIT off
     "dem/waves.py": (["tests/dem/test_waves_integrator.py", "-k",
                       "kernels or free_run or blowup_of_either or timed_by or energy_conserved or tof_matches or "
-                      "batched_recording_same_bits_as_per_interval_calls[P"], True,
+                      "batched_recording_same_bits_as_per_interval_calls[P or resolve_dt or lanczos_omega or wall_slices_move or "
+                      "mirror_run or shorter_than or step_time"], True,
                      ("_leapfrog", "_leapfrog_serial", "_leapfrog_snapshots", "_leapfrog_snapshots_serial",
                       "_leapfrog_record", "_leapfrog_record_serial", "triad", "omega_max_gershgorin",
                       "omega_max_lanczos", "LinearSystem", "WaveSetup", "run_wave", "_record_one", "_run_wave")),
@@ -287,7 +289,11 @@ def _run_tests(tree_dir, tests, jit_off, timeout):
         # outside the scratch tree, so that a resumed run reuses the kernels compiled before
         # (copytree keeps the sources' times, so the cache stays valid)
         env["NUMBA_CACHE_DIR"] = os.path.join(os.path.dirname(tree_dir), "numba_cache")
-    cmd = [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", "-p", "no:randomly", *tests]
+    # a fixed Hypothesis seed and no example database carried from one mutant to the next: a
+    # failing example saved by one mutant would otherwise be replayed on every later one
+    shutil.rmtree(os.path.join(tree_dir, ".hypothesis"), ignore_errors=True)
+    cmd = [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", "-p", "no:randomly",
+           "--hypothesis-seed=0", *tests]
     t = time.monotonic()
     try:
         r = subprocess.run(cmd, cwd=tree_dir, env=env, capture_output=True, text=True, timeout=timeout)
