@@ -233,7 +233,7 @@ def run_study(scene, out: str, runner=None, dry_run: bool = False, progress_disa
 
         # the samples' packings, moduli and dispersions are independent: they go through the
         # sweep runner as the wave runs do (on a LocalCluster, one sample per worker)
-        packs = stage("packing", lambda: _per_sample(runner, packing_item, pl.packing, "packings"))
+        packs = stage("packing", lambda: _per_sample(runner, packing_item, pl.packing, "packings", spread=True))
         _check_converged(scene, packs)
         pfile = {s: pl.packing[s].path(packs[s]["file"]) for s in packs}
         mods = stage("moduli", lambda: _per_sample(runner, moduli_item, pl.moduli, "moduli", packing=pfile))
@@ -272,13 +272,37 @@ def run_study(scene, out: str, runner=None, dry_run: bool = False, progress_disa
             "samples": ex.samples, "models": scene.models}
 
 
-def _per_sample(runner, fn, entries: dict, desc: str, **files) -> dict:
+def _per_sample(runner, fn, entries: dict, desc: str, spread: bool = False, **files) -> dict:
     """{seed: fn(item)} over one item per sample (its entry, and each ``files`` map's file of that
-    sample), through the sweep ``runner``."""
+    sample), through the sweep ``runner``. ``spread``: on a LocalCluster, the samples left over
+    once every worker has one (the third of three on two workers) run after the others with
+    the cores of the idle workers as threads (:func:`_tail_threads`)."""
     seeds = list(entries)
     items = [dict({"entry": _spec(entries[s]), "label": f"sample {s}"}, **{k: f[s] for k, f in files.items()})
              for s in seeds]
-    return dict(zip(seeds, runner(fn, items, desc=desc)))
+    tail = _tail_threads(runner, len(items)) if spread else None
+    if tail is None:
+        return dict(zip(seeds, runner(fn, items, desc=desc)))
+    k, opts = tail
+    return dict(zip(seeds, runner(fn, items[:k], desc=desc) + runner(fn, items[k:], desc=desc, **opts)))
+
+
+def _tail_threads(runner, n_items: int):
+    """(k, options) when ``runner`` is compare.sweep's on a LocalCluster of W workers of T threads
+    and n_items = qW + r with q, r > 0: the first k = qW items fill the workers, the last r
+    run on r workers of W T // r threads, so no core idles while they run (a DEM packing is
+    bitwise the same on any thread count). None otherwise (serial, a remote cluster, r = 0)."""
+    kw = getattr(runner, "keywords", None)
+    if not kw or kw.get("scheduler") != "local":
+        return None
+    from .sweep import cores
+
+    t = kw.get("threads_per_worker") or 1
+    w = kw.get("workers") or max(1, cores() // t)
+    q, r = divmod(n_items, w)
+    if q == 0 or r == 0 or (w * t) // r <= t:
+        return None
+    return q * w, {"workers": r, "threads_per_worker": (w * t) // r}
 
 
 def _check_converged(scene, packs) -> None:

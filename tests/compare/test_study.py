@@ -398,3 +398,37 @@ def test_contrast_command_refuses_a_bad_field_in_one_line(study, run_cli):
     for bad in ("x=g.h5", "4", "0=g.h5", f"4={study['dir'] / 'none.h5'}"):
         r = run_cli("compare", "contrast", waves, "--moduli", mod, "--field", bad, "--out", study["dir"] / "ct")
         assert r.returncode == 2 and r.stderr.strip().count("\n") == 0 and "--field" in r.stderr, (bad, r.stderr)
+
+
+def test_packing_samples_left_over_use_the_idle_cores():
+    """Three samples on a LocalCluster of two one-thread workers: two run side by side, the
+    third after them on one worker of two threads; the results stay in sample order. A
+    remote cluster, a serial runner or a number of samples that fills the workers is left
+    as it is."""
+    import functools
+
+    from compare import study as st
+
+    calls = []
+
+    def runner(fn, items, desc="", **kw):
+        calls.append(([it["label"] for it in items], kw))
+        return [fn(it) for it in items]
+
+    local = functools.partial(runner, scheduler="local", workers=2, threads_per_worker=1)
+    assert st._tail_threads(local, 3) == (2, {"workers": 1, "threads_per_worker": 2})
+    assert st._tail_threads(local, 5) == (4, {"workers": 1, "threads_per_worker": 2})
+    assert st._tail_threads(local, 2) is None and st._tail_threads(local, 1) is None
+    assert st._tail_threads(functools.partial(runner, scheduler="tcp://h:8786"), 3) is None
+    assert st._tail_threads(st.run_items, 3) is None
+    entries = {s: SimpleEntry(s) for s in (3, 1, 2)}
+    out = st._per_sample(local, lambda it: it["label"], entries, "packings", spread=True)
+    assert out == {3: "sample 3", 1: "sample 1", 2: "sample 2"}
+    loc = {"scheduler": "local"}
+    assert calls == [(["sample 3", "sample 1"], dict(loc, workers=2, threads_per_worker=1)),
+                     (["sample 2"], dict(loc, workers=1, threads_per_worker=2))]
+
+
+class SimpleEntry:
+    def __init__(self, s):
+        self.stage, self.params, self.deps, self.root = "packing", {"seed": s}, [], "/nonexistent"
