@@ -134,3 +134,36 @@ def test_friction_is_restored_after_a_capped_top_rung():
     assert [h["kind"] for h in rungs] == ["load", "load", "load", "top", "unload"]
     assert not rungs[3]["converged"] and rungs[3]["mu"] == 0.1 and rungs[3]["mu_at"] is None
     assert rungs[4]["mu"] == 0.3
+
+
+def test_seed_preset_assembly_is_bitwise_the_same_on_one_and_two_threads(two_threads):
+    """The seed preset's protocol (scenes/seed.toml) at N = 1200, so that two threads run the
+    striped parallel scatter: the aggregation (cluster counts, free flights, internal damping)
+    and the ladder's first rungs (barostat at the held aspect, the reduced friction), cut by
+    their caps, end in the same state, bit for bit, on one and on two threads."""
+    import numba
+    import tomllib
+    from pathlib import Path
+
+    from dem.params import SECTIONS
+
+    if not two_threads:
+        return  # run, and passed, in a subprocess with two Numba threads
+    with open(Path(__file__).parents[2] / "scenes" / "seed.toml", "rb") as f:
+        tab = tomllib.load(f)
+    tab["assembly"].update(n=1200, seed=2, agg_max_steps=6000, rung_max_steps=1500, final_rung_max_steps=1500)
+    cp, sp, ap = (SECTIONS[s](**tab[s]) for s in ("contact", "sizes", "assembly"))
+    out = []
+    try:
+        for threads in (1, 2):
+            numba.set_num_threads(threads)
+            final, ladder, info = assemble(ap, cp, sp)
+            out.append((final, info))
+    finally:
+        numba.set_num_threads(1)
+    (a, ia), (b, ib) = out
+    assert ia["steps"] == ib["steps"] > 9000 and len(ia["history"]) == 1 + len(ap.ladder)
+    assert json.dumps(ia["history"]) == json.dumps(ib["history"])
+    for name in ("position", "velocity", "rotation", "angular_velocity", "lengths", "ci", "cj", "normal_force",
+                 "tangential_spring"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
