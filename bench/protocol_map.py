@@ -140,14 +140,15 @@ POINTS.update({
 })
 
 # iso_mu0.2_pc3 with the ladder from the aggregate straight to P* = 1 (then P*_max = 3 and
-# back) and the clusters counted every 1000 steps: the same state at a third of the steps
+# back) and the clusters counted every 1000 steps: a third of the steps at N = 1600, and
+# 0.28x at N = 6300, where phi comes out 0.005 above (six times the seed-to-seed spread)
 POINTS["iso_mu0.2_pc3_p1"] = ("mu_compress+preconsolidation", "isotropic preset, mu_compress = 0.2, P*_max = 3, "
                               "D0 = 0.001, ladder from P* = 1",
                               {"assembly": dict(POINTS["iso_mu0.2_pc3"][2]["assembly"], pressures=[1.0],
                                                 agg_check_every=1000), "contact": {"D0": 1e-3}})
 
 # the map point that scenes/seed.toml is (tests/dem/test_scenes.py checks it)
-SEED_PRESET = "iso_mu0.2_pc3_p1"
+SEED_PRESET = "iso_mu0.2_pc3"
 
 COLOURS = {"reference": "k", "drag": "C0", "D0": "C3", "agg_internal_damping": "C1", "v0": "C2",
            "damping_agg": "C4", "damping": "C5", "inertial_number": "C6", "ladder": "C7",
