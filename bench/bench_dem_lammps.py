@@ -19,8 +19,12 @@ with history, integration) is what is compared, and the neighbour counts are pri
 show the work is the same. Two cores: powderwaves on 2 numba threads against LAMMPS on 2
 MPI ranks (``mpirun``, if installed). Skips cleanly if ``lmp`` is not installed.
 
-    python bench/bench_dem_lammps.py [--packing FILE.h5] [--steps 2000] [--repeats 2] [--cores 1,2]
-        [--compress-pressure 10]
+    python bench/bench_dem_lammps.py [--packing FILE.h5] [--tile K] [--states sorted,random,compress]
+        [--steps 2000] [--repeats 2] [--cores 1,2] [--compress-pressure 10]
+
+``--tile K``: the packing's K × K periodic copies (bench/dem_states.py ``tile``; K = 4 turns a
+6300-grain packing into 100 800 grains); ``--states``: a subset of the three, so that a large
+N can be measured state by state.
 """
 from __future__ import annotations
 
@@ -142,6 +146,8 @@ def time_engine(st, name, nc, sort, skin, dt_t0, a, rep):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--packing", default=None, help="dense packing (default: bench/dem_states.py, N = 6300)")
+    ap.add_argument("--tile", type=int, default=1, help="K x K periodic copies of the packing (default 1)")
+    ap.add_argument("--states", default="sorted,random,compress", help="states to time (default all three)")
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--cores", default="1,2", help="core counts to compare (default 1,2)")
@@ -165,6 +171,10 @@ def main():
         from dem_states import state
 
         pk = state(6300)
+    if a.tile > 1:
+        from dem_states import tile
+
+        pk = tile(pk, a.tile, a.tile)
     print(f"# {time.strftime('%Y-%m-%d %H:%M:%S')} load {os.getloadavg()} cpus {os.cpu_count()} N={pk.n} "
           f"z={pk.z:.2f} phi={pk.phi:.3f} LAMMPS {lmp}")
     Kn = 1e5
@@ -179,9 +189,15 @@ def main():
     if numba.config.NUMBA_NUM_THREADS < 2 or not shutil.which("mpirun"):
         cores = [1]
     x = np.mod(pk.position[:, 0], pk.lengths[0])
-    states = {"sorted": reorder(pk, np.argsort(x, kind="stable")),
-              "random": reorder(pk, np.random.default_rng(1).permutation(pk.n))}
-    states["compress"] = states["sorted"]
+    wanted = [w.strip() for w in a.states.split(",") if w.strip()]
+    unknown = set(wanted) - {"sorted", "random", "compress"}
+    if unknown:
+        ap.error(f"unknown state(s) {sorted(unknown)}")
+    states = {}
+    if "sorted" in wanted or "compress" in wanted:
+        srt = reorder(pk, np.argsort(x, kind="stable"))
+    for w in wanted:
+        states[w] = reorder(pk, np.random.default_rng(1).permutation(pk.n)) if w == "random" else srt
     for rep in range(a.repeats):
         for nc in cores:
             numba.set_num_threads(nc)
