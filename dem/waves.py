@@ -19,16 +19,19 @@ error of the highest drive frequency ω = 8 ω* below 1 %). An explicitly reques
 the stable limit is refused with an error naming the limit; forced (``force=True``), the run
 blows up, which is detected (non-finite or |q| > 1e8 × drive amplitude) and flagged.
 
-Kernel: one Numba function runs many steps; each step is a CSR sparse mat-vec fused with the
-velocity and position updates, ``prange`` over rows (row r writes only v[r] and the new
-position buffer qn[r], and reads only the old buffer q: race free), buffers swapped each step.
-Systems below ``PARALLEL_MIN_DOFS`` use the serial twin of each kernel (the same loops with
-``range``): a ``prange`` loop launches the thread pool and waits at a barrier every step,
-which a small system does not repay (BENCHMARKS.md, N = 6300 inside ``run_wave``: prange on
-two threads gains 1.2× on a quiet machine, where the recording between steps bounds the run,
-and loses up to 10× on a loaded one). One Numba function cannot hold both loops, and the
-parallel flag is not part of Numba's cache key (one Python function compiled twice would
-share a cache entry), so the twins are two functions.
+Kernel: one Numba function runs many steps; each step is a sparse mat-vec over the 3 × 3 blocks
+of K (one per grain and per contact: one column index per block, three row sums side by side,
+each in the column order of the CSR rows, so the same bits as a scalar CSR loop) fused with
+the velocity and position updates, ``prange`` over grains (grain b writes only its rows of v
+and of the new position buffer qn, and reads only the old buffer q: race free), buffers
+swapped each step. Systems below ``PARALLEL_MIN_DOFS`` use the serial twin of each kernel (the
+same loops with ``range``): a ``prange`` loop launches the thread pool and waits at a barrier
+every step, which a tiny system does not repay; on two free cores the prange step is about
+twice as fast at N = 6300, slower when another job holds a core (BENCHMARKS.md, "Linear wave
+step"). The recording kernel of :meth:`LinearSystem.free_run` keeps its serial twin below
+``RECORD_PARALLEL_MIN_DOFS``: its prange sum would make ω0 depend on the thread count. One
+Numba function cannot hold both loops, and the parallel flag is not part of Numba's cache key
+(one Python function compiled twice would share a cache entry), so the twins are two functions.
 
 Waves (seed §2.3): the x-periodicity is replaced by two rigid walls: the grains whose centre
 lies within ``wall_width`` (default 2 d_max) of x = 0 (left, driven) or of x = L_x (right,
@@ -57,8 +60,8 @@ from . import linear
 from .neighbors import nearest_image
 
 SAFETY = 0.5
-PARALLEL_MIN_DOFS = 150_000  # below this the serial twins run (module doc: the prange launch and
-#                              barrier of every step does not pay off for a small system)
+PARALLEL_MIN_DOFS = 15_000  # below this the serial twins of the stepping kernels run (module doc)
+RECORD_PARALLEL_MIN_DOFS = 150_000  # the same for the recording kernel (thread-independent ω0 below)
 LANCZOS_MAX = 400_000  # dofs; above this the Gershgorin bound gives ω_max
 BLOWUP = 1e8
 SNAPSHOT_BYTES = 64 << 20  # memory for the q, v snapshots of one batch of records in run_wave
@@ -69,23 +72,59 @@ _sine_drive = njit(cache=True)(drive.sine_drive)
 
 # --------------------------------------------------------------------------- kernels
 
+@njit(cache=True, inline="always")
+def _block_row(b, bptr, bcol, bdat, minv, q, qn, v, dt):
+    """Grain b's three rows of the step: (K q)_r over the 3 × 3 blocks of block row b, then
+    v_r ← v_r − dt (K q)_r / m_r and qn_r = q_r + dt v_r. Each row sums its terms in increasing
+    column order, as the CSR rows of K do (a block's structural zeros add exact zeros): the
+    same bits as the scalar CSR loop, with one column index per block instead of per entry and
+    three independent sums."""
+    a0 = 0.0
+    a1 = 0.0
+    a2 = 0.0
+    for p in range(bptr[b], bptr[b + 1]):
+        c = 3 * bcol[p]
+        q0 = q[c]
+        q1 = q[c + 1]
+        q2 = q[c + 2]
+        a0 += bdat[p, 0] * q0
+        a1 += bdat[p, 3] * q0
+        a2 += bdat[p, 6] * q0
+        a0 += bdat[p, 1] * q1
+        a1 += bdat[p, 4] * q1
+        a2 += bdat[p, 7] * q1
+        a0 += bdat[p, 2] * q2
+        a1 += bdat[p, 5] * q2
+        a2 += bdat[p, 8] * q2
+    r = 3 * b
+    v0 = v[r] - dt * minv[r] * a0
+    v1 = v[r + 1] - dt * minv[r + 1] * a1
+    v2 = v[r + 2] - dt * minv[r + 2] * a2
+    v[r] = v0
+    v[r + 1] = v1
+    v[r + 2] = v2
+    qn[r] = q[r] + dt * v0
+    qn[r + 1] = q[r + 1] + dt * v1
+    qn[r + 2] = q[r + 2] + dt * v2
+
+
+@njit(cache=True, inline="always")
+def _drive(v, minv, bidx, bval, dt, u):
+    for k in range(bidx.size):
+        r = bidx[k]
+        v[r] -= dt * minv[r] * bval[k] * u
+
+
 @njit(parallel=True, cache=True)
-def _leapfrog(indptr, indices, data, minv, q, qn, v, bidx, bval, amp, omega, t0, dt, nsteps):
-    """nsteps leapfrog steps (module doc). Returns 1 if the result ended in ``qn`` (odd nsteps)."""
-    n = q.size
+def _leapfrog(bptr, bcol, bdat, minv, q, qn, v, bidx, bval, amp, omega, t0, dt, nsteps):
+    """nsteps leapfrog steps (module doc) over the 3 × 3 blocks of K (:func:`_block_row`).
+    Returns 1 if the result ended in ``qn`` (odd nsteps)."""
+    nb = bptr.size - 1
     for s in range(nsteps):
         if amp != 0.0:  # amp = 0: no drive (and omega may be 0)
-            u = _sine_drive(t0 + s * dt, amp, omega)
-            for k in range(bidx.size):
-                r = bidx[k]
-                v[r] -= dt * minv[r] * bval[k] * u
-        for r in prange(n):
-            acc = 0.0
-            for p in range(indptr[r], indptr[r + 1]):
-                acc += data[p] * q[indices[p]]
-            vr = v[r] - dt * minv[r] * acc
-            v[r] = vr
-            qn[r] = q[r] + dt * vr
+            _drive(v, minv, bidx, bval, dt, _sine_drive(t0 + s * dt, amp, omega))
+        for b in prange(nb):
+            _block_row(b, bptr, bcol, bdat, minv, q, qn, v, dt)
         tmp = q
         q = qn
         qn = tmp
@@ -93,24 +132,15 @@ def _leapfrog(indptr, indices, data, minv, q, qn, v, bidx, bval, amp, omega, t0,
 
 
 @njit(cache=True)
-def _leapfrog_serial(indptr, indices, data, minv, q, qn, v, bidx, bval, amp, omega, t0, dt, nsteps):
-    """Serial twin of :func:`_leapfrog`, kept for systems below ``PARALLEL_MIN_DOFS``, where the
-    per-step thread launch and barrier of ``prange`` cost more than the step itself. Both
-    give the same bits: every row is computed by the same arithmetic whichever thread runs it."""
-    n = q.size
+def _leapfrog_serial(bptr, bcol, bdat, minv, q, qn, v, bidx, bval, amp, omega, t0, dt, nsteps):
+    """Serial twin of :func:`_leapfrog` (no per-step thread launch and barrier). Both give the
+    same bits: every row is computed by the same arithmetic whichever thread runs it."""
+    nb = bptr.size - 1
     for s in range(nsteps):
-        if amp != 0.0:  # amp = 0: no drive (and omega may be 0)
-            u = _sine_drive(t0 + s * dt, amp, omega)
-            for k in range(bidx.size):
-                r = bidx[k]
-                v[r] -= dt * minv[r] * bval[k] * u
-        for r in range(n):
-            acc = 0.0
-            for p in range(indptr[r], indptr[r + 1]):
-                acc += data[p] * q[indices[p]]
-            vr = v[r] - dt * minv[r] * acc
-            v[r] = vr
-            qn[r] = q[r] + dt * vr
+        if amp != 0.0:
+            _drive(v, minv, bidx, bval, dt, _sine_drive(t0 + s * dt, amp, omega))
+        for b in range(nb):
+            _block_row(b, bptr, bcol, bdat, minv, q, qn, v, dt)
         tmp = q
         q = qn
         qn = tmp
@@ -118,7 +148,7 @@ def _leapfrog_serial(indptr, indices, data, minv, q, qn, v, bidx, bval, amp, ome
 
 
 @njit(parallel=True, cache=True)
-def _leapfrog_snapshots(indptr, indices, data, minv, q, qn, v, bidx, bval, amp, omega, dt, start, targets,
+def _leapfrog_snapshots(bptr, bcol, bdat, minv, q, qn, v, bidx, bval, amp, omega, dt, start, targets,
                         qs, vs, limit):
     """Driven leapfrog steps from step ``start`` through the record steps ``targets`` (increasing,
     ≥ start) in one call, copying q and v (v_{n−½}) into ``qs[k]``, ``vs[k]`` at step
@@ -127,23 +157,16 @@ def _leapfrog_snapshots(indptr, indices, data, minv, q, qn, v, bidx, bval, amp, 
     the same. Stops after the first record with a |q| not below ``limit`` (non-finite
     included). Returns (records written, 1 if the current state ended in ``qn``)."""
     n = q.size
+    nb = bptr.size - 1
     cur = start
     swaps = 0
     for k in range(targets.size):
         t0 = cur * dt
         for s in range(targets[k] - cur):
             if amp != 0.0:
-                u = _sine_drive(t0 + s * dt, amp, omega)
-                for b in range(bidx.size):
-                    r = bidx[b]
-                    v[r] -= dt * minv[r] * bval[b] * u
-            for r in prange(n):
-                acc = 0.0
-                for p in range(indptr[r], indptr[r + 1]):
-                    acc += data[p] * q[indices[p]]
-                vr = v[r] - dt * minv[r] * acc
-                v[r] = vr
-                qn[r] = q[r] + dt * vr
+                _drive(v, minv, bidx, bval, dt, _sine_drive(t0 + s * dt, amp, omega))
+            for b in prange(nb):
+                _block_row(b, bptr, bcol, bdat, minv, q, qn, v, dt)
             tmp = q
             q = qn
             qn = tmp
@@ -161,27 +184,20 @@ def _leapfrog_snapshots(indptr, indices, data, minv, q, qn, v, bidx, bval, amp, 
 
 
 @njit(cache=True)
-def _leapfrog_snapshots_serial(indptr, indices, data, minv, q, qn, v, bidx, bval, amp, omega, dt, start, targets,
+def _leapfrog_snapshots_serial(bptr, bcol, bdat, minv, q, qn, v, bidx, bval, amp, omega, dt, start, targets,
                                qs, vs, limit):
     """Serial twin of :func:`_leapfrog_snapshots` (the same bits)."""
     n = q.size
+    nb = bptr.size - 1
     cur = start
     swaps = 0
     for k in range(targets.size):
         t0 = cur * dt
         for s in range(targets[k] - cur):
             if amp != 0.0:
-                u = _sine_drive(t0 + s * dt, amp, omega)
-                for b in range(bidx.size):
-                    r = bidx[b]
-                    v[r] -= dt * minv[r] * bval[b] * u
-            for r in range(n):
-                acc = 0.0
-                for p in range(indptr[r], indptr[r + 1]):
-                    acc += data[p] * q[indices[p]]
-                vr = v[r] - dt * minv[r] * acc
-                v[r] = vr
-                qn[r] = q[r] + dt * vr
+                _drive(v, minv, bidx, bval, dt, _sine_drive(t0 + s * dt, amp, omega))
+            for b in range(nb):
+                _block_row(b, bptr, bcol, bdat, minv, q, qn, v, dt)
             tmp = q
             q = qn
             qn = tmp
@@ -199,23 +215,18 @@ def _leapfrog_snapshots_serial(indptr, indices, data, minv, q, qn, v, bidx, bval
 
 
 @njit(parallel=True, cache=True)
-def _leapfrog_record(indptr, indices, data, minv, q, qn, v, w, dt, nsteps, out):
+def _leapfrog_record(bptr, bcol, bdat, minv, q, qn, v, w, dt, nsteps, out):
     """Free leapfrog steps recording out[s] = Σ_r w[r] q_{s+1}[r] after each step.
 
     The weighted sum is a ``prange`` reduction: its order, hence its last bits, depends on
     the number of threads (the positions themselves do not)."""
-    n = q.size
+    nb = bptr.size - 1
     for s in range(nsteps):
         acc_w = 0.0
-        for r in prange(n):
-            acc = 0.0
-            for p in range(indptr[r], indptr[r + 1]):
-                acc += data[p] * q[indices[p]]
-            vr = v[r] - dt * minv[r] * acc
-            v[r] = vr
-            qr = q[r] + dt * vr
-            qn[r] = qr
-            acc_w += w[r] * qr
+        for b in prange(nb):
+            _block_row(b, bptr, bcol, bdat, minv, q, qn, v, dt)
+            r = 3 * b
+            acc_w += w[r] * qn[r] + w[r + 1] * qn[r + 1] + w[r + 2] * qn[r + 2]
         out[s] = acc_w
         tmp = q
         q = qn
@@ -224,22 +235,19 @@ def _leapfrog_record(indptr, indices, data, minv, q, qn, v, w, dt, nsteps, out):
 
 
 @njit(cache=True)
-def _leapfrog_record_serial(indptr, indices, data, minv, q, qn, v, w, dt, nsteps, out):
-    """Serial twin of :func:`_leapfrog_record`, kept for systems below ``PARALLEL_MIN_DOFS``:
+def _leapfrog_record_serial(bptr, bcol, bdat, minv, q, qn, v, w, dt, nsteps, out):
+    """Serial twin of :func:`_leapfrog_record`, kept for systems below ``RECORD_PARALLEL_MIN_DOFS``:
     no per-step thread barrier, and the recorded sum is taken in row order, so the ω0 of
     ``dem moduli`` (measured from it) is the same to the bit whatever the thread count."""
-    n = q.size
+    nb = bptr.size - 1
     for s in range(nsteps):
         acc_w = 0.0
-        for r in range(n):
-            acc = 0.0
-            for p in range(indptr[r], indptr[r + 1]):
-                acc += data[p] * q[indices[p]]
-            vr = v[r] - dt * minv[r] * acc
-            v[r] = vr
-            qr = q[r] + dt * vr
-            qn[r] = qr
-            acc_w += w[r] * qr
+        for b in range(nb):
+            _block_row(b, bptr, bcol, bdat, minv, q, qn, v, dt)
+            r = 3 * b
+            acc_w += w[r] * qn[r]
+            acc_w += w[r + 1] * qn[r + 1]
+            acc_w += w[r + 2] * qn[r + 2]
         out[s] = acc_w
         tmp = q
         q = qn
@@ -291,6 +299,14 @@ class LinearSystem:
         self.indptr = K.indptr.astype(np.int64)
         self.indices = K.indices.astype(np.int32)
         self.data = K.data.astype(np.float64)
+        if K.shape[0] % 3:
+            raise InputError(f"the linear system has {K.shape[0]} dofs: 3 per grain (u_x, u_y, theta) expected")
+        # the kernels' layout: K in 3 × 3 blocks (one per grain pair), rows of 9 in row-major order
+        Kb = K.tobsr(blocksize=(3, 3))
+        Kb.sort_indices()
+        self.bptr = Kb.indptr.astype(np.int64)
+        self.bcol = Kb.indices.astype(np.int32)
+        self.bdat = np.ascontiguousarray(Kb.data.reshape(-1, 9), dtype=np.float64)
         self.mdiag = np.asarray(mdiag, float)
         if np.any(self.mdiag <= 0):
             raise InputError("non-positive mass or inertia in the linear system")
@@ -348,8 +364,8 @@ class LinearSystem:
         :func:`powderwaves.drive.sine_drive` of amplitude ``amp`` [d_max] and frequency
         ``omega`` [ω*] (none for amp = 0); returns (q, qn) with q the current positions."""
         kern = _leapfrog if self.parallel else _leapfrog_serial
-        odd = kern(self.indptr, self.indices, self.data, self.minv, q, qn, v, self.bidx, self.bval,
-                        float(amp), float(omega), float(t0), float(dt), int(nsteps))
+        odd = kern(self.bptr, self.bcol, self.bdat, self.minv, q, qn, v, self.bidx, self.bval,
+                   float(amp), float(omega), float(t0), float(dt), int(nsteps))
         return (qn, q) if odd else (q, qn)
 
     def step_records(self, q, qn, v, dt, start, targets, qs, vs, amp=0.0, omega=0.0, limit=np.inf):
@@ -357,7 +373,7 @@ class LinearSystem:
         snapshots of q and v at each into ``qs``, ``vs`` (rows); stops after the first record
         with |q| ≥ ``limit``. Returns (records written, q, qn) with q the current positions."""
         kern = _leapfrog_snapshots if self.parallel else _leapfrog_snapshots_serial
-        done, odd = kern(self.indptr, self.indices, self.data, self.minv, q, qn, v, self.bidx, self.bval,
+        done, odd = kern(self.bptr, self.bcol, self.bdat, self.minv, q, qn, v, self.bidx, self.bval,
                          float(amp), float(omega), float(dt), int(start), np.asarray(targets, np.int64),
                          qs, vs, float(limit))
         return int(done), *((qn, q) if odd else (q, qn))
@@ -371,9 +387,10 @@ class LinearSystem:
         qn = np.empty_like(q)
         v = 0.5 * dt * self.minv * (self.K @ q)  # v_{-1/2} = v_0 - (dt/2) a_0 with v_0 = 0, a_0 = -M^{-1} K q0
         out = np.empty(nsteps)
-        kern = _leapfrog_record if self.parallel else _leapfrog_record_serial
-        odd = kern(self.indptr, self.indices, self.data, self.minv, q, qn, v,
-                               np.asarray(weights, float), float(dt), int(nsteps), out)
+        par = self.n >= RECORD_PARALLEL_MIN_DOFS if self._parallel is None else self._parallel
+        kern = _leapfrog_record if par else _leapfrog_record_serial
+        odd = kern(self.bptr, self.bcol, self.bdat, self.minv, q, qn, v, np.asarray(weights, float), float(dt),
+                   int(nsteps), out)
         t = dt * np.arange(nsteps + 1)
         series = np.concatenate([[float(np.dot(weights, q0))], out])
         return t, series

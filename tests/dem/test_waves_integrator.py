@@ -45,6 +45,35 @@ def test_kernels_match_numpy_reference(setup):
     sysm._parallel = None
 
 
+def test_block_kernels_are_the_scalar_csr_loop_to_the_bit(setup):
+    """The kernels step over K's 3 × 3 blocks; each row must still sum its terms in the column
+    order of the CSR rows, so a plain scalar loop over the CSR entries gives the same bits."""
+    pk, s = setup
+    sysm = s.system("S")
+    dt, amp, om, nsteps = 0.5 * sysm.dt_stable, 1e-6, 0.7, 6
+    q, v = np.zeros(sysm.n), np.zeros(sysm.n)
+    for k in range(nsteps):
+        u = waves.drive.sine_drive(k * dt, amp, om)
+        for b, r in enumerate(sysm.bidx):
+            v[r] -= dt * sysm.minv[r] * sysm.bval[b] * u
+        acc = np.zeros(sysm.n)
+        for r in range(sysm.n):
+            a = 0.0
+            for p in range(sysm.indptr[r], sysm.indptr[r + 1]):
+                a += sysm.data[p] * q[sysm.indices[p]]
+            acc[r] = a
+        v = v - dt * sysm.minv * acc
+        q = q + dt * v
+    assert np.abs(q).max() > 0
+    for par in (False, True):
+        sysm._parallel = par
+        qq, qn, vv = np.zeros(sysm.n), np.zeros(sysm.n), np.zeros(sysm.n)
+        qq, qn = sysm.step(qq, qn, vv, dt, nsteps, amp=amp, omega=om)
+        np.testing.assert_array_equal(qq, q)
+        np.testing.assert_array_equal(vv, v)
+    sysm._parallel = None
+
+
 def test_free_run_records_the_weighted_sum_of_the_numpy_leapfrog(setup):
     # the recording kernel (ω0 of dem moduli is measured from it) against the same leapfrog in
     # numpy: v_{-1/2} = (dt/2) M⁻¹K q0, then v −= dt M⁻¹K q, q += dt v, recording Σ w q
