@@ -1,7 +1,6 @@
 """Where the time of one nonlinear step goes, on one thread and on two: the whole step
 (Sim.step, fixed cell and compressing), the kick + drift pass, the force scatter
-(integrate.scatter_forces, history update on, with and without the stress), the serial stress
-sum, the zeroing of the force arrays, and one list rebuild (with the re-sort test), in ns per
+(integrate.scatter_forces, history update on) and the serial stress sum at its end, the zeroing of the force arrays, and one list rebuild (with the re-sort test), in ns per
 particle; the scatter also per listed pair. Then a probe of Numba's auto-vectoriser: a
 minimal pair loop out[k] = sqrt((x_j - x_i)^2 + (y_j - y_i)^2) over a pair list, and whether
 its machine code holds gathers or packed square roots (SIMD over pairs).
@@ -76,15 +75,11 @@ def main():
             s.force[:] = 0.0
             s.torque[:] = 0.0
 
-        def sc(with_stress=True):
+        def sc():
             zero()
-            args = (s.pos, s.vel, s.omega, s.radius, s.L, s.edot, s.start, s.nbr, s.shx, s.shy, s.act, s.xi, s.psi,
-                    s.cm, s.par, s.dt, True, s.sstart, s.srows, s.nstripes, s.force, s.torque, s.srow, s.stress,
-                    serial, 0.0, 0.0)
-            try:
-                integrate.scatter_forces(*args, with_stress)
-            except TypeError:  # an engine without the stress switch
-                integrate.scatter_forces(*args)
+            integrate.scatter_forces(s.pos, s.vel, s.omega, s.radius, s.L, s.edot, s.start, s.nbr, s.shx, s.shy,
+                                     s.act, s.xi, s.psi, s.cm, s.par, s.dt, True, s.sstart, s.srows, s.nstripes,
+                                     s.force, s.torque, s.srow, s.stress, serial)
 
         def ss():
             contact.stress_sum(s.srow, s.L[0] * s.L[1], s.stress)
@@ -95,7 +90,7 @@ def main():
         t = time.perf_counter()
         s.step(S)  # one call: no per-step Python overhead
         step = (time.perf_counter() - t) / S / n * 1e9
-        t_kd, t_z, t_sc, t_sc0, t_ss = timed(kd), timed(zero), timed(sc), timed(lambda: sc(False)), timed(ss)
+        t_kd, t_z, t_sc, t_ss = timed(kd), timed(zero), timed(sc), timed(ss)
         t_rb = timed(rb, 20)
         s.set_barostat(10 * max(s.pressure(), 1e-3), inertial_number=0.03)
         r0 = s.rebuilds
@@ -107,7 +102,7 @@ def main():
               f"stripes={s.nstripes} re-sorts={s.sorts}")
         print(f"  step {step:.1f} ns/particle (fixed cell); compressing {comp:.1f} ({s.rebuilds - r0} rebuilds in "
               f"{S} steps); kick+drift {t_kd:.2f}; scatter {t_sc - t_z:.1f} ({(t_sc - t_z) / pairs:.1f} ns per "
-              f"listed pair), without the stress {t_sc0 - t_z:.1f}; stress sum {t_ss:.2f}; zeroing {t_z:.2f}; "
+              f"listed pair), of which the serial stress sum {t_ss:.2f}; zeroing {t_z:.2f}; "
               f"one rebuild {t_rb:.1f}", flush=True)
 
     @njit(cache=False)
