@@ -26,12 +26,11 @@ the velocity and position updates, ``prange`` over grains (grain b writes only i
 and of the new position buffer qn, and reads only the old buffer q: race free), buffers
 swapped each step. Systems below ``PARALLEL_MIN_DOFS`` use the serial twin of each kernel (the
 same loops with ``range``): a ``prange`` loop launches the thread pool and waits at a barrier
-every step, which a tiny system does not repay; on two free cores the prange step is about
-twice as fast at N = 6300, slower when another job holds a core (BENCHMARKS.md, "Linear wave
-step"). The recording kernel of :meth:`LinearSystem.free_run` keeps its serial twin below
-``RECORD_PARALLEL_MIN_DOFS``: its prange sum would make ω0 depend on the thread count. One
-Numba function cannot hold both loops, and the parallel flag is not part of Numba's cache key
-(one Python function compiled twice would share a cache entry), so the twins are two functions.
+every step, which a small system does not repay (BENCHMARKS.md, "Linear wave step": at N = 6300
+the serial block step is as fast as the prange one on two free cores, and faster when
+another job holds a core). One Numba function cannot hold both loops, and the parallel flag is
+not part of Numba's cache key (one Python function compiled twice would share a cache entry),
+so the twins are two functions.
 
 Waves (seed §2.3): the x-periodicity is replaced by two rigid walls: the grains whose centre
 lies within ``wall_width`` (default 2 d_max) of x = 0 (left, driven) or of x = L_x (right,
@@ -60,8 +59,8 @@ from . import linear
 from .neighbors import nearest_image
 
 SAFETY = 0.5
-PARALLEL_MIN_DOFS = 15_000  # below this the serial twins of the stepping kernels run (module doc)
-RECORD_PARALLEL_MIN_DOFS = 150_000  # the same for the recording kernel (thread-independent ω0 below)
+PARALLEL_MIN_DOFS = 150_000  # below this the serial twins run (module doc: the prange launch and
+#                              barrier of every step does not pay off for a small system)
 LANCZOS_MAX = 400_000  # dofs; above this the Gershgorin bound gives ω_max
 BLOWUP = 1e8
 SNAPSHOT_BYTES = 64 << 20  # memory for the q, v snapshots of one batch of records in run_wave
@@ -236,7 +235,7 @@ def _leapfrog_record(bptr, bcol, bdat, minv, q, qn, v, w, dt, nsteps, out):
 
 @njit(cache=True)
 def _leapfrog_record_serial(bptr, bcol, bdat, minv, q, qn, v, w, dt, nsteps, out):
-    """Serial twin of :func:`_leapfrog_record`, kept for systems below ``RECORD_PARALLEL_MIN_DOFS``:
+    """Serial twin of :func:`_leapfrog_record`, kept for systems below ``PARALLEL_MIN_DOFS``:
     no per-step thread barrier, and the recorded sum is taken in row order, so the ω0 of
     ``dem moduli`` (measured from it) is the same to the bit whatever the thread count."""
     nb = bptr.size - 1
@@ -387,8 +386,7 @@ class LinearSystem:
         qn = np.empty_like(q)
         v = 0.5 * dt * self.minv * (self.K @ q)  # v_{-1/2} = v_0 - (dt/2) a_0 with v_0 = 0, a_0 = -M^{-1} K q0
         out = np.empty(nsteps)
-        par = self.n >= RECORD_PARALLEL_MIN_DOFS if self._parallel is None else self._parallel
-        kern = _leapfrog_record if par else _leapfrog_record_serial
+        kern = _leapfrog_record if self.parallel else _leapfrog_record_serial
         odd = kern(self.bptr, self.bcol, self.bdat, self.minv, q, qn, v, np.asarray(weights, float), float(dt),
                    int(nsteps), out)
         t = dt * np.arange(nsteps + 1)
