@@ -572,6 +572,9 @@ def _run_wave(setup: WaveSetup, polarization: str, omega: float, amplitude: floa
     qs = np.empty((per, n))
     vs = np.empty((per, n))
     limit = BLOWUP * abs(amplitude)
+    # a call with no record steps, outside the timing: the kernel's first call loads it from
+    # Numba's cache (a few tenths of a second, more than a 6300-grain run's steps)
+    sysm.step_records(q, qn, v, dt, 0, rec_steps[:0], qs, vs, amp=amplitude, omega=omega, limit=limit)
     for b0 in range(0, len(rec_steps), per):
         if blew:
             break
