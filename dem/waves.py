@@ -26,9 +26,9 @@ the velocity and position updates, ``prange`` over grains (grain b writes only i
 and of the new position buffer qn, and reads only the old buffer q: race free), buffers
 swapped each step. Systems below ``PARALLEL_MIN_DOFS`` use the serial twin of each kernel (the
 same loops with ``range``): a ``prange`` loop launches the thread pool and waits at a barrier
-every step, which a small system does not repay (BENCHMARKS.md, "Linear wave step": at N = 6300
-the serial block step is as fast as the prange one on two free cores, and faster when
-another job holds a core). One Numba function cannot hold both loops, and the parallel flag is
+every step, which a small system does not repay (BENCHMARKS.md, "Linear wave step": inside
+``run_wave`` at N = 6300 the serial block step beats the prange one, although the bare prange
+step is faster on two free cores). One Numba function cannot hold both loops, and the parallel flag is
 not part of Numba's cache key (one Python function compiled twice would share a cache entry),
 so the twins are two functions.
 
