@@ -443,8 +443,6 @@ def central_difference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float,
     ``frames(t, u)`` (optional) receives each recorded state; ``parallel``: row-parallel
     update (default: from PARALLEL_MIN_DOFS free dofs on). ``wall_s`` is the stepping
     alone (the step matrix and the recorder's arrays are set up before)."""
-    import time as _time
-
     import numba
 
     from . import kernels
@@ -489,20 +487,36 @@ def central_difference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float,
     if parallel is None:
         parallel = free.size >= PARALLEL_MIN_DOFS and numba.get_num_threads() > 1
     limit = 1e4 * max(abs(drive.amplitude), 1e-300)
+    st = [u_prev, u, u_next]
+
+    def step(n, n1):
+        done, blew, *st[:] = kernels.explicit_steps(n, n1, every, dt, Gt, free, dd, dvals, *st, v, F, Ek, Ee, Ef,
+                                                    fields, kin, ela, tot, limit, bool(parallel))
+        return done, blew
+
+    res, nf, t = _chunked(step, lambda: st[1].copy(), free.size, dt, n_steps, every, n_frames, frames, progress)
+    rec = Recorded(time=t, ux=fields[:nf, :ns], uy=fields[:nf, ns:2 * ns], theta=fields[:nf, 2 * ns:],
+                   kinetic=kin[:nf], elastic=ela[:nf], total=tot[:nf])
+    return res, rec
+
+
+def _chunked(step, frame_u, size, dt, n_steps, every, n_frames, frames, progress):
+    """Run ``step(n, n1) -> (done, blew)`` over the steps in kernel calls: one per frame where
+    ``frames`` takes the displacement ``frame_u()``, else at most 50 calls (progress, interrupts)
+    of at least ~2e6 dof-steps each (a call costs tens of µs, a whole 1D run a few ms). Returns
+    the :class:`RunResult` (steps, blow-up, wall and CPU seconds), the frames recorded and
+    their times [t0]."""
+    import time as _time
+
     res = RunResult(steps=0, dt=dt)
-    # at most 50 kernel calls (progress, interrupts), each of at least ~2e6 dof-steps: a call
-    # costs tens of µs, a whole 1D run a few ms
-    per = max(-(-n_steps // 50), -(-2_000_000 // max(1, free.size)))
+    per = max(-(-n_steps // 50), -(-2_000_000 // max(1, size)))
     chunk = every if frames is not None else every * max(1, -(-per // every))
     t0, c0 = _time.perf_counter(), _time.process_time()
     n = 0
     while n < n_steps:
         if frames is not None:
-            frames(n * dt, u.copy())
-        n1 = min(n + chunk, n_steps)
-        done, blew, u_prev, u, u_next = kernels.explicit_steps(n, n1, every, dt, Gt, free, dd, dvals, u_prev, u,
-                                                               u_next, v, F, Ek, Ee, Ef, fields, kin, ela, tot, limit,
-                                                               bool(parallel))
+            frames(n * dt, frame_u())
+        done, blew = step(n, min(n + chunk, n_steps))
         if progress is not None:
             progress.update(done - n)
         n = done
@@ -512,17 +526,12 @@ def central_difference(K, Minv, drive_dofs, fixed_dofs, drive: Drive, dt: float,
     res.steps = n
     res.wall_s, res.cpu_s = _time.perf_counter() - t0, _time.process_time() - c0
     nf = (n // every + 1) if res.blew_up else n_frames
-    t = np.arange(nf) * every * dt
-    rec = Recorded(time=t, ux=fields[:nf, :ns], uy=fields[:nf, ns:2 * ns], theta=fields[:nf, 2 * ns:],
-                   kinetic=kin[:nf], elastic=ela[:nf], total=tot[:nf])
-    return res, rec
+    return res, nf, np.arange(nf) * every * dt
 
 
 def _banded_run(band, forms, fused, Minv, free, dd, N, ns, dt, n_steps, every, dvals, drive, frames, progress):
     """:func:`central_difference` on a banded step matrix (:func:`cosserat.kernels.banded_steps`):
     the same steps, frames, invariant and blow-up report."""
-    import time as _time
-
     from . import kernels
 
     D, b, rows = band
@@ -547,31 +556,19 @@ def _banded_run(band, forms, fused, Minv, free, dd, N, ns, dt, n_steps, every, d
     gu = np.zeros(m)
     UT, VT = np.zeros((m, kernels.FRAME_BLOCK)), np.zeros((m, kernels.FRAME_BLOCK))
     limit = 1e4 * max(abs(drive.amplitude), 1e-300)
-    res = RunResult(steps=0, dt=dt)
-    # at most 50 kernel calls (progress, interrupts), each of at least ~2e6 dof-steps
-    per = max(-(-n_steps // 50), -(-2_000_000 // max(1, m)))
-    chunk = every if frames is not None else every * max(1, -(-per // every))
-    t0, c0 = _time.perf_counter(), _time.process_time()
-    n = 0
-    while n < n_steps:
-        if frames is not None:
-            full = np.zeros(N)
-            full[rows] = u[b:b + m]
-            frames(n * dt, full)
-        n1 = min(n + chunk, n_steps)
-        done, blew, u_prev, u, u_next = kernels.banded_steps(n, n1, every, dt, D, b, drive_pos, dvals, u_prev, u,
-                                                             u_next, gu, UT, VT, mdiag, F, Ek, Ee, row_slice, row_w,
-                                                             fields, kin, ela, kin_inv, limit)
-        if progress is not None:
-            progress.update(done - n)
-        n = done
-        if blew:
-            res.blew_up, res.blowup_time = True, n * dt
-            break
-    res.steps = n
-    res.wall_s, res.cpu_s = _time.perf_counter() - t0, _time.process_time() - c0
-    nf = (n // every + 1) if res.blew_up else n_frames
-    t = np.arange(nf) * every * dt
+    st = [u_prev, u, u_next]
+
+    def step(n, n1):
+        done, blew, *st[:] = kernels.banded_steps(n, n1, every, dt, D, b, drive_pos, dvals, *st, gu, UT, VT, mdiag,
+                                                  F, Ek, Ee, row_slice, row_w, fields, kin, ela, kin_inv, limit)
+        return done, blew
+
+    def full():
+        out = np.zeros(N)
+        out[rows] = st[1][b:b + m]
+        return out
+
+    res, nf, t = _chunked(step, full, m, dt, n_steps, every, n_frames, frames, progress)
     rec = Recorded(time=t, ux=fields[:nf, :ns], uy=fields[:nf, ns:2 * ns], theta=fields[:nf, 2 * ns:],
                    kinetic=kin[:nf], elastic=ela[:nf], total=kin_inv[:nf] + ela[:nf].sum(axis=1))
     return res, rec
