@@ -131,9 +131,12 @@ class SliceRecorder:
         The elastic B is Σ_{points of s} Qsᵀ D dx Qs split by slice, i.e. the stiffness
         of the slice's elements; the kinetic one holds the lumped masses shared between
         slices as in :meth:`kinetic` (plus the consistent θ blocks of a DG θ). Both equal
-        :meth:`kinetic` and :meth:`elastic` up to round-off (tested)."""
+        :meth:`kinetic` and :meth:`elastic` up to round-off (tested). Made once per recorder
+        (read only: a model's runs at several ω and polarizations share them)."""
         if self.share is None:
             raise ValueError("the compiled recorder needs the lumped-mass recorder")
+        if getattr(self, "_compiled", None) is not None:
+            return self._compiled
         n_qp, N, ns = self.n_qp, self.Qv.shape[1], self.n_slices
         rho_q = self.dens[:n_qp]
         w = (self.S @ sp.diags(rho_q)).tocsr()
@@ -163,7 +166,8 @@ class SliceRecorder:
             Jdx = self.dens[2 * n_qp:] * self.dx
             parts.append((self.Qt, self.qp_slice, (sp.diags(Jdx) @ self.Qt).tocsr()))
         Ek = _slice_split(parts, N, ns)
-        return ((F.indptr.astype(np.int64), F.indices.astype(np.int64), F.data), Ek, Ee)
+        self._compiled = ((F.indptr.astype(np.int64), F.indices.astype(np.int64), F.data), Ek, Ee)
+        return self._compiled
 
     def fields(self, u) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Mass-averaged slice means of u_x, u_y [d_max] and θ [rad]."""

@@ -232,7 +232,7 @@ def run_waves(model, polarization: str, omega: float, amplitude: float = 1e-3, s
         dt_out = max(min(0.5, Tdrive / 40), t_end / 4000)
     every = max(1, int(round(dt_out / dt)))
     info.update(mass=mass, stepped_dofs=int(free.size))
-    rec = _memo(model, ("recorder", mass), lambda: _Recorder(model.recorder(lumped=(mass == "lumped"))))
+    rec = _memo(model, ("recorder", mass), lambda: model.recorder(lumped=(mass == "lumped")))
     info["setup_s"] = time.perf_counter() - t_setup
     res, a = _integrate(model, scheme, mass, dd, fixed, drive, dt, t_end, rec, every, info, force, frames, pol,
                         omega)
@@ -267,23 +267,6 @@ def _dofs(model, pol):
     fixed = np.concatenate([model.drive_dofs["S" if pol == "P" else "P"], model.fixed_dofs])
     fixed = np.concatenate([fixed, inert_dofs(model.K, dd, fixed)])
     return dd, fixed, np.setdiff1d(np.arange(model.N), np.concatenate([dd, fixed]))
-
-
-class _Recorder:
-    """A model's slice recorder with its compiled operators made once (they depend on the
-    model only)."""
-
-    def __init__(self, rec):
-        self._rec = rec
-        self._ops = None
-
-    def __getattr__(self, name):
-        return getattr(self._rec, name)
-
-    def compiled_ops(self):
-        if self._ops is None:
-            self._ops = self._rec.compiled_ops()
-        return self._ops
 
 
 def courant_step(model, free) -> float | None:

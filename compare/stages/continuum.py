@@ -3,6 +3,8 @@ sample, as long as the DEM run of the same question (powderwaves.drive.run_lengt
 packing's static C_p or C_s) and recorded as often, so that the contrast reads these runs."""
 from __future__ import annotations
 
+import functools
+
 
 def compute_continuum(e, moduli_file: str, fit_file: str | None) -> dict:
     from cosserat.waves import run_waves, sample_size
@@ -30,22 +32,21 @@ def compute_continuum(e, moduli_file: str, fit_file: str | None) -> dict:
             "solver": {k: info[k] for k in ("dt", "steps", "blew_up", "t_end", "integrate_s") if k in info}}
 
 
-_models: dict = {}
-
-
 def _model(mat, L: float, H: float, omega: float, dim: int, order: int):
-    """The finite-element sample of ``cosserat.waves.build_model`` at its default resolution,
-    kept for the next runs on the same medium and mesh (1D: a few hundred kB; a study's runs of
-    one medium share a handful of meshes over its ω and both polarizations)."""
+    """The finite-element sample of ``cosserat.waves.build_model`` at its default resolution;
+    1D samples are kept for the next runs on the same medium and mesh (a few hundred kB each; a
+    study's runs of one medium share a handful of meshes over its ω and both polarizations)."""
     from cosserat.waves import build_model, default_resolution
 
     nps = default_resolution(mat, omega, order, dim=dim)
-    key = (mat, L, H, dim, order, nps)
-    if key not in _models:
-        if dim != 1 or len(_models) >= 64:
-            _models.clear()
-        model = build_model(mat, L, H, omega, dim=dim, order=order, n_per_slice=nps)
-        if dim != 1:
-            return model
-        _models[key] = model
-    return _models[key]
+    if dim != 1:
+        return build_model(mat, L, H, omega, dim=dim, order=order, n_per_slice=nps)
+    return _model_1d(mat, L, H, order, nps)
+
+
+@functools.lru_cache(maxsize=64)
+def _model_1d(mat, L: float, H: float, order: int, nps: int):
+    from cosserat.waves import build_model
+
+    # with n_per_slice given, omega sets nothing of the model
+    return build_model(mat, L, H, 0.0, dim=1, order=order, n_per_slice=nps)
